@@ -1,0 +1,40 @@
+//! `affkp`: the affkp command-line tool.
+//!
+//! Every subcommand reads and writes plain files (PNG, JSON, `.npy`) so that
+//! it can be scripted; results go to stdout (or the named output file),
+//! errors to stderr with a non-zero exit code.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cloud;
+
+/// Affordance keypoints for robot manipulation, on plain files.
+#[derive(Parser)]
+#[command(name = "affkp", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// The subcommands; each module under `src/` holds one.
+#[derive(Subcommand)]
+enum Command {
+    /// Sample a point cloud with normals from an RGB-D image and write it as PLY.
+    Cloud(cloud::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Cloud(args) => cloud::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

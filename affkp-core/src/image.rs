@@ -1,0 +1,391 @@
+//! Depth, colour and label images, with PNG / JPEG input and output.
+//!
+//! Arrays are `ndarray` in row-major `(height, width[, channel])` order, so
+//! `image[[v, u]]` is the pixel at column `u`, row `v`.
+
+use std::path::Path;
+
+use ndarray::{Array2, Array3};
+
+use crate::camera::CameraIntrinsics;
+use crate::error::{CoreError, Result};
+
+/// A depth image in millimetres (`u16`), 0 meaning "no depth".
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DepthImage {
+    data: Array2<u16>,
+}
+
+/// An 8-bit RGB image.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RgbImage {
+    data: Array3<u8>,
+}
+
+/// An 8-bit label image holding affordance ids 0..=6 (see
+/// [`crate::Affordance`]), or instance ids.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LabelImage {
+    data: Array2<u8>,
+}
+
+fn check_camera_size(what: &'static str, actual: (usize, usize), camera: &CameraIntrinsics) -> Result<()> {
+    let expected = camera.size();
+    if actual != expected {
+        return Err(CoreError::SizeMismatch {
+            what,
+            actual,
+            expected,
+        });
+    }
+    Ok(())
+}
+
+impl DepthImage {
+    /// Wraps a `(height, width)` array of millimetres.
+    pub fn from_array(data: Array2<u16>) -> Self {
+        DepthImage { data }
+    }
+
+    /// Builds an image from a row-major buffer.
+    ///
+    /// # Errors
+    /// [`CoreError::LengthMismatch`] when `data.len() != width * height`.
+    pub fn from_vec(width: usize, height: usize, data: Vec<u16>) -> Result<Self> {
+        let expected = width.checked_mul(height).unwrap_or(usize::MAX);
+        if data.len() != expected {
+            return Err(CoreError::LengthMismatch {
+                what: "depth buffer",
+                actual: data.len(),
+                expected,
+            });
+        }
+        let data = Array2::from_shape_vec((height, width), data).map_err(|_| {
+            CoreError::LengthMismatch {
+                what: "depth buffer",
+                actual: 0,
+                expected,
+            }
+        })?;
+        Ok(DepthImage { data })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.data.ncols()
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.data.nrows()
+    }
+
+    /// Size as `(width, height)`.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width(), self.height())
+    }
+
+    /// Depth at column `u`, row `v` in millimetres; `None` outside the image.
+    pub fn get(&self, u: usize, v: usize) -> Option<u16> {
+        self.data.get([v, u]).copied()
+    }
+
+    /// The underlying `(height, width)` array.
+    pub fn as_array(&self) -> &Array2<u16> {
+        &self.data
+    }
+
+    /// The underlying array, by value.
+    pub fn into_array(self) -> Array2<u16> {
+        self.data
+    }
+
+    /// Checks that the image has the camera's size.
+    ///
+    /// # Errors
+    /// [`CoreError::SizeMismatch`] naming both sizes.
+    pub fn check_camera(&self, camera: &CameraIntrinsics) -> Result<()> {
+        check_camera_size("depth image", self.size(), camera)
+    }
+}
+
+impl RgbImage {
+    /// Wraps a `(height, width, 3)` array.
+    ///
+    /// # Errors
+    /// [`CoreError::LengthMismatch`] when the last axis is not 3 long.
+    pub fn from_array(data: Array3<u8>) -> Result<Self> {
+        if data.shape()[2] != 3 {
+            return Err(CoreError::LengthMismatch {
+                what: "RGB channel axis",
+                actual: data.shape()[2],
+                expected: 3,
+            });
+        }
+        Ok(RgbImage { data })
+    }
+
+    /// Builds an image from a row-major interleaved RGB buffer.
+    ///
+    /// # Errors
+    /// [`CoreError::LengthMismatch`] when `data.len() != width * height * 3`.
+    pub fn from_vec(width: usize, height: usize, data: Vec<u8>) -> Result<Self> {
+        let expected = width
+            .checked_mul(height)
+            .and_then(|n| n.checked_mul(3))
+            .unwrap_or(usize::MAX);
+        if data.len() != expected {
+            return Err(CoreError::LengthMismatch {
+                what: "RGB buffer",
+                actual: data.len(),
+                expected,
+            });
+        }
+        let data = Array3::from_shape_vec((height, width, 3), data).map_err(|_| {
+            CoreError::LengthMismatch {
+                what: "RGB buffer",
+                actual: 0,
+                expected,
+            }
+        })?;
+        Ok(RgbImage { data })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.data.shape()[1]
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.data.shape()[0]
+    }
+
+    /// Size as `(width, height)`.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width(), self.height())
+    }
+
+    /// Colour at column `u`, row `v`; `None` outside the image.
+    pub fn get(&self, u: usize, v: usize) -> Option<[u8; 3]> {
+        if u >= self.width() || v >= self.height() {
+            return None;
+        }
+        Some([
+            self.data[[v, u, 0]],
+            self.data[[v, u, 1]],
+            self.data[[v, u, 2]],
+        ])
+    }
+
+    /// The underlying `(height, width, 3)` array.
+    pub fn as_array(&self) -> &Array3<u8> {
+        &self.data
+    }
+
+    /// The underlying array, by value.
+    pub fn into_array(self) -> Array3<u8> {
+        self.data
+    }
+
+    /// Checks that the image has the camera's size.
+    ///
+    /// # Errors
+    /// [`CoreError::SizeMismatch`] naming both sizes.
+    pub fn check_camera(&self, camera: &CameraIntrinsics) -> Result<()> {
+        check_camera_size("RGB image", self.size(), camera)
+    }
+}
+
+impl LabelImage {
+    /// Wraps a `(height, width)` array of ids.
+    pub fn from_array(data: Array2<u8>) -> Self {
+        LabelImage { data }
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.data.ncols()
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.data.nrows()
+    }
+
+    /// Size as `(width, height)`.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width(), self.height())
+    }
+
+    /// Id at column `u`, row `v`; `None` outside the image.
+    pub fn get(&self, u: usize, v: usize) -> Option<u8> {
+        self.data.get([v, u]).copied()
+    }
+
+    /// The underlying `(height, width)` array.
+    pub fn as_array(&self) -> &Array2<u8> {
+        &self.data
+    }
+
+    /// The underlying array, by value.
+    pub fn into_array(self) -> Array2<u8> {
+        self.data
+    }
+
+    /// Checks that every pixel holds an affordance id 0..=6.
+    ///
+    /// # Errors
+    /// [`CoreError::UnknownAffordanceId`] with the first bad id.
+    pub fn check_affordance_ids(&self) -> Result<()> {
+        match self.data.iter().find(|&&id| id as usize >= crate::Affordance::COUNT) {
+            Some(&id) => Err(CoreError::UnknownAffordanceId(id)),
+            None => Ok(()),
+        }
+    }
+}
+
+#[cfg(feature = "image")]
+mod io {
+    use super::*;
+    use image::{ImageBuffer, Luma, Rgb};
+
+    fn open(path: &Path) -> Result<image::DynamicImage> {
+        let reader = image::ImageReader::open(path)
+            .map_err(|e| CoreError::io(path, e))?
+            .with_guessed_format()
+            .map_err(|e| CoreError::io(path, e))?;
+        reader.decode().map_err(|e| CoreError::Image {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+    }
+
+    fn save_error(path: &Path, e: image::ImageError) -> CoreError {
+        match e {
+            image::ImageError::IoError(io) => CoreError::io(path, io),
+            other => CoreError::Image {
+                path: path.to_owned(),
+                reason: other.to_string(),
+            },
+        }
+    }
+
+    impl DepthImage {
+        /// Reads a 16-bit greyscale PNG of millimetres.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] when the file cannot be read;
+        /// [`CoreError::Image`] when it cannot be decoded or is not 16-bit
+        /// greyscale (an 8-bit image cannot hold millimetres).
+        pub fn read_png(path: impl AsRef<Path>) -> Result<Self> {
+            let path = path.as_ref();
+            match open(path)? {
+                image::DynamicImage::ImageLuma16(buf) => {
+                    let (w, h) = buf.dimensions();
+                    Self::from_vec(w as usize, h as usize, buf.into_raw())
+                }
+                other => Err(CoreError::Image {
+                    path: path.to_owned(),
+                    reason: format!(
+                        "a depth image must be 16-bit greyscale, this one is {:?}",
+                        other.color()
+                    ),
+                }),
+            }
+        }
+
+        /// Writes a 16-bit greyscale PNG.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
+            let path = path.as_ref();
+            let (w, h) = self.size();
+            let raw: Vec<u16> = self.data.iter().copied().collect();
+            let buf: ImageBuffer<Luma<u16>, Vec<u16>> =
+                ImageBuffer::from_raw(w as u32, h as u32, raw).expect("size matches buffer");
+            buf.save_with_format(path, image::ImageFormat::Png)
+                .map_err(|e| save_error(path, e))
+        }
+    }
+
+    impl RgbImage {
+        /// Reads a PNG or JPEG (format from the content); greyscale and
+        /// alpha images are converted to RGB.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] when the file cannot be read;
+        /// [`CoreError::Image`] when it cannot be decoded.
+        pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+            let path = path.as_ref();
+            let buf = open(path)?.into_rgb8();
+            let (w, h) = buf.dimensions();
+            Self::from_vec(w as usize, h as usize, buf.into_raw())
+        }
+
+        /// Writes a PNG, or a JPEG when the extension is `.jpg` / `.jpeg`.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
+            let path = path.as_ref();
+            let (w, h) = self.size();
+            let raw: Vec<u8> = self.data.iter().copied().collect();
+            let buf: ImageBuffer<Rgb<u8>, Vec<u8>> =
+                ImageBuffer::from_raw(w as u32, h as u32, raw).expect("size matches buffer");
+            let jpeg = path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+            let format = if jpeg {
+                image::ImageFormat::Jpeg
+            } else {
+                image::ImageFormat::Png
+            };
+            buf.save_with_format(path, format)
+                .map_err(|e| save_error(path, e))
+        }
+    }
+
+    impl LabelImage {
+        /// Reads an 8-bit greyscale PNG.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] when the file cannot be read;
+        /// [`CoreError::Image`] when it cannot be decoded or is not 8-bit
+        /// greyscale.
+        pub fn read_png(path: impl AsRef<Path>) -> Result<Self> {
+            let path = path.as_ref();
+            match open(path)? {
+                image::DynamicImage::ImageLuma8(buf) => {
+                    let (w, h) = buf.dimensions();
+                    let data = Array2::from_shape_vec((h as usize, w as usize), buf.into_raw())
+                        .expect("size matches buffer");
+                    Ok(LabelImage { data })
+                }
+                other => Err(CoreError::Image {
+                    path: path.to_owned(),
+                    reason: format!(
+                        "a label image must be 8-bit greyscale, this one is {:?}",
+                        other.color()
+                    ),
+                }),
+            }
+        }
+
+        /// Writes an 8-bit greyscale PNG.
+        ///
+        /// # Errors
+        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
+            let path = path.as_ref();
+            let (w, h) = self.size();
+            let raw: Vec<u8> = self.data.iter().copied().collect();
+            let buf: ImageBuffer<Luma<u8>, Vec<u8>> =
+                ImageBuffer::from_raw(w as u32, h as u32, raw).expect("size matches buffer");
+            buf.save_with_format(path, image::ImageFormat::Png)
+                .map_err(|e| save_error(path, e))
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! affkp: affordance keypoints for robot manipulation.
