@@ -1,4 +1,61 @@
-//! Franka Emika Panda and FR3 kinematics, inverse kinematics and the paper's
-//! manipulation tasks as joint trajectories.
+//! Franka Emika Panda and FR3 kinematics, inverse kinematics and the
+//! FAKP-Net paper's manipulation tasks as joint trajectories.
 //!
-//! This crate is a placeholder until its issue lands.
+//! - [`Robot`]: the modified-DH model (REFERENCE.md section 6), flange, the
+//!   Franka Hand TCP or a user TCP, [`JointLimits`] (FR3's
+//!   position-dependent velocity limits included); forward kinematics of
+//!   every link, the geometric Jacobian and manipulability.
+//! - [`AnalyticIk`]: He & Liu 2021 with q7 as the free parameter, all
+//!   branches, the case-consistent one, a q7 sweep.
+//! - [`NumericIk`]: Levenberg-Marquardt with limits and seeded restarts.
+//! - [`Trajectory`]: time-optimal synchronised trapezoidal joint motion
+//!   through waypoints within velocity and acceleration limits.
+//! - [`plan_task`]: the paper's four tasks (tomato into a bowl, cut, scoop,
+//!   wrap-grasp a cup) from affordance frames in the robot base frame.
+//!
+//! Every answer is strictly within the joint limits; an unreachable pose is
+//! an error, never NaN.
+//!
+//! # Example
+//!
+//! ```
+//! use affkp_franka::{AnalyticIk, EndFrame, NumericIk, Q_READY, Robot};
+//!
+//! let robot = Robot::panda();
+//! let tcp = robot.fk(&Q_READY, EndFrame::Tcp);
+//! assert!((tcp.translation.z - 0.486882).abs() < 1e-6);
+//!
+//! // Move the TCP 5 cm along x and solve both ways.
+//! let mut target = tcp;
+//! target.translation.x += 0.05;
+//! let a = AnalyticIk::default().solve(&robot, &target, EndFrame::Tcp, &Q_READY)?;
+//! let n = NumericIk::default().solve(&robot, &target, EndFrame::Tcp, &Q_READY)?;
+//! for q in [a.q, n.q] {
+//!     assert!(robot.limits().contains(&q));
+//!     let reached = robot.fk(&q, EndFrame::Tcp);
+//!     assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
+//! }
+//! # Ok::<(), affkp_franka::FrankaError>(())
+//! ```
+
+mod error;
+mod ik_analytic;
+mod ik_numeric;
+mod limits;
+mod pose;
+mod robot;
+
+pub use error::{FrankaError, Result};
+pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
+pub use ik_numeric::NumericIk;
+pub use limits::{JointLimits, Joints, PositionVelocityLimit};
+pub use pose::{
+    from_libfranka, from_row_major, isometry_from_matrix, pose_distance, rotation_log,
+    to_libfranka, to_row_major,
+};
+pub use robot::{
+    DH, EndFrame, FLANGE_D, HAND_TCP_D, Jacobian, Q_READY, Robot, RobotKind, joints_from_slice,
+    twist,
+};
+
+pub use nalgebra;

@@ -1,0 +1,179 @@
+//! Numerical inverse kinematics: Levenberg-Marquardt (damped least squares)
+//! with joint limits and seeded random restarts.
+//!
+//! The step is `dq = J^T (J J^T + lambda I)^-1 e` with the geometric
+//! Jacobian and the base-frame error `e = [p_t - p; log(R_t R^T)]`; the
+//! damping follows Sugihara 2011 ("Solvability-unconcerned inverse kinematics
+//! by the Levenberg-Marquardt method", IEEE T-RO 27(5)): `lambda = E + w_n`
+//! with `E = e^T e / 2`, which is large far from the target (a short,
+//! gradient-like step) and vanishes near it (Gauss-Newton's quadratic
+//! convergence). Joint limits are enforced by clamping every iterate into the
+//! open limit box; a run that stalls restarts from a seeded random
+//! configuration (as TRAC-IK and the robotics toolbox do).
+
+use nalgebra::{Isometry3, Matrix6, Vector6};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FrankaError, Result};
+use crate::ik_analytic::{Branch, IkSolution};
+use crate::limits::Joints;
+use crate::pose::pose_error;
+use crate::robot::{EndFrame, Robot, Rt};
+
+/// Configuration of the numerical solver.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NumericIk {
+    /// Position tolerance (m).
+    pub tol_pos_m: f64,
+    /// Rotation tolerance (rad).
+    pub tol_rot_rad: f64,
+    /// Iterations per attempt.
+    pub max_iterations: usize,
+    /// Random restarts after the first attempt (which starts at the current joints).
+    pub max_restarts: usize,
+    /// Sugihara's bias `w_n` added to the damping.
+    pub damping_bias: f64,
+    /// Distance kept from every joint limit (rad), so answers are strictly inside.
+    pub limit_margin_rad: f64,
+    /// Seed of the restarts.
+    pub seed: u64,
+}
+
+impl Default for NumericIk {
+    fn default() -> Self {
+        Self {
+            tol_pos_m: 1e-6,
+            tol_rot_rad: 1e-6,
+            max_iterations: 60,
+            max_restarts: 100,
+            damping_bias: 1e-3,
+            limit_margin_rad: 1e-6,
+            seed: 0,
+        }
+    }
+}
+
+/// Outcome of one attempt.
+enum Attempt {
+    Converged(Joints, f64, f64),
+    Failed(f64, f64),
+}
+
+impl NumericIk {
+    fn attempt(
+        &self,
+        robot: &Robot,
+        target: &Rt,
+        frame: EndFrame,
+        seed: Joints,
+        lo: &Joints,
+        hi: &Joints,
+    ) -> Attempt {
+        let mut q = seed;
+        let mut best = (f64::INFINITY, f64::INFINITY);
+        let mut stall = 0usize;
+        let mut prev_e = f64::INFINITY;
+        for _ in 0..self.max_iterations {
+            let (actual, j) = robot.fk_jacobian_rt(&q, frame);
+            let (ep, er) = pose_error(target, &actual);
+            let (pe, re) = (ep.norm(), er.norm());
+            if pe < best.0 + best.1 {
+                best = (pe, re);
+            }
+            if pe <= self.tol_pos_m && re <= self.tol_rot_rad {
+                return Attempt::Converged(q, pe, re);
+            }
+            let e = Vector6::new(ep.x, ep.y, ep.z, er.x, er.y, er.z);
+            let big_e = 0.5 * e.norm_squared();
+            // A run that no longer makes progress (stuck at a limit or in a
+            // local minimum) is abandoned early.
+            if big_e > 0.999 * prev_e {
+                stall += 1;
+                if stall >= 4 {
+                    break;
+                }
+            } else {
+                stall = 0;
+            }
+            prev_e = big_e;
+            let lambda = big_e + self.damping_bias;
+            let mut a: Matrix6<f64> = j * j.transpose();
+            for d in 0..6 {
+                a[(d, d)] += lambda;
+            }
+            let Some(chol) = a.cholesky() else { break };
+            let y = chol.solve(&e);
+            let dq = j.transpose() * y;
+            for i in 0..7 {
+                q[i] = (q[i] + dq[i]).clamp(lo[i], hi[i]);
+            }
+        }
+        Attempt::Failed(best.0, best.1)
+    }
+
+    /// Solves for a pose of the flange or TCP (`frame`) in the base frame,
+    /// starting at `current`, then from seeded random configurations. Returns
+    /// the first solution within tolerance; it is strictly inside the limits.
+    ///
+    /// # Errors
+    /// [`FrankaError::NotConverged`] (with the best error reached) when no
+    /// attempt converges, e.g. for an unreachable pose; [`FrankaError::NonFinite`]
+    /// for non-finite input.
+    pub fn solve(
+        &self,
+        robot: &Robot,
+        target: &Isometry3<f64>,
+        frame: EndFrame,
+        current: &Joints,
+    ) -> Result<IkSolution> {
+        crate::pose::check_isometry(target)?;
+        let current = crate::robot::joints_from_slice(current)?;
+        for (name, v) in [
+            ("tol_pos_m", self.tol_pos_m),
+            ("tol_rot_rad", self.tol_rot_rad),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be > 0",
+                });
+            }
+        }
+        let target = Rt::from_isometry(target);
+        let lim = robot.limits();
+        let lo: Joints = std::array::from_fn(|i| lim.q_min[i] + self.limit_margin_rad);
+        let hi: Joints = std::array::from_fn(|i| lim.q_max[i] - self.limit_margin_rad);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.seed);
+        let mut seed: Joints = std::array::from_fn(|i| current[i].clamp(lo[i], hi[i]));
+        let mut best = (f64::INFINITY, f64::INFINITY);
+        for attempt in 0..=self.max_restarts {
+            if attempt > 0 {
+                seed = std::array::from_fn(|i| rng.random_range(lo[i]..hi[i]));
+            }
+            match self.attempt(robot, &target, frame, seed, &lo, &hi) {
+                Attempt::Converged(q, pe, re) => {
+                    return Ok(IkSolution {
+                        q,
+                        branch: Branch::of(&q),
+                        pos_err_m: pe,
+                        rot_err_rad: re,
+                    });
+                }
+                Attempt::Failed(pe, re) => {
+                    if pe + re < best.0 + best.1 {
+                        best = (pe, re);
+                    }
+                }
+            }
+        }
+        Err(FrankaError::NotConverged {
+            attempts: self.max_restarts + 1,
+            best_pos_err_m: best.0,
+            best_rot_err_rad: best.1,
+        })
+    }
+}
