@@ -134,7 +134,7 @@ impl CameraIntrinsics {
     /// `None` when the point is not in front of the camera (`z <= 0`) or not
     /// finite. The result may lie outside the image; see [`Self::contains`].
     pub fn project(&self, p: &Point3<f64>) -> Option<Point2<f64>> {
-        if !(p.z > 0.0) || !p.x.is_finite() || !p.y.is_finite() || !p.z.is_finite() {
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) || p.z <= 0.0 {
             return None;
         }
         Some(Point2::new(
@@ -196,13 +196,25 @@ mod tests {
     #[test]
     fn invalid_values_are_named() {
         let bad = CameraIntrinsics::new(f64::NAN, 1.0, 0.0, 0.0, 10, 10);
-        assert!(matches!(bad, Err(CoreError::InvalidIntrinsic { name: "fx", .. })));
+        assert!(matches!(
+            bad,
+            Err(CoreError::InvalidIntrinsic { name: "fx", .. })
+        ));
         let bad = CameraIntrinsics::new(1.0, -3.0, 0.0, 0.0, 10, 10);
-        assert!(matches!(bad, Err(CoreError::InvalidIntrinsic { name: "fy", .. })));
+        assert!(matches!(
+            bad,
+            Err(CoreError::InvalidIntrinsic { name: "fy", .. })
+        ));
         let bad = CameraIntrinsics::new(1.0, 1.0, f64::INFINITY, 0.0, 10, 10);
-        assert!(matches!(bad, Err(CoreError::InvalidIntrinsic { name: "cx", .. })));
+        assert!(matches!(
+            bad,
+            Err(CoreError::InvalidIntrinsic { name: "cx", .. })
+        ));
         let bad = CameraIntrinsics::new(1.0, 1.0, 0.0, 0.0, 0, 10);
-        assert!(matches!(bad, Err(CoreError::InvalidCameraSize { width: 0, .. })));
+        assert!(matches!(
+            bad,
+            Err(CoreError::InvalidCameraSize { width: 0, .. })
+        ));
     }
 
     #[test]
@@ -213,7 +225,10 @@ mod tests {
             json,
             r#"{"fx":570.3,"fy":570.3,"cx":320.0,"cy":240.0,"width":640,"height":480}"#
         );
-        assert_eq!(serde_json::from_str::<CameraIntrinsics>(&json).unwrap(), cam);
+        assert_eq!(
+            serde_json::from_str::<CameraIntrinsics>(&json).unwrap(),
+            cam
+        );
         let bad = r#"{"fx":0,"fy":570.3,"cx":320.0,"cy":240.0,"width":640,"height":480}"#;
         let err = serde_json::from_str::<CameraIntrinsics>(bad).unwrap_err();
         assert!(err.to_string().contains("fx"), "{err}");
@@ -222,7 +237,10 @@ mod tests {
     #[test]
     fn principal_point_maps_to_axis() {
         let cam = CameraIntrinsics::umd_kinect();
-        assert_eq!(cam.backproject(320.0, 240.0, 1.5), Point3::new(0.0, 0.0, 1.5));
+        assert_eq!(
+            cam.backproject(320.0, 240.0, 1.5),
+            Point3::new(0.0, 0.0, 1.5)
+        );
         // Hand-computed: u = 570.3 * 0.1 / 0.5 + 320 = 434.06
         let uv = cam.project(&Point3::new(0.1, -0.2, 0.5)).unwrap();
         assert!((uv.x - 434.06).abs() < 1e-9);

@@ -8,7 +8,9 @@ use std::path::PathBuf;
 #[non_exhaustive]
 pub enum CoreError {
     /// An affordance name that is not one of the seven labels.
-    #[error("unknown affordance name {0:?} (expected one of background, grasp, cut, scoop, contain, pound, wrap-grasp)")]
+    #[error(
+        "unknown affordance name {0:?} (expected one of background, grasp, cut, scoop, contain, pound, wrap-grasp)"
+    )]
     UnknownAffordanceName(String),
     /// An affordance id outside 0..=6.
     #[error("unknown affordance id {0} (expected 0..=6)")]

@@ -29,7 +29,20 @@ pub struct LabelImage {
     data: Array2<u8>,
 }
 
-fn check_camera_size(what: &'static str, actual: (usize, usize), camera: &CameraIntrinsics) -> Result<()> {
+/// The array in standard (row-major, contiguous) layout, copying only when needed.
+fn standard<T: Clone>(data: Array2<T>) -> Array2<T> {
+    if data.is_standard_layout() {
+        data
+    } else {
+        data.as_standard_layout().into_owned()
+    }
+}
+
+fn check_camera_size(
+    what: &'static str,
+    actual: (usize, usize),
+    camera: &CameraIntrinsics,
+) -> Result<()> {
     let expected = camera.size();
     if actual != expected {
         return Err(CoreError::SizeMismatch {
@@ -44,7 +57,16 @@ fn check_camera_size(what: &'static str, actual: (usize, usize), camera: &Camera
 impl DepthImage {
     /// Wraps a `(height, width)` array of millimetres.
     pub fn from_array(data: Array2<u16>) -> Self {
-        DepthImage { data }
+        DepthImage {
+            data: standard(data),
+        }
+    }
+
+    /// The pixels in row-major order.
+    pub fn as_slice(&self) -> &[u16] {
+        self.data
+            .as_slice()
+            .expect("DepthImage keeps a standard-layout array")
     }
 
     /// Builds an image from a row-major buffer.
@@ -52,7 +74,7 @@ impl DepthImage {
     /// # Errors
     /// [`CoreError::LengthMismatch`] when `data.len() != width * height`.
     pub fn from_vec(width: usize, height: usize, data: Vec<u16>) -> Result<Self> {
-        let expected = width.checked_mul(height).unwrap_or(usize::MAX);
+        let expected = width.saturating_mul(height);
         if data.len() != expected {
             return Err(CoreError::LengthMismatch {
                 what: "depth buffer",
@@ -122,7 +144,13 @@ impl RgbImage {
                 expected: 3,
             });
         }
-        Ok(RgbImage { data })
+        Ok(RgbImage {
+            data: if data.is_standard_layout() {
+                data
+            } else {
+                data.as_standard_layout().into_owned()
+            },
+        })
     }
 
     /// Builds an image from a row-major interleaved RGB buffer.
@@ -200,7 +228,9 @@ impl RgbImage {
 impl LabelImage {
     /// Wraps a `(height, width)` array of ids.
     pub fn from_array(data: Array2<u8>) -> Self {
-        LabelImage { data }
+        LabelImage {
+            data: standard(data),
+        }
     }
 
     /// Width in pixels.
@@ -238,7 +268,11 @@ impl LabelImage {
     /// # Errors
     /// [`CoreError::UnknownAffordanceId`] with the first bad id.
     pub fn check_affordance_ids(&self) -> Result<()> {
-        match self.data.iter().find(|&&id| id as usize >= crate::Affordance::COUNT) {
+        match self
+            .data
+            .iter()
+            .find(|&&id| id as usize >= crate::Affordance::COUNT)
+        {
             Some(&id) => Err(CoreError::UnknownAffordanceId(id)),
             None => Ok(()),
         }

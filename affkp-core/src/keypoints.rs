@@ -66,7 +66,10 @@ impl Keypoints {
 
     /// The centre of the quadruplet: the mean of the four points.
     pub fn center(&self) -> Point3<f64> {
-        let s = self.0.iter().fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords);
+        let s = self
+            .0
+            .iter()
+            .fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords);
         Point3::from(s / 4.0)
     }
 
@@ -248,7 +251,10 @@ mod tests {
     fn json_is_four_triples() {
         let kp = sample();
         let json = serde_json::to_string(&kp).unwrap();
-        assert_eq!(json, "[[0.0,0.0,0.0],[2.0,0.0,0.0],[1.0,1.0,0.0],[1.0,-1.0,0.0]]");
+        assert_eq!(
+            json,
+            "[[0.0,0.0,0.0],[2.0,0.0,0.0],[1.0,1.0,0.0],[1.0,-1.0,0.0]]"
+        );
         assert_eq!(serde_json::from_str::<Keypoints>(&json).unwrap(), kp);
         assert!(serde_json::from_str::<Keypoints>("[[0,0,0],[1,1,1],[2,2,2]]").is_err());
     }

@@ -1,19 +1,51 @@
-//! Core types of affkp.
+//! Core types of [affkp](https://example.invalid/affkp): affordance labels,
+//! keypoint quadruplets, regions, camera intrinsics, RGB-D images and point
+//! clouds with normals, with PNG / JPEG / PLY / JSON input and output.
 //!
-//! Placeholder crate doc; replaced below once the cloud lands.
+//! Every other affkp crate builds on these types; this crate depends on no
+//! other affkp crate. Image file I/O sits behind the default `image` feature,
+//! so a kinematics-only user can turn it off.
+//!
+//! # Example
+//!
+//! A depth image (millimetres) becomes a seeded, sampled cloud with normals
+//! oriented toward the camera:
+//!
+//! ```
+//! use affkp_core::{Affordance, CameraIntrinsics, CloudConfig, DepthImage, PointCloud};
+//!
+//! // A 64x48 camera looking at a wall 1 m away.
+//! let camera = CameraIntrinsics::new(60.0, 60.0, 32.0, 24.0, 64, 48)?;
+//! let depth = DepthImage::from_vec(64, 48, vec![1000; 64 * 48])?;
+//! let config = CloudConfig { num_points: Some(500), seed: 7, ..CloudConfig::default() };
+//! let cloud = PointCloud::from_depth(&depth, None, &camera, &config)?;
+//!
+//! assert_eq!(cloud.len(), 500);
+//! let n = cloud.normals().unwrap()[0];
+//! assert!((n.z + 1.0).abs() < 1e-6); // facing the camera
+//!
+//! assert_eq!("wrap-grasp".parse::<Affordance>()?.id(), 6);
+//! # Ok::<(), affkp_core::CoreError>(())
+//! ```
 
 mod affordance;
 mod camera;
+mod cloud;
 mod error;
 mod image;
 mod keypoints;
+mod normals;
+mod ply;
 mod region;
 
 pub use affordance::Affordance;
 pub use camera::CameraIntrinsics;
+pub use cloud::{CloudConfig, PointCloud};
 pub use error::{CoreError, Result};
 pub use image::{DepthImage, LabelImage, RgbImage};
 pub use keypoints::{Keypoints, Symmetry};
+pub use normals::{NormalConfig, normal_map};
+pub use ply::PlyFormat;
 pub use region::Region;
 
 pub use nalgebra;
