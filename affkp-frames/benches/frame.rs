@@ -1,0 +1,41 @@
+//! Speed of one frame (target: well under 1 us, issue 5).
+
+use std::hint::black_box;
+
+use affkp_core::{Affordance, Keypoints};
+use affkp_frames::{FrameTolerance, Preference, frame_from, natural_symmetry, preferred_frame};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn bench(c: &mut Criterion) {
+    let kp = Keypoints::from_arrays([
+        [-0.05, 0.003, 0.5],
+        [0.05, -0.002, 0.51],
+        [0.001, -0.01, 0.49],
+        [-0.002, 0.011, 0.5],
+    ]);
+    for a in [
+        Affordance::Grasp,
+        Affordance::Contain,
+        Affordance::WrapGrasp,
+    ] {
+        c.bench_function(&format!("frame_from/{a}"), |b| {
+            b.iter(|| frame_from(black_box(a), black_box(&kp)))
+        });
+    }
+    let pref = Preference::default();
+    let tol = FrameTolerance::default();
+    c.bench_function("preferred_frame/contain (4 orderings)", |b| {
+        b.iter(|| {
+            preferred_frame(
+                black_box(Affordance::Contain),
+                black_box(&kp),
+                natural_symmetry(Affordance::Contain),
+                &pref,
+                &tol,
+            )
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
