@@ -1,4 +1,42 @@
 //! Mean-shift voting: from per-point keypoint offsets to affordance regions
-//! with four keypoints each.
+//! with four keypoints each, on a CPU in milliseconds.
 //!
-//! This crate is a placeholder until its issue lands.
+//! - [`MeanShift`] (Comaniciu & Meer 2002): flat or Gaussian kernel, seeds
+//!   from every point, from grid bins ([`bin_seeds`], as scikit-learn) or
+//!   given; neighbour queries on a `kiddo` k-d tree; seeds in parallel with
+//!   rayon; results independent of the thread count. Any dimension `D`.
+//!   - [`MeanShift::fit`]: the same centres, order and labels as
+//!     `sklearn.cluster.MeanShift` (see [`cluster`](MeanShift::fit) for the
+//!     rules);
+//!   - [`MeanShift::densest_mode`]: the PVN3D-style densest mode with its
+//!     inliers, and [`MeanShift::modes`], which peels several modes off.
+//! - [`vote`]: points `[N, 3]`, class probabilities `[N, 7]` (or labels) and
+//!   offsets `[N, 4, 3]` to [`affkp_core::Region`]s, configured by
+//!   [`VoteConfig`]. Offsets follow the affkp-model convention
+//!   `offset[i][j] = kp_j - x_i`, so the vote is `x_i + offset[i][j]`.
+//!
+//! ```
+//! use affkp_vote::MeanShift;
+//! // Two clusters on a line and one outlier, bandwidth 1 (scikit-learn
+//! // gives the same centres, order and labels).
+//! let pts = [[1.0], [2.0], [1.5], [8.0], [8.5], [20.0]];
+//! let ms = MeanShift { bin_seeding: true, cluster_all: false, ..MeanShift::new(1.0) };
+//! let c = ms.fit(&pts).unwrap();
+//! assert_eq!(c.centers, vec![[1.5], [8.25], [20.0]]);
+//! assert_eq!(c.labels, vec![Some(0), Some(0), Some(0), Some(1), Some(1), Some(2)]);
+//! ```
+
+mod cluster;
+mod densest;
+mod error;
+mod meanshift;
+mod seeding;
+mod tree;
+mod vote;
+
+pub use cluster::Clustering;
+pub use densest::Mode;
+pub use error::{Result, VoteError};
+pub use meanshift::{Kernel, MeanShift};
+pub use seeding::{Bin, bin_seeds, bins};
+pub use vote::{PointClasses, VoteConfig, VoteReport, vote, vote_with_report};

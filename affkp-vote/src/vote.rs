@@ -1,0 +1,379 @@
+//! From per-point labels and keypoint offsets to affordance regions with
+//! four keypoints each (paper, Sec. III-C "keypoint voting"; PVN3D's
+//! instance clustering followed by per-keypoint mean shift).
+//!
+//! Sign convention (the affkp-model convention): `offsets[i][j] = kp_j -
+//! x_i` in metres, camera frame, so point `i` votes `vkp_i^j = x_i +
+//! offsets[i][j]` for keypoint `j` (paper: `vkp_i^j = x_i + of_i^j`).
+
+use affkp_core::{Affordance, Keypoints, Region};
+use nalgebra::Point3;
+use ndarray::{ArrayView2, ArrayView3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, VoteError};
+use crate::meanshift::{Kernel, MeanShift};
+use crate::tree::PointIndex;
+
+/// Per-point classes: probabilities or hard labels.
+#[derive(Clone, Copy, Debug)]
+pub enum PointClasses<'a> {
+    /// Class probabilities `[N, 7]` in label order (0 background .. 6
+    /// wrap-grasp); each point takes its most probable class (ties: the
+    /// lower id, as `numpy.argmax`).
+    Probabilities(ArrayView2<'a, f64>),
+    /// Hard labels `[N]`, ids 0..=6.
+    Labels(&'a [u8]),
+}
+
+/// Parameters of [`vote`]. JSON uses the field names; missing fields take
+/// their defaults.
+///
+/// ```
+/// use affkp_vote::VoteConfig;
+/// let c: VoteConfig = serde_json::from_str(r#"{"min_points": 50}"#).unwrap();
+/// assert_eq!(c.min_points, 50);
+/// assert_eq!(c, VoteConfig { min_points: 50, ..VoteConfig::default() });
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VoteConfig {
+    /// Bandwidth (metres) of the flat, scikit-learn-compatible mean shift
+    /// that separates instances by their voted centres (default 0.05).
+    pub instance_bandwidth_m: f64,
+    /// Bandwidth (metres) of the per-keypoint densest-mode search
+    /// (default 0.02).
+    pub keypoint_bandwidth_m: f64,
+    /// Kernel of the per-keypoint search (default Gaussian, as PVN3D).
+    pub keypoint_kernel: Kernel,
+    /// Instances with fewer member points are dropped (default 20).
+    pub min_points: usize,
+    /// Points whose winning class probability is below this are ignored
+    /// (default 0: every point counts). Unused with hard labels.
+    pub min_probability: f64,
+    /// Maximum mean-shift iterations (default 300).
+    pub max_iter: usize,
+    /// Convergence threshold as a fraction of the bandwidth (default 1e-3).
+    pub tolerance: f64,
+    /// Seeds per keypoint search: the most populated bins of a grid with the
+    /// keypoint bandwidth as spacing (default 8).
+    pub max_seeds: usize,
+    /// Truncation of the Gaussian kernel in bandwidths (default 3).
+    pub gaussian_cutoff: f64,
+    /// Whether each region keeps its member point indices (default true).
+    pub keep_members: bool,
+}
+
+impl Default for VoteConfig {
+    fn default() -> Self {
+        VoteConfig {
+            instance_bandwidth_m: 0.05,
+            keypoint_bandwidth_m: 0.02,
+            keypoint_kernel: Kernel::Gaussian,
+            min_points: 20,
+            min_probability: 0.0,
+            max_iter: 300,
+            tolerance: 1e-3,
+            max_seeds: 8,
+            gaussian_cutoff: 3.0,
+            keep_members: true,
+        }
+    }
+}
+
+impl VoteConfig {
+    /// The instance-separating mean shift: flat, bin seeding, points beyond
+    /// one bandwidth from every instance centre left out.
+    pub fn instance_mean_shift(&self) -> MeanShift {
+        MeanShift {
+            bandwidth_m: self.instance_bandwidth_m,
+            kernel: Kernel::Flat,
+            max_iter: self.max_iter,
+            tolerance: self.tolerance,
+            bin_seeding: true,
+            min_bin_freq: 1,
+            max_seeds: None,
+            cluster_all: false,
+            gaussian_cutoff: self.gaussian_cutoff,
+        }
+    }
+
+    /// The per-keypoint densest-mode mean shift.
+    pub fn keypoint_mean_shift(&self) -> MeanShift {
+        MeanShift {
+            bandwidth_m: self.keypoint_bandwidth_m,
+            kernel: self.keypoint_kernel,
+            max_iter: self.max_iter,
+            tolerance: self.tolerance,
+            bin_seeding: true,
+            min_bin_freq: 1,
+            max_seeds: Some(self.max_seeds),
+            cluster_all: true,
+            gaussian_cutoff: self.gaussian_cutoff,
+        }
+    }
+
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// [`VoteError::InvalidBandwidth`] or [`VoteError::InvalidConfig`] naming
+    /// the field.
+    pub fn validate(&self) -> Result<()> {
+        self.instance_mean_shift().validate()?;
+        self.keypoint_mean_shift().validate()?;
+        if !(0.0..=1.0).contains(&self.min_probability) {
+            return Err(VoteError::InvalidConfig {
+                field: "min_probability",
+                value: self.min_probability.to_string(),
+                reason: "must be in [0, 1]",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What [`vote_with_report`] found besides the regions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VoteReport {
+    /// The regions, by affordance id, then strongest instance first.
+    pub regions: Vec<Region>,
+    /// Foreground points skipped because the point or one of its votes is not
+    /// finite (e.g. a NaN point from missing depth).
+    pub skipped_points: usize,
+    /// Foreground points in no region: outliers of the instance clustering
+    /// or members of instances below `min_points`.
+    pub unassigned_points: usize,
+}
+
+/// Regions from per-point classes and keypoint offsets: see
+/// [`vote_with_report`], which also counts skipped points.
+///
+/// # Errors
+/// As [`vote_with_report`].
+pub fn vote(
+    points: ArrayView2<'_, f64>,
+    classes: PointClasses<'_>,
+    offsets: ArrayView3<'_, f64>,
+    config: &VoteConfig,
+) -> Result<Vec<Region>> {
+    vote_with_report(points, classes, offsets, config).map(|r| r.regions)
+}
+
+/// The foreground points of one label and their votes.
+#[derive(Default)]
+struct LabelVotes {
+    members: Vec<usize>,
+    centers: Vec<[f64; 3]>,
+    votes: [Vec<[f64; 3]>; 4],
+}
+
+/// Regions from points `[N, 3]`, classes (`[N, 7]` probabilities or `[N]`
+/// labels) and offsets `[N, 4, 3]` (`kp_j - x_i`, see the module docs).
+///
+/// For each foreground label: the points' voted centres (the mean of their
+/// four votes) are clustered with the flat, scikit-learn-compatible mean
+/// shift ([`VoteConfig::instance_mean_shift`]) to separate instances;
+/// instances with fewer than `min_points` points are dropped; keypoint `j`
+/// of an instance is the densest mode ([`MeanShift::densest_mode`]) of its
+/// members' votes for `j`; the score is the mean over the four keypoints of
+/// the share of member votes within one keypoint bandwidth of the mode.
+/// Points that are not finite, or whose votes overflow, are skipped and
+/// counted.
+///
+/// ```
+/// use affkp_vote::{vote, PointClasses, VoteConfig};
+/// use ndarray::{Array2, Array3};
+/// // 40 grasp points on a line, all voting for the same four keypoints.
+/// let kp = [[0.0, 0.0, 0.5], [0.1, 0.0, 0.5], [0.05, 0.01, 0.5], [0.05, -0.01, 0.5]];
+/// let points = Array2::from_shape_fn((40, 3), |(i, a)| if a == 0 { i as f64 * 0.001 } else { 0.5 * (a - 1) as f64 });
+/// let offsets = Array3::from_shape_fn((40, 4, 3), |(i, j, a)| kp[j][a] - points[[i, a]]);
+/// let labels = vec![1u8; 40];
+/// let regions = vote(points.view(), PointClasses::Labels(&labels), offsets.view(), &VoteConfig::default()).unwrap();
+/// assert_eq!(regions.len(), 1);
+/// assert_eq!(regions[0].affordance.name(), "grasp");
+/// assert_eq!(regions[0].points, 40);
+/// assert!((regions[0].keypoints.0[1].x - 0.1).abs() < 1e-9);
+/// assert_eq!(regions[0].score, 1.0);
+/// ```
+///
+/// # Errors
+/// [`VoteError::EmptyInput`] for no points; [`VoteError::ShapeMismatch`]
+/// for arrays of the wrong shape or length; [`VoteError::NonFinite`] for a
+/// NaN or infinite offset or probability; [`VoteError::InvalidLabel`] for a
+/// hard label above 6; invalid parameters (see [`VoteConfig::validate`]).
+pub fn vote_with_report(
+    points: ArrayView2<'_, f64>,
+    classes: PointClasses<'_>,
+    offsets: ArrayView3<'_, f64>,
+    config: &VoteConfig,
+) -> Result<VoteReport> {
+    config.validate()?;
+    let n = points.nrows();
+    if n == 0 {
+        return Err(VoteError::EmptyInput { what: "points" });
+    }
+    if points.ncols() != 3 {
+        return Err(shape("points", points.shape(), "[N, 3]".into()));
+    }
+    if offsets.shape() != [n, 4, 3] {
+        return Err(shape("offsets", offsets.shape(), format!("[{n}, 4, 3]")));
+    }
+    if let Some(((i, _, _), &value)) = offsets.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        return Err(VoteError::NonFinite {
+            what: "offsets",
+            index: i,
+            value,
+        });
+    }
+    let labels = point_labels(classes, n, config.min_probability)?;
+
+    let mut per_label: Vec<LabelVotes> = (0..Affordance::COUNT)
+        .map(|_| LabelVotes::default())
+        .collect();
+    let mut skipped_points = 0;
+    for (i, label) in labels.iter().enumerate() {
+        let Some(label) = *label else { continue };
+        let x = [points[[i, 0]], points[[i, 1]], points[[i, 2]]];
+        let votes: [[f64; 3]; 4] =
+            std::array::from_fn(|j| std::array::from_fn(|a| x[a] + offsets[[i, j, a]]));
+        let center: [f64; 3] =
+            std::array::from_fn(|a| (0..4).map(|j| votes[j][a]).sum::<f64>() / 4.0);
+        if !center
+            .iter()
+            .chain(votes.iter().flatten())
+            .all(|v| v.is_finite())
+        {
+            skipped_points += 1;
+            continue;
+        }
+        let lv = &mut per_label[label as usize];
+        lv.members.push(i);
+        lv.centers.push(center);
+        for (j, v) in votes.iter().enumerate() {
+            lv.votes[j].push(*v);
+        }
+    }
+    let foreground: usize = per_label.iter().map(|l| l.members.len()).sum();
+
+    // Instances per label, then keypoints per instance, all in parallel;
+    // `collect` keeps label and instance order.
+    let instance_ms = config.instance_mean_shift();
+    let instances: Vec<(Affordance, &LabelVotes, Vec<usize>)> = per_label
+        .par_iter()
+        .enumerate()
+        .filter(|(_, lv)| !lv.members.is_empty())
+        .map(
+            |(label, lv)| -> Result<Vec<(Affordance, &LabelVotes, Vec<usize>)>> {
+                let affordance = Affordance::ALL[label];
+                let clustering = instance_ms.fit(&lv.centers)?;
+                let mut groups = vec![Vec::new(); clustering.centers.len()];
+                for (k, l) in clustering.labels.iter().enumerate() {
+                    if let Some(l) = l {
+                        groups[*l].push(k);
+                    }
+                }
+                Ok(groups
+                    .into_iter()
+                    .filter(|g| g.len() >= config.min_points.max(1))
+                    .map(|g| (affordance, lv, g))
+                    .collect())
+            },
+        )
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+
+    let keypoint_ms = config.keypoint_mean_shift();
+    let regions: Vec<Region> = instances
+        .par_iter()
+        .map(|(affordance, lv, group)| -> Result<Region> {
+            let found: Vec<([f64; 3], usize)> = (0..4)
+                .into_par_iter()
+                .map(|j| -> Result<([f64; 3], usize)> {
+                    let votes: Vec<[f64; 3]> = group.iter().map(|&k| lv.votes[j][k]).collect();
+                    let index = PointIndex::new(&votes)?;
+                    let mode = keypoint_ms.densest_in(&index);
+                    Ok((mode.center, mode.inliers.len()))
+                })
+                .collect::<Result<_>>()?;
+            let keypoints = Keypoints::new(std::array::from_fn(|j| {
+                let c = found[j].0;
+                Point3::new(c[0], c[1], c[2])
+            }));
+            let score = found.iter().map(|f| f.1 as f64).sum::<f64>() / (4.0 * group.len() as f64);
+            let members: Vec<usize> = group.iter().map(|&k| lv.members[k]).collect();
+            let mut region = Region::new(*affordance, keypoints, members, score);
+            if !config.keep_members {
+                region.members = Vec::new();
+            }
+            Ok(region)
+        })
+        .collect::<Result<_>>()?;
+
+    let assigned: usize = regions.iter().map(|r| r.points).sum();
+    Ok(VoteReport {
+        regions,
+        skipped_points,
+        unassigned_points: foreground - assigned,
+    })
+}
+
+/// Each point's foreground label, or `None` for background and for points
+/// below `min_probability`.
+fn point_labels(
+    classes: PointClasses<'_>,
+    n: usize,
+    min_probability: f64,
+) -> Result<Vec<Option<u8>>> {
+    match classes {
+        PointClasses::Labels(labels) => {
+            if labels.len() != n {
+                return Err(shape("labels", &[labels.len()], format!("[{n}]")));
+            }
+            labels
+                .iter()
+                .enumerate()
+                .map(|(index, &label)| match label {
+                    0 => Ok(None),
+                    1..=6 => Ok(Some(label)),
+                    _ => Err(VoteError::InvalidLabel { index, label }),
+                })
+                .collect()
+        }
+        PointClasses::Probabilities(probs) => {
+            if probs.shape() != [n, Affordance::COUNT] {
+                return Err(shape("probabilities", probs.shape(), format!("[{n}, 7]")));
+            }
+            probs
+                .outer_iter()
+                .enumerate()
+                .map(|(index, row)| {
+                    let mut best = 0;
+                    for (c, &p) in row.iter().enumerate() {
+                        if !p.is_finite() {
+                            return Err(VoteError::NonFinite {
+                                what: "probabilities",
+                                index,
+                                value: p,
+                            });
+                        }
+                        if p > row[best] {
+                            best = c;
+                        }
+                    }
+                    Ok((best != 0 && row[best] >= min_probability).then_some(best as u8))
+                })
+                .collect()
+        }
+    }
+}
+
+fn shape(what: &'static str, actual: &[usize], expected: String) -> VoteError {
+    VoteError::ShapeMismatch {
+        what,
+        actual: actual.to_vec(),
+        expected,
+    }
+}
