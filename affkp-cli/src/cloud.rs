@@ -2,33 +2,63 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use affkp_core::{CameraIntrinsics, CloudConfig, DepthImage, PlyFormat, PointCloud, RgbImage};
+use anyhow::{Context, Result};
 
 /// Arguments of `affkp cloud`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// RGB image (PNG or JPEG).
+    /// RGB image (PNG or JPEG), the camera's size.
     #[arg(long)]
     rgb: PathBuf,
-    /// Depth image (16-bit PNG, millimetres).
+    /// Depth image: 16-bit greyscale PNG in millimetres, 0 = no depth.
     #[arg(long)]
     depth: PathBuf,
-    /// Camera intrinsics JSON.
+    /// Camera intrinsics JSON: {"fx", "fy", "cx", "cy", "width", "height"}.
     #[arg(long)]
     camera: PathBuf,
-    /// Output PLY file.
+    /// Output PLY file (x y z, nx ny nz, red green blue).
     #[arg(long)]
     out: PathBuf,
-    /// Number of points to sample.
+    /// Number of points to sample (PVN3D uses 12288); 0 keeps every valid pixel.
     #[arg(long, default_value_t = 12288)]
     points: usize,
     /// Seed of the sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Depths above this many millimetres are treated as missing.
+    #[arg(long, default_value_t = 2000)]
+    max_depth_mm: u16,
+    /// Write ASCII PLY instead of binary little-endian.
+    #[arg(long)]
+    ascii: bool,
 }
 
 /// Runs `affkp cloud`.
 pub fn run(args: Args) -> Result<()> {
-    let _ = args;
-    anyhow::bail!("affkp cloud is being written")
+    let camera = CameraIntrinsics::from_json_file(&args.camera)?;
+    let depth = DepthImage::read_png(&args.depth)?;
+    let rgb = RgbImage::read(&args.rgb)?;
+    let config = CloudConfig {
+        num_points: (args.points > 0).then_some(args.points),
+        max_depth_mm: args.max_depth_mm,
+        seed: args.seed,
+        ..CloudConfig::default()
+    };
+    let cloud = PointCloud::from_depth(&depth, Some(&rgb), &camera, &config)
+        .with_context(|| format!("building a cloud from {}", args.depth.display()))?;
+    let format = if args.ascii {
+        PlyFormat::Ascii
+    } else {
+        PlyFormat::BinaryLittleEndian
+    };
+    cloud.write_ply(&args.out, format)?;
+    println!(
+        "{}",
+        serde_json::json!({
+            "points": cloud.len(),
+            "out": args.out.display().to_string(),
+        })
+    );
+    Ok(())
 }
