@@ -10,7 +10,8 @@
 //! Read: unknown fields are ignored. At least one of `rotation` and
 //! `quaternion` must be present; when both are, the quaternion gives the
 //! pose (it is what [`AffordanceFrame`] stores, so a written frame reads
-//! back bit-identical) and the rotation must agree with it within
+//! back to within the float parser's last bit) and the rotation must agree
+//! with it within
 //! [`RIGID_TOLERANCE`] radians. `rotation` must be a rotation within
 //! [`RIGID_TOLERANCE`] (see [`rotation_from_rows`]); `quaternion` must have
 //! a norm within [`RIGID_TOLERANCE`] of 1 and is renormalised; `direction`

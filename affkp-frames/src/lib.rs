@@ -60,6 +60,6 @@ pub use axis::Axis;
 pub use error::{FrameError, Result};
 pub use frame::{AffordanceFrame, approach_axis};
 pub use pose::{RIGID_TOLERANCE, isometry_from_rows, isometry_to_rows, rotation_from_rows};
-pub use prefer::{Preference, natural_symmetry, preferred_frame};
+pub use prefer::{Preference, TIE_TOLERANCE, natural_symmetry, preferred_frame};
 pub use rules::{MAX_COORDINATE_M, frame_from, frame_from_with};
 pub use tolerance::FrameTolerance;

@@ -19,7 +19,8 @@
 //! all four lie on the visible surface) and the side with no occluder in
 //! between. In robot-base coordinates, [`Preference::AlongDirection`] with
 //! base +z gives "approach from above". Exact ties (a contain frame's two
-//! orderings that flip y and z but keep x) keep the earliest ordering of
+//! orderings that flip y and z but keep x; see [`TIE_TOLERANCE`]) keep the
+//! earliest ordering of
 //! [`Symmetry::orderings`], i.e. the keypoints as detected.
 
 use affkp_core::{Affordance, Keypoints, Symmetry};
@@ -79,6 +80,15 @@ impl Preference {
         Ok(())
     }
 
+    /// The length of the preference's vector at `frame`: `|point - origin|`
+    /// or `|direction|`, an upper bound of `|score|`.
+    fn scale(&self, frame: &AffordanceFrame) -> f64 {
+        match self {
+            Preference::TowardPoint(p) => (p - frame.origin()).norm(),
+            Preference::AlongDirection(d) => d.norm(),
+        }
+    }
+
     /// How well `frame` follows the preference (larger is better).
     pub fn score(&self, frame: &AffordanceFrame) -> f64 {
         let axis = frame.approach_direction().into_inner();
@@ -106,9 +116,15 @@ pub const fn natural_symmetry(affordance: Affordance) -> Symmetry {
     }
 }
 
+/// Scores closer than this times the preference vector's length count as
+/// tied, so that a tie stays a tie after a rigid transform (rounding would
+/// otherwise pick either ordering).
+pub const TIE_TOLERANCE: f64 = 1e-9;
+
 /// The frame a task should prefer among the orderings `symmetry` allows
 /// (see the [module docs](self)): the one whose approach axis scores
-/// highest under `preference`, ties to the earliest ordering.
+/// highest under `preference` ([`Preference::score`]), ties (within
+/// [`TIE_TOLERANCE`]) to the earliest ordering.
 ///
 /// # Errors
 /// [`FrameError::InvalidParameter`] for an invalid `preference`, and every
@@ -140,7 +156,8 @@ pub fn preferred_frame(
     for variant in symmetry.variants(keypoints) {
         let frame = frame_from_with(affordance, &variant, tolerance)?;
         let score = preference.score(&frame);
-        if best.as_ref().is_none_or(|(s, _)| score > *s) {
+        let tie = TIE_TOLERANCE * preference.scale(&frame);
+        if best.as_ref().is_none_or(|(s, _)| score > *s + tie) {
             best = Some((score, frame));
         }
     }
