@@ -103,6 +103,9 @@ impl MeanShift {
         self.validate()?;
         check_finite("points", points)?;
         check_finite("seeds", seeds)?;
+        if points.is_empty() {
+            return Err(VoteError::EmptyInput { what: "points" });
+        }
         if seeds.is_empty() {
             return Err(VoteError::EmptyInput { what: "seeds" });
         }

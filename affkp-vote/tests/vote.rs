@@ -1,0 +1,410 @@
+//! `vote`: synthetic scenes with known keypoints, two instances of one
+//! label, outlier offsets, and every kind of bad input.
+
+use affkp_core::{Affordance, Region};
+use affkp_vote::{PointClasses, VoteConfig, VoteError, vote, vote_with_report};
+use ndarray::{Array2, Array3};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+fn normal(rng: &mut StdRng) -> f64 {
+    let u: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let v: f64 = rng.random();
+    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+}
+
+/// A planted region: label, four keypoints, number of points.
+struct Planted {
+    label: u8,
+    keypoints: [[f64; 3]; 4],
+    points: usize,
+}
+
+struct Scene {
+    points: Array2<f64>,
+    labels: Vec<u8>,
+    offsets: Array3<f64>,
+    /// Which planted region each point belongs to (`None` for background).
+    owner: Vec<Option<usize>>,
+}
+
+/// Points on a 4 cm patch around each region's keypoint centre, offsets
+/// `kp - x` with `noise` (metres) and a share `wild` of uniformly random
+/// offsets (within 10 cm); `background` extra points labelled 0.
+fn scene(regions: &[Planted], background: usize, noise: f64, wild: f64, seed: u64) -> Scene {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let n = regions.iter().map(|r| r.points).sum::<usize>() + background;
+    let mut points = Array2::zeros((n, 3));
+    let mut offsets = Array3::zeros((n, 4, 3));
+    let mut labels = vec![0u8; n];
+    let mut owner = vec![None; n];
+    let mut i = 0;
+    for (r, region) in regions.iter().enumerate() {
+        let c: [f64; 3] =
+            std::array::from_fn(|a| region.keypoints.iter().map(|k| k[a]).sum::<f64>() / 4.0);
+        for _ in 0..region.points {
+            let x: [f64; 3] = std::array::from_fn(|a| c[a] + rng.random_range(-0.02..0.02));
+            let is_wild = rng.random::<f64>() < wild;
+            for a in 0..3 {
+                points[[i, a]] = x[a];
+                for j in 0..4 {
+                    offsets[[i, j, a]] = if is_wild {
+                        rng.random_range(-0.1..0.1)
+                    } else {
+                        region.keypoints[j][a] - x[a] + noise * normal(&mut rng)
+                    };
+                }
+            }
+            labels[i] = region.label;
+            owner[i] = Some(r);
+            i += 1;
+        }
+    }
+    for _ in 0..background {
+        for a in 0..3 {
+            points[[i, a]] = rng.random_range(-0.3..0.3) + if a == 2 { 1.0 } else { 0.0 };
+            for j in 0..4 {
+                offsets[[i, j, a]] = rng.random_range(-0.1..0.1);
+            }
+        }
+        i += 1;
+    }
+    Scene {
+        points,
+        labels,
+        offsets,
+        owner,
+    }
+}
+
+fn handle(at: [f64; 3]) -> [[f64; 3]; 4] {
+    let [x, y, z] = at;
+    [
+        [x - 0.04, y, z],
+        [x + 0.04, y, z],
+        [x, y - 0.01, z],
+        [x, y + 0.01, z],
+    ]
+}
+
+fn dist(a: &nalgebra::Point3<f64>, b: &[f64; 3]) -> f64 {
+    ((a.x - b[0]).powi(2) + (a.y - b[1]).powi(2) + (a.z - b[2]).powi(2)).sqrt()
+}
+
+fn run(s: &Scene, config: &VoteConfig) -> Vec<Region> {
+    vote(
+        s.points.view(),
+        PointClasses::Labels(&s.labels),
+        s.offsets.view(),
+        config,
+    )
+    .unwrap()
+}
+
+#[test]
+fn two_instances_of_one_label_are_separated() {
+    let planted = [
+        Planted {
+            label: 1,
+            keypoints: handle([0.0, 0.0, 0.7]),
+            points: 600,
+        },
+        Planted {
+            label: 1,
+            keypoints: handle([0.2, 0.05, 0.75]),
+            points: 400,
+        },
+        Planted {
+            label: 4,
+            keypoints: [
+                [0.0, 0.2, 0.8],
+                [0.06, 0.2, 0.8],
+                [0.03, 0.17, 0.8],
+                [0.03, 0.23, 0.8],
+            ],
+            points: 500,
+        },
+    ];
+    let s = scene(&planted, 800, 0.003, 0.3, 1);
+    let regions = run(&s, &VoteConfig::default());
+    assert_eq!(regions.len(), 3);
+    // Label order, then the stronger instance first.
+    assert_eq!(regions[0].affordance, Affordance::Grasp);
+    assert_eq!(regions[1].affordance, Affordance::Grasp);
+    assert_eq!(regions[2].affordance, Affordance::Contain);
+    for (region, p) in regions.iter().zip(&planted) {
+        for j in 0..4 {
+            let e = dist(&region.keypoints.0[j], &p.keypoints[j]);
+            assert!(e < 2e-3, "{} kp{}: error {e}", region.affordance, j + 1);
+        }
+        // Members: a region holds points of one planted instance only; the
+        // wild 30 % vote for random centres and mostly fall out.
+        let r = planted.iter().position(|q| std::ptr::eq(q, p)).unwrap();
+        assert!(region.members.iter().all(|&i| s.owner[i] == Some(r)));
+        assert_eq!(region.points, region.members.len());
+        assert!(
+            region.points as f64 > 0.65 * p.points as f64,
+            "{} of {}",
+            region.points,
+            p.points
+        );
+        // Wild points whose mean vote lands near the centre join, but their
+        // single votes rarely hit a keypoint: the score is about 0.8.
+        assert!(
+            region.score > 0.7 && region.score <= 1.0,
+            "{}",
+            region.score
+        );
+    }
+}
+
+#[test]
+fn probabilities_and_labels_agree_and_min_probability_filters() {
+    let planted = [Planted {
+        label: 2,
+        keypoints: handle([0.0, 0.0, 0.6]),
+        points: 300,
+    }];
+    let s = scene(&planted, 100, 0.002, 0.0, 2);
+    let n = s.labels.len();
+    let mut probs = Array2::from_elem((n, 7), 0.05);
+    for (i, &l) in s.labels.iter().enumerate() {
+        probs[[i, l as usize]] = 0.7;
+    }
+    let config = VoteConfig::default();
+    let from_probs = vote(
+        s.points.view(),
+        PointClasses::Probabilities(probs.view()),
+        s.offsets.view(),
+        &config,
+    )
+    .unwrap();
+    assert_eq!(from_probs, run(&s, &config));
+    assert_eq!(from_probs[0].affordance, Affordance::Cut);
+    assert_eq!(from_probs[0].points, 300);
+    // Every winning probability is 0.7: a threshold above it keeps nothing.
+    let strict = VoteConfig {
+        min_probability: 0.8,
+        ..config
+    };
+    let none = vote(
+        s.points.view(),
+        PointClasses::Probabilities(probs.view()),
+        s.offsets.view(),
+        &strict,
+    )
+    .unwrap();
+    assert!(none.is_empty());
+}
+
+#[test]
+fn small_instances_are_dropped_and_background_gives_nothing() {
+    let planted = [
+        Planted {
+            label: 3,
+            keypoints: handle([0.0, 0.0, 0.6]),
+            points: 200,
+        },
+        Planted {
+            label: 3,
+            keypoints: handle([0.3, 0.0, 0.6]),
+            points: 15,
+        },
+    ];
+    let s = scene(&planted, 50, 0.002, 0.0, 3);
+    let report = vote_with_report(
+        s.points.view(),
+        PointClasses::Labels(&s.labels),
+        s.offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(report.regions.len(), 1);
+    assert_eq!(report.regions[0].points, 200);
+    assert_eq!(report.unassigned_points, 15);
+    assert_eq!(report.skipped_points, 0);
+    let keep_small = VoteConfig {
+        min_points: 10,
+        keep_members: false,
+        ..VoteConfig::default()
+    };
+    let regions = run(&s, &keep_small);
+    assert_eq!(regions.len(), 2);
+    assert!(regions[1].members.is_empty() && regions[1].points == 15);
+
+    let background = vec![0u8; s.labels.len()];
+    let r = vote(
+        s.points.view(),
+        PointClasses::Labels(&background),
+        s.offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    assert!(r.is_empty());
+}
+
+#[test]
+fn nan_points_are_skipped_and_counted() {
+    let planted = [Planted {
+        label: 6,
+        keypoints: handle([0.0, 0.0, 0.6]),
+        points: 100,
+    }];
+    let mut s = scene(&planted, 0, 0.002, 0.0, 4);
+    s.points[[3, 2]] = f64::NAN;
+    s.points[[7, 0]] = f64::INFINITY;
+    let report = vote_with_report(
+        s.points.view(),
+        PointClasses::Labels(&s.labels),
+        s.offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(report.skipped_points, 2);
+    assert_eq!(report.regions.len(), 1);
+    assert_eq!(report.regions[0].points, 98);
+    assert!(report.regions[0].keypoints.is_finite());
+    assert!(!report.regions[0].members.contains(&3));
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let planted = [Planted {
+        label: 1,
+        keypoints: handle([0.0, 0.0, 0.6]),
+        points: 30,
+    }];
+    let s = scene(&planted, 0, 0.002, 0.0, 5);
+    let config = VoteConfig::default();
+    let labels = PointClasses::Labels(&s.labels);
+
+    let empty = Array2::<f64>::zeros((0, 3));
+    let empty_offsets = Array3::<f64>::zeros((0, 4, 3));
+    let err = vote(
+        empty.view(),
+        PointClasses::Labels(&[]),
+        empty_offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert_eq!(err, VoteError::EmptyInput { what: "points" });
+
+    let short = Array3::<f64>::zeros((29, 4, 3));
+    let err = vote(s.points.view(), labels, short.view(), &config).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            VoteError::ShapeMismatch {
+                what: "offsets",
+                ..
+            }
+        ),
+        "{err}"
+    );
+
+    let err = vote(
+        s.points.view(),
+        PointClasses::Labels(&s.labels[..10]),
+        s.offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, VoteError::ShapeMismatch { what: "labels", .. }),
+        "{err}"
+    );
+
+    let probs = Array2::<f64>::zeros((30, 6));
+    let err = vote(
+        s.points.view(),
+        PointClasses::Probabilities(probs.view()),
+        s.offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            VoteError::ShapeMismatch {
+                what: "probabilities",
+                ..
+            }
+        ),
+        "{err}"
+    );
+
+    let mut nan_probs = Array2::<f64>::zeros((30, 7));
+    nan_probs[[4, 2]] = f64::NAN;
+    let err = vote(
+        s.points.view(),
+        PointClasses::Probabilities(nan_probs.view()),
+        s.offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            VoteError::NonFinite {
+                what: "probabilities",
+                index: 4,
+                ..
+            }
+        ),
+        "{err}"
+    );
+
+    let mut nan_offsets = s.offsets.clone();
+    nan_offsets[[12, 3, 1]] = f64::NAN;
+    let err = vote(s.points.view(), labels, nan_offsets.view(), &config).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            VoteError::NonFinite {
+                what: "offsets",
+                index: 12,
+                ..
+            }
+        ),
+        "{err}"
+    );
+
+    let mut bad_labels = s.labels.clone();
+    bad_labels[9] = 7;
+    let err = vote(
+        s.points.view(),
+        PointClasses::Labels(&bad_labels),
+        s.offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert_eq!(err, VoteError::InvalidLabel { index: 9, label: 7 });
+
+    let bad_config = VoteConfig {
+        keypoint_bandwidth_m: -0.01,
+        ..VoteConfig::default()
+    };
+    assert!(matches!(
+        vote(s.points.view(), labels, s.offsets.view(), &bad_config),
+        Err(VoteError::InvalidBandwidth(_))
+    ));
+    let two_d = Array2::<f64>::zeros((30, 2));
+    let err = vote(two_d.view(), labels, s.offsets.view(), &config).unwrap_err();
+    assert!(
+        matches!(err, VoteError::ShapeMismatch { what: "points", .. }),
+        "{err}"
+    );
+}
+
+#[test]
+fn config_round_trips_through_json() {
+    let c = VoteConfig {
+        keypoint_kernel: affkp_vote::Kernel::Flat,
+        min_points: 7,
+        ..VoteConfig::default()
+    };
+    let json = serde_json::to_string(&c).unwrap();
+    assert!(json.contains("\"keypoint_kernel\":\"flat\""), "{json}");
+    assert_eq!(serde_json::from_str::<VoteConfig>(&json).unwrap(), c);
+    assert!(serde_json::from_str::<VoteConfig>(r#"{"bandwidth": 1}"#).is_err());
+}
