@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cloud;
+mod frames;
 
 /// Affordance keypoints for robot manipulation, on plain files.
 #[derive(Parser)]
@@ -23,12 +24,15 @@ struct Cli {
 enum Command {
     /// Sample a point cloud with normals from an RGB-D image and write it as PLY.
     Cloud(cloud::Args),
+    /// Turn regions (four keypoints each) into SE(3) frames with task extras, as JSON.
+    Frames(frames::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Cloud(args) => cloud::run(args),
+        Command::Frames(args) => frames::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,90 @@
+//! `affkp frames`: regions (keypoint quadruplets) to executable frames.
+
+use std::path::{Path, PathBuf};
+
+use affkp_core::Region;
+use affkp_frames::{
+    AffordanceFrame, FrameTolerance, Preference, frame_from_with, isometry_from_rows,
+    natural_symmetry, preferred_frame,
+};
+use anyhow::{Context, Result};
+
+/// Arguments of `affkp frames`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Regions JSON: an array of regions as `affkp vote` prints them
+    /// ({"affordance", "keypoints": [[x,y,z] x4], ...}), camera frame, metres.
+    #[arg(long)]
+    regions: PathBuf,
+    /// Extrinsic JSON: base_T_camera as a 4x4 row-major matrix
+    /// [[...],[...],[...],[0,0,0,1]]; frames are printed in the base frame.
+    #[arg(long)]
+    extrinsic: Option<PathBuf>,
+    /// Use the keypoints exactly in the given order. By default, for
+    /// affordances with interchangeable keypoint pairs (grasp and scoop
+    /// kp3/kp4, contain both pairs, wrap-grasp kp1/kp2) the ordering whose
+    /// approach axis (x for contain and scoop, z otherwise) faces the camera
+    /// is used.
+    #[arg(long)]
+    exact: bool,
+    /// Keypoint pairs not farther apart than this (metres) are degenerate.
+    #[arg(long, default_value_t = FrameTolerance::default().min_separation_m)]
+    min_separation_m: f64,
+    /// A Gram-Schmidt pair within this angle (degrees) of the task axis is degenerate.
+    #[arg(long, default_value_t = FrameTolerance::default().min_angle_rad.to_degrees())]
+    min_angle_deg: f64,
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {what} {}", path.display()))
+}
+
+/// Runs `affkp frames`: prints a JSON array with one frame per region, in
+/// the shared frame form (affordance, origin, rotation, quaternion, extras).
+pub fn run(args: Args) -> Result<()> {
+    let tolerance = FrameTolerance {
+        min_separation_m: args.min_separation_m,
+        min_angle_rad: args.min_angle_deg.to_radians(),
+    };
+    tolerance.validate()?;
+    let regions: Vec<Region> = read_json(&args.regions, "regions")?;
+    let base_t_camera = match &args.extrinsic {
+        Some(path) => {
+            let rows: [[f64; 4]; 4] = read_json(path, "extrinsic (a 4x4 row-major matrix)")?;
+            Some(
+                isometry_from_rows(&rows)
+                    .with_context(|| format!("extrinsic {}", path.display()))?,
+            )
+        }
+        None => None,
+    };
+    // The camera sits at the origin of the camera frame, where the
+    // keypoints are; frames are chosen there and then moved.
+    let camera = Preference::default();
+    let frames = regions
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let frame = if args.exact {
+                frame_from_with(r.affordance, &r.keypoints, &tolerance)
+            } else {
+                preferred_frame(
+                    r.affordance,
+                    &r.keypoints,
+                    natural_symmetry(r.affordance),
+                    &camera,
+                    &tolerance,
+                )
+            }
+            .with_context(|| format!("region {i} ({})", r.affordance))?;
+            Ok(match &base_t_camera {
+                Some(t) => frame.transformed(t),
+                None => frame,
+            })
+        })
+        .collect::<Result<Vec<AffordanceFrame>>>()?;
+    println!("{}", serde_json::to_string_pretty(&frames)?);
+    Ok(())
+}
