@@ -1,4 +1,14 @@
-//! Evaluation metrics of FAKP-Net: the weighted F-measure (Margolin et al.,
-//! CVPR 2014) of affordance maps, and NMSE / PCK3D of affordance keypoints.
+//! Evaluation metrics of FAKP-Net.
 //!
-//! This crate is a placeholder until its issue lands.
+//! placeholder
+mod classwise;
+mod edt;
+mod error;
+mod gaussian;
+mod wfb;
+
+pub use classwise::{ImageScores, WfbAccumulator};
+pub use edt::{FeatureTransform, feature_transform};
+pub use error::{MetricsError, Result};
+pub use gaussian::{GAUSSIAN_SIGMA, GAUSSIAN_SIZE, gaussian_filter, gaussian_kernel_1d};
+pub use wfb::{MapValue, WFB_ALPHA, WfbEvaluator, wfb};
