@@ -110,8 +110,8 @@ impl Default for AnalyticIk {
 #[derive(Debug, Default, Clone, Copy)]
 struct Failures {
     distance: Option<f64>,
-    joint: [u8; 7],
-    verify: u8,
+    joint: [u32; 7],
+    verify: u32,
 }
 
 impl Failures {
@@ -166,7 +166,7 @@ impl AnalyticIk {
     ) -> usize {
         let lim: &JointLimits = robot.limits();
         let Some(q7) = lim.wrap_into(6, q7) else {
-            fail.joint[6] += 1;
+            fail.joint[6] = fail.joint[6].saturating_add(1);
             return 0;
         };
         let r7 = flange.r;
@@ -197,7 +197,7 @@ impl AnalyticIk {
         };
         for &(elbow, q4_raw) in elbows {
             let Some(q4) = lim.wrap_into(3, q4_raw) else {
-                fail.joint[3] += 1;
+                fail.joint[3] = fail.joint[3].saturating_add(1);
                 continue;
             };
             let (s4, c4) = q4.sin_cos();
@@ -205,12 +205,12 @@ impl AnalyticIk {
             let ux = A4 - A4 * c4 - D3 * s4;
             let uz = A4 * s4 - D3 * c4;
             if ux.abs() < 1e-12 {
-                fail.joint[4] += 1;
+                fail.joint[4] = fail.joint[4].saturating_add(1);
                 continue;
             }
             let s5 = v.z / ux;
             if s5.abs() > 1.0 + 1e-9 {
-                fail.joint[4] += 1;
+                fail.joint[4] = fail.joint[4].saturating_add(1);
                 continue;
             }
             let a5 = s5.clamp(-1.0, 1.0).asin();
@@ -221,13 +221,13 @@ impl AnalyticIk {
             };
             for &(wrist, q5_raw) in wrists {
                 let Some(q5) = lim.wrap_into(4, q5_raw) else {
-                    fail.joint[4] += 1;
+                    fail.joint[4] = fail.joint[4].saturating_add(1);
                     continue;
                 };
                 let mx = ux * q5.cos();
                 let my = uz - D5;
                 let Some(q6) = lim.wrap_into(5, my.atan2(mx) - v.y.atan2(v.x)) else {
-                    fail.joint[5] += 1;
+                    fail.joint[5] = fail.joint[5].saturating_add(1);
                     continue;
                 };
                 let r36 = rxz(1.0, q4) * rxz(-1.0, q5) * rxz(1.0, q6);
@@ -267,7 +267,7 @@ impl AnalyticIk {
                         match lim.wrap_into(j, raw[j]) {
                             Some(a) => q123[j] = a,
                             None => {
-                                fail.joint[j] += 1;
+                                fail.joint[j] = fail.joint[j].saturating_add(1);
                                 continue 'branch;
                             }
                         }
@@ -276,7 +276,7 @@ impl AnalyticIk {
                     let (ep, er) = pose_error(flange, &robot.end_rt(&q, EndFrame::Flange));
                     let (pe, re) = (ep.norm(), er.norm());
                     if !(pe <= self.verify_tolerance && re <= self.verify_tolerance) {
-                        fail.verify += 1;
+                        fail.verify = fail.verify.saturating_add(1);
                         continue;
                     }
                     let branch = if ns == 1 {

@@ -47,9 +47,9 @@ impl Default for NumericIk {
         Self {
             tol_pos_m: 1e-6,
             tol_rot_rad: 1e-6,
-            max_iterations: 60,
+            max_iterations: 100,
             max_restarts: 100,
-            damping_bias: 1e-3,
+            damping_bias: 1e-5,
             limit_margin_rad: 1e-6,
             seed: 0,
         }

@@ -168,17 +168,6 @@ fn rot_x_exact(alpha: f64) -> Matrix3<f64> {
     Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
 }
 
-/// `M * Rz(q)` given `(sin q, cos q)`: only the first two columns change.
-#[inline]
-fn mul_rz(m: &Matrix3<f64>, s: f64, c: f64) -> Matrix3<f64> {
-    let c0 = m.column(0).into_owned();
-    let c1 = m.column(1).into_owned();
-    let mut out = *m;
-    out.set_column(0, &(c0 * c + c1 * s));
-    out.set_column(1, &(c1 * c - c0 * s));
-    out
-}
-
 /// A Franka arm: kinematics, limits and the TCP in use.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot {
@@ -187,7 +176,7 @@ pub struct Robot {
     flange_t_tcp: Isometry3<f64>,
     // Cached fast forms.
     tcp_rt: Rt,
-    rx: [Matrix3<f64>; 7],
+    alpha_sign: [i8; 7],
     offsets: [Vector3<f64>; 7],
 }
 
@@ -205,13 +194,23 @@ impl Robot {
         for (i, (a, d, _)) in DH.iter().enumerate() {
             offsets[i] = Vector3::new(*a, 0.0, 0.0) + rx[i].column(2) * *d;
         }
+        // The chain step in `step` relies on alpha being 0 or +-pi/2.
+        let alpha_sign = DH.map(|(_, _, alpha)| {
+            if alpha > 0.0 {
+                1
+            } else if alpha < 0.0 {
+                -1
+            } else {
+                0
+            }
+        });
         let flange_t_tcp = Self::hand_tcp();
         Self {
             kind,
             limits,
             flange_t_tcp,
             tcp_rt: Rt::from_isometry(&flange_t_tcp),
-            rx,
+            alpha_sign,
             offsets,
         }
     }
@@ -267,39 +266,54 @@ impl Robot {
         &self.flange_t_tcp
     }
 
+    /// One DH step on a frame held as columns: `T * Rx(alpha) Tx(a) Rz(q) Tz(d)`.
+    /// `R Rx(+-pi/2)` only permutes and negates columns, so no matrix product
+    /// is needed for this table.
+    #[inline(always)]
+    fn step(&self, i: usize, cols: &mut [Vector3<f64>; 3], p: &mut Vector3<f64>, q: f64) {
+        let (sq, cq) = q.sin_cos();
+        *p +=
+            cols[0] * self.offsets[i].x + cols[1] * self.offsets[i].y + cols[2] * self.offsets[i].z;
+        let (c0, c1, c2) = match self.alpha_sign[i] {
+            0 => (cols[0], cols[1], cols[2]),
+            sgn => {
+                let s = f64::from(sgn);
+                (cols[0], cols[2] * s, cols[1] * -s)
+            }
+        };
+        cols[0] = c0 * cq + c1 * sq;
+        cols[1] = c1 * cq - c0 * sq;
+        cols[2] = c2;
+    }
+
     /// Frames 1..7 (in the base frame) into `out[0..7]` and the flange into `out[7]`.
     #[inline]
     pub(crate) fn chain_rt(&self, q: &Joints, out: &mut [Rt; 8]) {
-        let mut t = Rt::identity();
+        let mut cols = [Vector3::x(), Vector3::y(), Vector3::z()];
+        let mut p = Vector3::zeros();
         for i in 0..7 {
-            let (s, c) = q[i].sin_cos();
-            let rx = t.r * self.rx[i];
-            t = Rt {
-                p: t.p + t.r * self.offsets[i],
-                r: mul_rz(&rx, s, c),
+            self.step(i, &mut cols, &mut p, q[i]);
+            out[i] = Rt {
+                r: Matrix3::from_columns(&cols),
+                p,
             };
-            out[i] = t;
         }
         out[7] = Rt {
-            p: t.p + t.r.column(2) * FLANGE_D,
-            r: t.r,
+            p: p + cols[2] * FLANGE_D,
+            r: out[6].r,
         };
     }
 
     #[inline]
     pub(crate) fn end_rt(&self, q: &Joints, frame: EndFrame) -> Rt {
-        let mut t = Rt::identity();
+        let mut cols = [Vector3::x(), Vector3::y(), Vector3::z()];
+        let mut p = Vector3::zeros();
         for i in 0..7 {
-            let (s, c) = q[i].sin_cos();
-            let rx = t.r * self.rx[i];
-            t = Rt {
-                p: t.p + t.r * self.offsets[i],
-                r: mul_rz(&rx, s, c),
-            };
+            self.step(i, &mut cols, &mut p, q[i]);
         }
         let flange = Rt {
-            p: t.p + t.r.column(2) * FLANGE_D,
-            r: t.r,
+            p: p + cols[2] * FLANGE_D,
+            r: Matrix3::from_columns(&cols),
         };
         match frame {
             EndFrame::Flange => flange,
