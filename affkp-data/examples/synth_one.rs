@@ -13,7 +13,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("generated in {:?}", start.elapsed());
     sample.write(&out, "000000")?;
     for r in &sample.regions {
-        println!("{} {} {:?} {} px", r.instance, r.affordance, r.tool, r.points);
+        println!(
+            "{} {} {:?} {} px",
+            r.instance, r.affordance, r.tool, r.points
+        );
     }
     Ok(())
 }

@@ -74,7 +74,9 @@ pub enum DataError {
         max: u8,
     },
     /// A 2D keypoint outside the image it annotates.
-    #[error("{path}: {affordance} keypoint {index} at ({u}, {v}) lies outside the {width}x{height} image")]
+    #[error(
+        "{path}: {affordance} keypoint {index} at ({u}, {v}) lies outside the {width}x{height} image"
+    )]
     KeypointOutsideImage {
         /// The keypoint file.
         path: PathBuf,

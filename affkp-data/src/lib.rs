@@ -1,19 +1,113 @@
 //! Data sets for affkp: a synthetic RGB-D affordance generator with
-//! ground truth, and readers for the UMD part-affordance and AffKp keypoint
-//! layouts.
+//! keypoint ground truth, readers for the UMD part-affordance and AffKp
+//! (UMDGT) layouts, and training examples for FAKP-Net.
+//!
+//! # Synthetic scenes
+//!
+//! [`generate`] draws 1 to 4 procedural tools of 15 UMD categories
+//! ([`ToolCategory`]: knife, saw, spoon, ladle, scoop, trowel, turner,
+//! shovel, mug, cup, bowl, hammer, mallet, tenderizer, tomato) built from
+//! analytic solids with part-level labels, places them on a table plane
+//! without collisions, and ray-casts a camera (the UMD Kinect by default) to
+//! an RGB image (per-part colours, Lambert shading, a wood-grain table), a
+//! depth image with Kinect noise ([`DepthNoise`]), and label and instance
+//! images. Each visible region gets four keypoints in the camera frame
+//! following DESIGN.md's conventions, on the visible surface, with its
+//! symmetry flag. The same seed gives the same sample; [`synthesize`]
+//! writes a data set, generating scenes in parallel.
+//!
+//! # On-disk layout (ours)
+//!
+//! ```text
+//! DIR/camera.json            {"fx":..,"fy":..,"cx":..,"cy":..,"width":..,"height":..}
+//! DIR/train.txt, test.txt    one sample id per line
+//! DIR/<id>_rgb.png           8-bit RGB
+//! DIR/<id>_depth.png         16-bit grey, millimetres, 0 = no depth
+//! DIR/<id>_label.png         8-bit grey, affordance ids 0..6
+//! DIR/<id>_instance.png      8-bit grey, 0 = no tool, k = tool k
+//! DIR/<id>_keypoints.json    {"regions": [{"affordance", "instance",
+//!                              "keypoints" (metres, camera frame),
+//!                              "symmetry" (0..3), "points", "tool"}]}
+//! ```
+//!
+//! Ids are six digits (`000000`). Each region entry is also a DESIGN.md
+//! region (`affkp_core::Region` reads it, ignoring the extra fields).
+//!
+//! # Real data
+//!
+//! [`UmdDataset`] reads UMD's `tools/<cat>_<NN>/<cat>_<NN>_<frame>_{rgb.jpg,
+//! depth.png, label.mat}` with `gt_label` from the MAT-file ([`parse_mat`],
+//! level 5, compressed or not) mapped to our ids, and the split files
+//! ([`parse_umd_split`]). [`parse_keypoint_txt`] and [`lift_keypoints`] read
+//! AffKp's `*_keypoint.txt` and lift kp1..kp4 to 3-D with the depth image,
+//! reporting keypoints without depth.
+//!
+//! # Training
+//!
+//! [`Dataset`] gives random access to a folder in our layout;
+//! [`training_example`] turns a sample into N points with normals and
+//! colours (affkp-core's PVN3D sampling), per-point labels, instance ids and
+//! offsets `kp_j - x_i` to the keypoints of each point's region, after
+//! [`Augment`]ations that keep the ground truth consistent.
+//!
+//! # Example
+//!
+//! ```
+//! use affkp_data::{generate, training_example, ExampleConfig, SceneConfig};
+//! use affkp_core::{Affordance, CloudConfig};
+//!
+//! // A small 64x48 scene, for speed.
+//! let scene = SceneConfig::with_size(64, 48)?;
+//! let sample = generate(&scene, 42)?;
+//! assert!(sample.regions.iter().all(|r| r.affordance != Affordance::Background));
+//!
+//! let config = ExampleConfig {
+//!     cloud: CloudConfig { num_points: Some(256), min_valid: 50, ..CloudConfig::default() },
+//!     ..ExampleConfig::default()
+//! };
+//! let ex = training_example(&sample, &config, 0)?;
+//! assert_eq!(ex.points.dim(), (256, 3));
+//! assert_eq!(ex.offsets.dim(), (256, 4, 3));
+//! // Each point in a region votes exactly for its region's keypoints.
+//! for i in 0..256 {
+//!     if ex.region[i] >= 0 {
+//!         let kp = &ex.sample.regions[ex.region[i] as usize].keypoints;
+//!         let vote = ex.points[[i, 0]] + ex.offsets[[i, 0, 0]];
+//!         assert!((vote - kp.0[0].x as f32).abs() < 1e-5);
+//!     }
+//! }
+//! # Ok::<(), affkp_data::DataError>(())
+//! ```
 
+mod augment;
+mod dataset;
+mod draw;
 mod error;
+mod mat;
 mod render;
 mod rng;
 mod sample;
 mod scene;
 mod shape;
+mod synth;
 mod tool;
+mod umd;
+mod umdgt;
 
+pub use augment::Augment;
+pub use dataset::{Dataset, ExampleConfig, Split, TrainingExample, training_example};
+pub use draw::draw_sample;
 pub use error::{DataError, Result};
+pub use mat::{MatArray, parse_mat, read_umd_label, umd_label_from_mat, write_mat_u8};
 pub use render::DepthNoise;
 pub use rng::mix;
 pub use sample::{GtRegion, Sample, SamplePaths, parse_keypoints_json, parse_split};
 pub use scene::{PlacedTool, Scene, SceneConfig, generate};
 pub use shape::{Convex, Hit, Solid};
+pub use synth::{SynthConfig, SynthSummary, sample_id, synthesize};
 pub use tool::{KeypointRule, Part, RegionSpec, Tool, ToolCategory};
+pub use umd::{SplitSide, UmdDataset, UmdFrame, parse_umd_split, read_umd_frame};
+pub use umdgt::{
+    InvalidKeypoint, Keypoints2d, Lifted, lift_keypoints, parse_affkp_split, parse_keypoint_txt,
+    parse_sym_flags,
+};

@@ -98,14 +98,23 @@ impl DepthNoise {
         }
         let [a, b] = self.grazing_deg;
         if !(a.is_finite() && b.is_finite() && a <= b) {
-            return Err(DataError::InvalidConfig(format!("grazing_deg {:?}", self.grazing_deg)));
+            return Err(DataError::InvalidConfig(format!(
+                "grazing_deg {:?}",
+                self.grazing_deg
+            )));
         }
         let [lo, hi] = self.range_m;
         if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi && hi <= 65.5) {
-            return Err(DataError::InvalidConfig(format!("range_m {:?} (0 < lo < hi <= 65.5)", self.range_m)));
+            return Err(DataError::InvalidConfig(format!(
+                "range_m {:?} (0 < lo < hi <= 65.5)",
+                self.range_m
+            )));
         }
         if self.edge_jump_m.is_nan() || self.edge_jump_m <= 0.0 {
-            return Err(DataError::InvalidConfig(format!("edge_jump_m {}", self.edge_jump_m)));
+            return Err(DataError::InvalidConfig(format!(
+                "edge_jump_m {}",
+                self.edge_jump_m
+            )));
         }
         Ok(())
     }
@@ -137,7 +146,10 @@ fn prepare(scene: &Scene) -> Vec<PreparedTool> {
                 .iter()
                 .map(|p| PreparedPart {
                     outer: PreparedSolid::new(&p.outer.transformed(&placed.camera_from_tool)),
-                    inner: p.inner.as_ref().map(|s| PreparedSolid::new(&s.transformed(&placed.camera_from_tool))),
+                    inner: p
+                        .inner
+                        .as_ref()
+                        .map(|s| PreparedSolid::new(&s.transformed(&placed.camera_from_tool))),
                     label: p.label.id(),
                     inner_label: p.inner_label.id(),
                     color: p.color,
@@ -186,7 +198,11 @@ fn cast_tool(tool: &PreparedTool, d: &Vector3<f64>, best: f64) -> Option<ToolHit
             out = Some(ToolHit {
                 t: h.t,
                 normal: h.normal,
-                label: if h.inner { part.inner_label } else { part.label },
+                label: if h.inner {
+                    part.inner_label
+                } else {
+                    part.label
+                },
                 color: part.color,
             });
         }
@@ -224,10 +240,22 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
     for v in 0..h {
         for u in 0..w {
             let i = v * w + u;
-            let d = Vector3::new((u as f64 - cam.cx) / cam.fx, (v as f64 - cam.cy) / cam.fy, 1.0);
+            let d = Vector3::new(
+                (u as f64 - cam.cx) / cam.fx,
+                (v as f64 - cam.cy) / cam.fy,
+                1.0,
+            );
             let nd = table_n.dot(&d);
-            let t_table = if nd.abs() > 1e-12 { table_h / nd } else { f64::INFINITY };
-            let mut best = if t_table > 0.0 { t_table } else { f64::INFINITY };
+            let t_table = if nd.abs() > 1e-12 {
+                table_h / nd
+            } else {
+                f64::INFINITY
+            };
+            let mut best = if t_table > 0.0 {
+                t_table
+            } else {
+                f64::INFINITY
+            };
             let mut hit: Option<(ToolHit, u8)> = None;
             for (k, tool) in tools.iter().enumerate() {
                 let [u0, v0, u1, v1] = tool.bbox;
@@ -252,7 +280,10 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
                     let p = world_from_camera * Point3::from(d * best);
                     let s = tri(p.x * scene.table_stripes + 0.35 * tri(p.y * 3.1)) as f32;
                     let f = 0.86 + 0.14 * s;
-                    (if nd > 0.0 { -table_n } else { table_n }, scene.table_color.map(|c| c * f))
+                    (
+                        if nd > 0.0 { -table_n } else { table_n },
+                        scene.table_color.map(|c| c * f),
+                    )
                 }
                 None => (-d / dn, [0.0; 3]),
             };
@@ -288,8 +319,18 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
     }
 }
 
-fn noisy_depth(z: &[f64], cos_theta: &[f64], w: usize, h: usize, noise: &DepthNoise, seed: u64) -> Array2<u16> {
-    let (g0, g1) = (noise.grazing_deg[0].to_radians(), noise.grazing_deg[1].to_radians());
+fn noisy_depth(
+    z: &[f64],
+    cos_theta: &[f64],
+    w: usize,
+    h: usize,
+    noise: &DepthNoise,
+    seed: u64,
+) -> Array2<u16> {
+    let (g0, g1) = (
+        noise.grazing_deg[0].to_radians(),
+        noise.grazing_deg[1].to_radians(),
+    );
     let noise_seed = mix(seed, 0xde97_4a11);
     Array2::from_shape_fn((h, w), |(v, u)| {
         let i = v * w + u;
@@ -320,7 +361,8 @@ fn noisy_depth(z: &[f64], cos_theta: &[f64], w: usize, h: usize, noise: &DepthNo
         if noise.axial {
             // Irwin-Hall: the sum of four uniforms, centred and scaled to unit
             // variance, approximates a standard normal cheaply.
-            let g = (unit(bits, 0) + unit(bits, 1) + unit(bits, 2) + unit(bits, 3) - 2.0) * 3f64.sqrt();
+            let g =
+                (unit(bits, 0) + unit(bits, 1) + unit(bits, 2) + unit(bits, 3) - 2.0) * 3f64.sqrt();
             zn += g * DepthNoise::sigma_m(zc, theta);
         }
         if noise.quantize {
@@ -337,7 +379,12 @@ fn noisy_depth(z: &[f64], cos_theta: &[f64], w: usize, h: usize, noise: &DepthNo
 /// Regions of the visible tools: pixel counts from the images, keypoints
 /// from the rules, moved onto the tool's camera-facing surface along their
 /// lines of sight (UMDKP's "on the visible surface").
-fn ground_truth(scene: &Scene, tools: &[PreparedTool], label: &LabelImage, instance: &LabelImage) -> Vec<GtRegion> {
+fn ground_truth(
+    scene: &Scene,
+    tools: &[PreparedTool],
+    label: &LabelImage,
+    instance: &LabelImage,
+) -> Vec<GtRegion> {
     let mut counts = vec![[0usize; Affordance::COUNT]; tools.len() + 1];
     for (l, k) in label.as_array().iter().zip(instance.as_array().iter()) {
         counts[*k as usize][*l as usize] += 1;

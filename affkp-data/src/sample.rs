@@ -16,7 +16,9 @@
 
 use std::path::{Path, PathBuf};
 
-use affkp_core::{Affordance, CameraIntrinsics, DepthImage, Keypoints, LabelImage, Region, RgbImage, Symmetry};
+use affkp_core::{
+    Affordance, CameraIntrinsics, DepthImage, Keypoints, LabelImage, Region, RgbImage, Symmetry,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DataError, Result};
@@ -98,9 +100,16 @@ pub fn parse_split(text: &str, path: &Path) -> Result<Vec<String>> {
         if id.is_empty() || id.starts_with('#') {
             continue;
         }
-        let ok = !id.starts_with('.') && id.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+        let ok = !id.starts_with('.')
+            && id
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
         if !ok {
-            return Err(DataError::parse(path, n + 1, format!("bad sample id {id:?}")));
+            return Err(DataError::parse(
+                path,
+                n + 1,
+                format!("bad sample id {id:?}"),
+            ));
         }
         ids.push(id.to_owned());
     }
@@ -153,7 +162,12 @@ pub struct Sample {
     pub regions: Vec<GtRegion>,
 }
 
-fn check_size(path: &Path, what: &'static str, actual: (usize, usize), expected: (usize, usize)) -> Result<()> {
+fn check_size(
+    path: &Path,
+    what: &'static str,
+    actual: (usize, usize),
+    expected: (usize, usize),
+) -> Result<()> {
     if actual != expected {
         return Err(DataError::SizeMismatch {
             path: path.to_owned(),
@@ -229,7 +243,8 @@ impl Sample {
         check_ids(&label, Affordance::COUNT as u8 - 1, &p.label)?;
         let instance = LabelImage::read_png(&p.instance)?;
         check_size(&p.instance, "instance image", instance.size(), size)?;
-        let text = std::fs::read_to_string(&p.keypoints).map_err(|e| DataError::io(&p.keypoints, e))?;
+        let text =
+            std::fs::read_to_string(&p.keypoints).map_err(|e| DataError::io(&p.keypoints, e))?;
         let regions = parse_keypoints_json(&text, &p.keypoints)?;
         Ok(Sample {
             camera: *camera,
@@ -266,15 +281,32 @@ mod tests {
     #[test]
     fn bad_keypoint_json_is_named() {
         let cases = [
-            (r#"{"regions": [{"affordance": "hold", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#, "hold"),
-            (r#"{"regions": [{"affordance": "cut", "instance": 0, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#, "instance"),
-            (r#"{"regions": [{"affordance": "background", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#, "background"),
-            (r#"{"regions": [{"affordance": "cut", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0]]}]}"#, "mem.json"),
-            (r#"{"regions": [{"affordance": "cut", "instance": 1, "symmetry": 9, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#, "symmetry"),
+            (
+                r#"{"regions": [{"affordance": "hold", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#,
+                "hold",
+            ),
+            (
+                r#"{"regions": [{"affordance": "cut", "instance": 0, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#,
+                "instance",
+            ),
+            (
+                r#"{"regions": [{"affordance": "background", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#,
+                "background",
+            ),
+            (
+                r#"{"regions": [{"affordance": "cut", "instance": 1, "keypoints": [[0,0,0],[0,0,0],[0,0,0]]}]}"#,
+                "mem.json",
+            ),
+            (
+                r#"{"regions": [{"affordance": "cut", "instance": 1, "symmetry": 9, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]}]}"#,
+                "symmetry",
+            ),
             ("{\"regions\": [", "mem.json"),
         ];
         for (text, needle) in cases {
-            let e = parse_keypoints_json(text, Path::new(P)).unwrap_err().to_string();
+            let e = parse_keypoints_json(text, Path::new(P))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(needle), "{e:?} should mention {needle}");
         }
     }

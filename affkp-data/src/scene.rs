@@ -58,8 +58,18 @@ impl SceneConfig {
     pub fn with_size(width: u32, height: u32) -> Result<Self> {
         let k = CameraIntrinsics::umd_kinect();
         let s = width as f64 / 640.0;
-        let camera = CameraIntrinsics::new(k.fx * s, k.fy * s, k.cx * s, height as f64 * 0.5, width, height)?;
-        Ok(SceneConfig { camera, ..Default::default() })
+        let camera = CameraIntrinsics::new(
+            k.fx * s,
+            k.fy * s,
+            k.cx * s,
+            height as f64 * 0.5,
+            width,
+            height,
+        )?;
+        Ok(SceneConfig {
+            camera,
+            ..Default::default()
+        })
     }
 
     /// Checks the ranges.
@@ -70,10 +80,16 @@ impl SceneConfig {
         self.camera.validate()?;
         let bad = |m: String| Err(DataError::InvalidConfig(m));
         if self.min_tools == 0 || self.min_tools > self.max_tools {
-            return bad(format!("tools {}..={} (need 1 <= min <= max)", self.min_tools, self.max_tools));
+            return bad(format!(
+                "tools {}..={} (need 1 <= min <= max)",
+                self.min_tools, self.max_tools
+            ));
         }
         if self.max_tools > 254 {
-            return bad(format!("max_tools {} (instance ids are u8)", self.max_tools));
+            return bad(format!(
+                "max_tools {} (instance ids are u8)",
+                self.max_tools
+            ));
         }
         if self.categories.is_empty() {
             return bad("no tool categories".into());
@@ -82,8 +98,14 @@ impl SceneConfig {
         if !ordered(self.distance_m) || self.distance_m[0] <= 0.05 {
             return bad(format!("distance_m {:?}", self.distance_m));
         }
-        if !ordered(self.elevation_deg) || self.elevation_deg[0] < 20.0 || self.elevation_deg[1] > 90.0 {
-            return bad(format!("elevation_deg {:?} (must lie in 20..=90)", self.elevation_deg));
+        if !ordered(self.elevation_deg)
+            || self.elevation_deg[0] < 20.0
+            || self.elevation_deg[1] > 90.0
+        {
+            return bad(format!(
+                "elevation_deg {:?} (must lie in 20..=90)",
+                self.elevation_deg
+            ));
         }
         if !(self.placement_radius_m.is_finite() && self.placement_radius_m >= 0.0) {
             return bad(format!("placement_radius_m {}", self.placement_radius_m));
@@ -122,7 +144,10 @@ pub struct Scene {
 /// OpenCV's convention (x right, y down, z forward).
 fn look_at(eye: &Point3<f64>, target: &Point3<f64>) -> Isometry3<f64> {
     let f = (target - eye).normalize();
-    let x = f.cross(&Vector3::z()).try_normalize(1e-9).unwrap_or(Vector3::x());
+    let x = f
+        .cross(&Vector3::z())
+        .try_normalize(1e-9)
+        .unwrap_or(Vector3::x());
     let y = f.cross(&x);
     let world_from_camera_rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, f]));
     let world_from_camera = Isometry3::from_parts(
@@ -140,10 +165,11 @@ fn overlap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> bool {
             let (p, q) = (poly[i], poly[(i + 1) % 4]);
             let axis = [q[1] - p[1], p[0] - q[0]];
             let proj = |s: &[[f64; 2]; 4]| {
-                s.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
-                    let d = c[0] * axis[0] + c[1] * axis[1];
-                    (lo.min(d), hi.max(d))
-                })
+                s.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                        let d = c[0] * axis[0] + c[1] * axis[1];
+                        (lo.min(d), hi.max(d))
+                    })
             };
             let (a0, a1) = proj(a);
             let (b0, b1) = proj(b);
@@ -156,6 +182,13 @@ fn overlap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> bool {
 }
 
 impl Scene {
+    /// Ray-casts the scene: RGB, depth with `noise` (per-pixel noise drawn
+    /// from `seed`), label and instance images, and the ground-truth
+    /// regions of the visible tools.
+    pub fn render(&self, noise: &DepthNoise, seed: u64) -> Sample {
+        render::render(self, noise, seed)
+    }
+
     /// Draws a random scene.
     ///
     /// # Errors
@@ -166,9 +199,15 @@ impl Scene {
         let mut rng = StdRng::seed_from_u64(seed);
         let cam = config.camera;
         let dist = rng.random_range(config.distance_m[0]..=config.distance_m[1]);
-        let el = rng.random_range(config.elevation_deg[0]..=config.elevation_deg[1]).to_radians();
+        let el = rng
+            .random_range(config.elevation_deg[0]..=config.elevation_deg[1])
+            .to_radians();
         let az = rng.random_range(0.0..2.0 * PI);
-        let target = Point3::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03), 0.0);
+        let target = Point3::new(
+            rng.random_range(-0.03..0.03),
+            rng.random_range(-0.03..0.03),
+            0.0,
+        );
         let eye = target + Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * dist;
         let camera_from_world = look_at(&eye, &target);
         let n_tools = rng.random_range(config.min_tools..=config.max_tools);
@@ -187,7 +226,9 @@ impl Scene {
                 let c = Vector3::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, 0.0);
                 let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
                 let world_from_tool = Isometry3::from_parts(
-                    Translation3::from(target.coords + Vector3::new(r * phi.cos(), r * phi.sin(), 0.0) - rot * c),
+                    Translation3::from(
+                        target.coords + Vector3::new(r * phi.cos(), r * phi.sin(), 0.0) - rot * c,
+                    ),
                     rot,
                 );
                 let (x0, y0, x1, y1) = (lo.x - margin, lo.y - margin, hi.x + margin, hi.y + margin);
@@ -206,14 +247,20 @@ impl Scene {
                         if k & 4 == 0 { lo.z.max(0.0) } else { hi.z },
                     );
                     cam.project(&(camera_from_tool * p)).is_some_and(|uv| {
-                        uv.x >= 1.0 && uv.y >= 1.0 && uv.x <= cam.width as f64 - 2.0 && uv.y <= cam.height as f64 - 2.0
+                        uv.x >= 1.0
+                            && uv.y >= 1.0
+                            && uv.x <= cam.width as f64 - 2.0
+                            && uv.y <= cam.height as f64 - 2.0
                     })
                 });
                 if !in_view {
                     continue;
                 }
                 footprints.push(corners);
-                tools.push(PlacedTool { tool, camera_from_tool });
+                tools.push(PlacedTool {
+                    tool,
+                    camera_from_tool,
+                });
                 break;
             }
         }
@@ -226,7 +273,12 @@ impl Scene {
         // Light from above, tilted toward a random side (world frame).
         let la = rng.random_range(0.0..2.0 * PI);
         let light_world = Vector3::new(0.5 * la.cos(), 0.5 * la.sin(), 1.0).normalize();
-        const TABLES: [[f32; 3]; 4] = [[0.62, 0.45, 0.30], [0.45, 0.30, 0.18], [0.75, 0.72, 0.66], [0.35, 0.36, 0.38]];
+        const TABLES: [[f32; 3]; 4] = [
+            [0.62, 0.45, 0.30],
+            [0.45, 0.30, 0.18],
+            [0.75, 0.72, 0.66],
+            [0.35, 0.36, 0.38],
+        ];
         let t = TABLES[rng.random_range(0..TABLES.len())];
         let k: f32 = rng.random_range(0.85..1.15);
         Ok(Scene {
@@ -257,7 +309,7 @@ impl Scene {
 /// ```
 pub fn generate(config: &SceneConfig, seed: u64) -> Result<Sample> {
     let scene = Scene::random(config, seed)?;
-    Ok(render::render(&scene, &config.noise, seed))
+    Ok(scene.render(&config.noise, seed))
 }
 
 #[cfg(test)]
@@ -300,6 +352,9 @@ mod tests {
             }
         }
         config.min_tools = 0;
-        assert!(matches!(Scene::random(&config, 0), Err(DataError::InvalidConfig(_))));
+        assert!(matches!(
+            Scene::random(&config, 0),
+            Err(DataError::InvalidConfig(_))
+        ));
     }
 }

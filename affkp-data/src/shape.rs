@@ -54,14 +54,30 @@ impl Interval {
     };
 
     fn intersect(self, o: Interval) -> Option<Interval> {
-        let (t0, n0) = if o.t0 > self.t0 { (o.t0, o.n0) } else { (self.t0, self.n0) };
-        let (t1, n1) = if o.t1 < self.t1 { (o.t1, o.n1) } else { (self.t1, self.n1) };
+        let (t0, n0) = if o.t0 > self.t0 {
+            (o.t0, o.n0)
+        } else {
+            (self.t0, self.n0)
+        };
+        let (t1, n1) = if o.t1 < self.t1 {
+            (o.t1, o.n1)
+        } else {
+            (self.t1, self.n1)
+        };
         (t0 <= t1).then_some(Interval { t0, n0, t1, n1 })
     }
 
     fn hull(self, o: Interval) -> Interval {
-        let (t0, n0) = if o.t0 < self.t0 { (o.t0, o.n0) } else { (self.t0, self.n0) };
-        let (t1, n1) = if o.t1 > self.t1 { (o.t1, o.n1) } else { (self.t1, self.n1) };
+        let (t0, n0) = if o.t0 < self.t0 {
+            (o.t0, o.n0)
+        } else {
+            (self.t0, self.n0)
+        };
+        let (t1, n1) = if o.t1 > self.t1 {
+            (o.t1, o.n1)
+        } else {
+            (self.t1, self.n1)
+        };
         Interval { t0, n0, t1, n1 }
     }
 }
@@ -99,10 +115,20 @@ fn slab(o: f64, d: f64, lo: f64, hi: f64, axis: usize) -> Option<Interval> {
     let (ta, tb) = ((lo - o) / d, (hi - o) / d);
     if ta < tb {
         n[axis] = -1.0;
-        Some(Interval { t0: ta, n0: n, t1: tb, n1: -n })
+        Some(Interval {
+            t0: ta,
+            n0: n,
+            t1: tb,
+            n1: -n,
+        })
     } else {
         n[axis] = 1.0;
-        Some(Interval { t0: tb, n0: n, t1: ta, n1: -n })
+        Some(Interval {
+            t0: tb,
+            n0: n,
+            t1: ta,
+            n1: -n,
+        })
     }
 }
 
@@ -115,7 +141,12 @@ fn tube(o: &Vector3<f64>, d: &Vector3<f64>, r: f64) -> Option<Interval> {
     }
     let (t0, t1) = quadratic(a, o.x * d.x + o.y * d.y, c)?;
     let n = |t: f64| Vector3::new(o.x + d.x * t, o.y + d.y * t, 0.0) / r;
-    Some(Interval { t0, n0: n(t0), t1, n1: n(t1) })
+    Some(Interval {
+        t0,
+        n0: n(t0),
+        t1,
+        n1: n(t1),
+    })
 }
 
 impl Convex {
@@ -126,14 +157,24 @@ impl Convex {
                 let (t0, t1) = quadratic(ds.dot(&ds), os.dot(&ds), os.dot(&os) - 1.0)?;
                 // Gradient of |p / r|^2 is 2 p / r^2.
                 let n = |t: f64| (o + d * t).component_div(&r.component_mul(&r)).normalize();
-                Some(Interval { t0, n0: n(t0), t1, n1: n(t1) })
+                Some(Interval {
+                    t0,
+                    n0: n(t0),
+                    t1,
+                    n1: n(t1),
+                })
             }
-            Convex::Cylinder { radius, half_height } => tube(o, d, radius)?
-                .intersect(slab(o.z, d.z, -half_height, half_height, 2)?),
+            Convex::Cylinder {
+                radius,
+                half_height,
+            } => tube(o, d, radius)?.intersect(slab(o.z, d.z, -half_height, half_height, 2)?),
             Convex::Cuboid(h) => slab(o.x, d.x, -h.x, h.x, 0)?
                 .intersect(slab(o.y, d.y, -h.y, h.y, 1)?)?
                 .intersect(slab(o.z, d.z, -h.z, h.z, 2)?),
-            Convex::Capsule { radius, half_length } => {
+            Convex::Capsule {
+                radius,
+                half_length,
+            } => {
                 // A capsule is convex, so its interval is the hull of the
                 // intervals of its three pieces.
                 let body = tube(o, d, radius)
@@ -149,9 +190,15 @@ impl Convex {
     fn bounding_radius(&self) -> f64 {
         match *self {
             Convex::Ellipsoid(r) => r.max(),
-            Convex::Cylinder { radius, half_height } => radius.hypot(half_height),
+            Convex::Cylinder {
+                radius,
+                half_height,
+            } => radius.hypot(half_height),
             Convex::Cuboid(h) => h.norm(),
-            Convex::Capsule { radius, half_length } => radius + half_length,
+            Convex::Capsule {
+                radius,
+                half_length,
+            } => radius + half_length,
         }
     }
 }
@@ -171,7 +218,11 @@ pub struct Solid {
 impl Solid {
     /// A solid at `pose`, not clipped.
     pub fn new(shape: Convex, pose: Isometry3<f64>) -> Self {
-        Solid { shape, z_max: None, pose }
+        Solid {
+            shape,
+            z_max: None,
+            pose,
+        }
     }
 
     /// The same solid clipped to local `z <= z_max`.
@@ -239,9 +290,19 @@ impl PreparedSolid {
                 let t = (z - ol.z) / dl.z;
                 let n = Vector3::new(0.0, 0.0, 1.0);
                 if dl.z > 0.0 {
-                    Interval { t0: f64::NEG_INFINITY, n0: -n, t1: t, n1: n }
+                    Interval {
+                        t0: f64::NEG_INFINITY,
+                        n0: -n,
+                        t1: t,
+                        n1: n,
+                    }
                 } else {
-                    Interval { t0: t, n0: n, t1: f64::INFINITY, n1: -n }
+                    Interval {
+                        t0: t,
+                        n0: n,
+                        t1: f64::INFINITY,
+                        n1: -n,
+                    }
                 }
             };
             i = i.intersect(clip)?;
@@ -292,7 +353,11 @@ pub(crate) fn first_hit(
     };
     // The ray starts inside the outer solid only for degenerate set-ups;
     // then the first surface met is its exit.
-    let (ta, na) = if a.t0 >= t_min { (a.t0, a.n0) } else { (a.t1, a.n1) };
+    let (ta, na) = if a.t0 >= t_min {
+        (a.t0, a.n0)
+    } else {
+        (a.t1, a.n1)
+    };
     match b {
         Some(b) if ta >= b.t0 && ta <= b.t1 => {
             if b.t1 < a.t1 && b.t1 >= t_min {
@@ -327,21 +392,39 @@ mod tests {
     fn hits_by_hand() {
         let o = Vector3::zeros();
         // Sphere of radius 0.1 at z = 1: entry at 0.9, normal -z.
-        let s = prep(Convex::Ellipsoid(Vector3::new(0.1, 0.1, 0.1)), [0.0, 0.0, 1.0]);
+        let s = prep(
+            Convex::Ellipsoid(Vector3::new(0.1, 0.1, 0.1)),
+            [0.0, 0.0, 1.0],
+        );
         let h = first_hit(&s, None, &o, &Z, 0.0).unwrap();
         assert!((h.t - 0.9).abs() < 1e-12);
         assert!((h.normal - (-Z)).norm() < 1e-12);
         // Box half 0.05 at z = 1: entry at 0.95.
-        let b = prep(Convex::Cuboid(Vector3::new(0.05, 0.05, 0.05)), [0.0, 0.0, 1.0]);
+        let b = prep(
+            Convex::Cuboid(Vector3::new(0.05, 0.05, 0.05)),
+            [0.0, 0.0, 1.0],
+        );
         assert!((first_hit(&b, None, &o, &Z, 0.0).unwrap().t - 0.95).abs() < 1e-12);
         // A ray beside the box misses it.
         let side = Vector3::new(0.06, 0.0, 1.0);
         assert!(first_hit(&b, None, &o, &side, 0.0).is_none());
         // Cylinder along z, half height 0.2, at z = 1: the cap at 0.8.
-        let c = prep(Convex::Cylinder { radius: 0.05, half_height: 0.2 }, [0.0, 0.0, 1.0]);
+        let c = prep(
+            Convex::Cylinder {
+                radius: 0.05,
+                half_height: 0.2,
+            },
+            [0.0, 0.0, 1.0],
+        );
         assert!((first_hit(&c, None, &o, &Z, 0.0).unwrap().t - 0.8).abs() < 1e-12);
         // Capsule along z, half length 0.1, radius 0.02 at z = 1: 0.88.
-        let k = prep(Convex::Capsule { radius: 0.02, half_length: 0.1 }, [0.0, 0.0, 1.0]);
+        let k = prep(
+            Convex::Capsule {
+                radius: 0.02,
+                half_length: 0.1,
+            },
+            [0.0, 0.0, 1.0],
+        );
         assert!((first_hit(&k, None, &o, &Z, 0.0).unwrap().t - 0.88).abs() < 1e-12);
     }
 
@@ -350,13 +433,28 @@ mod tests {
         // A cup seen from above: outer cylinder radius 0.05 from z=0.9..1.1
         // in camera z, minus the inner radius 0.045 open toward the camera.
         let o = Vector3::zeros();
-        let outer = prep(Convex::Cylinder { radius: 0.05, half_height: 0.1 }, [0.0, 0.0, 1.0]);
-        let inner = prep(Convex::Cylinder { radius: 0.045, half_height: 0.1 }, [0.0, 0.0, 0.99]);
+        let outer = prep(
+            Convex::Cylinder {
+                radius: 0.05,
+                half_height: 0.1,
+            },
+            [0.0, 0.0, 1.0],
+        );
+        let inner = prep(
+            Convex::Cylinder {
+                radius: 0.045,
+                half_height: 0.1,
+            },
+            [0.0, 0.0, 0.99],
+        );
         // Down the middle: through the opening onto the bottom at z = 1.09.
         let h = first_hit(&outer, Some(&inner), &o, &Z, 0.0).unwrap();
         assert!(h.inner);
         assert!((h.t - 1.09).abs() < 1e-12);
-        assert!((h.normal - (-Z)).norm() < 1e-12, "the bottom faces the camera");
+        assert!(
+            (h.normal - (-Z)).norm() < 1e-12,
+            "the bottom faces the camera"
+        );
         // On the wall's rim: the outer solid's entry.
         let rim = Vector3::new(0.0475 / 0.9, 0.0, 1.0);
         let h = first_hit(&outer, Some(&inner), &o, &rim, 0.0).unwrap();
@@ -370,7 +468,8 @@ mod tests {
         // clipped to local z <= 0: the near half is cut away, so a ray down
         // the axis meets the clip plane at t = 1, facing the camera.
         let o = Vector3::zeros();
-        let turn = nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+        let turn =
+            nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
         let s = PreparedSolid::new(
             &Solid::new(
                 Convex::Ellipsoid(Vector3::new(0.1, 0.1, 0.1)),

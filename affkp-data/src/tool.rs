@@ -105,7 +105,10 @@ impl ToolCategory {
 
     /// Whether the tool stands upright (its opening up) rather than lying flat.
     pub const fn is_upright(self) -> bool {
-        matches!(self, ToolCategory::Mug | ToolCategory::Cup | ToolCategory::Bowl)
+        matches!(
+            self,
+            ToolCategory::Mug | ToolCategory::Cup | ToolCategory::Bowl
+        )
     }
 }
 
@@ -192,17 +195,30 @@ impl KeypointRule {
             };
             // Seen along the axis there is no preferred side: use the tool's x.
             let dir = dir.unwrap_or_else(|| {
-                (camera_from_tool * Vector3::x()).cross(&a).try_normalize(1e-12).unwrap_or(Vector3::x())
+                (camera_from_tool * Vector3::x())
+                    .cross(&a)
+                    .try_normalize(1e-12)
+                    .unwrap_or(Vector3::x())
             });
             (c, dir)
         };
         match *self {
             KeypointRule::At(p) => camera_from_tool * p,
-            KeypointRule::Across { center, axis, radius, side } => {
+            KeypointRule::Across {
+                center,
+                axis,
+                radius,
+                side,
+            } => {
                 let (c, s) = sideways(&center, &axis, false);
                 c + s * (side * 0.95 * radius)
             }
-            KeypointRule::Facing { center, axis, radius, side } => {
+            KeypointRule::Facing {
+                center,
+                axis,
+                radius,
+                side,
+            } => {
                 let (c, f) = sideways(&center, &axis, true);
                 c + f * (side * radius)
             }
@@ -241,10 +257,14 @@ impl Tool {
         for part in &self.parts {
             let h = match part.outer.shape {
                 Convex::Ellipsoid(r) | Convex::Cuboid(r) => r,
-                Convex::Cylinder { radius, half_height } => Vector3::new(radius, radius, half_height),
-                Convex::Capsule { radius, half_length } => {
-                    Vector3::new(radius, radius, half_length + radius)
-                }
+                Convex::Cylinder {
+                    radius,
+                    half_height,
+                } => Vector3::new(radius, radius, half_height),
+                Convex::Capsule {
+                    radius,
+                    half_length,
+                } => Vector3::new(radius, radius, half_length + radius),
             };
             for corner in 0..8 {
                 let sx = if corner & 1 == 0 { -1.0 } else { 1.0 };
@@ -260,7 +280,11 @@ impl Tool {
 
     /// Builds a random tool of `category`; sizes and colours come from `rng`.
     pub fn random(category: ToolCategory, rng: &mut impl Rng) -> Tool {
-        let mut b = Builder { rng, parts: Vec::new(), regions: Vec::new() };
+        let mut b = Builder {
+            rng,
+            parts: Vec::new(),
+            regions: Vec::new(),
+        };
         match category {
             ToolCategory::Knife | ToolCategory::Saw => b.bladed(category),
             ToolCategory::Spoon
@@ -275,7 +299,11 @@ impl Tool {
             ToolCategory::Mallet => b.mallet(),
             ToolCategory::Tomato => b.tomato(),
         }
-        Tool { category, parts: b.parts, regions: b.regions }
+        Tool {
+            category,
+            parts: b.parts,
+            regions: b.regions,
+        }
     }
 }
 
@@ -299,8 +327,9 @@ const BODY_COLOURS: [[f32; 3]; 5] = [
 
 /// Rotation taking the local z axis onto `dir`.
 fn z_onto(dir: &Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::rotation_between(&Vector3::z(), dir)
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+    UnitQuaternion::rotation_between(&Vector3::z(), dir).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    })
 }
 
 fn at(x: f64, y: f64, z: f64) -> Isometry3<f64> {
@@ -330,14 +359,30 @@ impl<R: Rng> Builder<'_, R> {
     }
 
     fn solid(&mut self, outer: Solid, label: Affordance, color: [f32; 3]) {
-        self.parts.push(Part { outer, inner: None, label, inner_label: label, color });
+        self.parts.push(Part {
+            outer,
+            inner: None,
+            label,
+            inner_label: label,
+            color,
+        });
     }
 
     /// A capsule from `a` to `b`.
-    fn capsule(&mut self, a: Point3<f64>, b: Point3<f64>, r: f64, label: Affordance, color: [f32; 3]) {
+    fn capsule(
+        &mut self,
+        a: Point3<f64>,
+        b: Point3<f64>,
+        r: f64,
+        label: Affordance,
+        color: [f32; 3],
+    ) {
         let mid = Point3::from((a.coords + b.coords) / 2.0);
         let pose = Isometry3::from_parts(Translation3::from(mid.coords), z_onto(&(b - a)));
-        let shape = Convex::Capsule { radius: r, half_length: (b - a).norm() / 2.0 };
+        let shape = Convex::Capsule {
+            radius: r,
+            half_length: (b - a).norm() / 2.0,
+        };
         self.solid(Solid::new(shape, pose), label, color);
     }
 
@@ -346,9 +391,20 @@ impl<R: Rng> Builder<'_, R> {
     /// across the middle).
     fn handle(&mut self, length: f64, r: f64, z: f64, x_join: f64, color: [f32; 3]) {
         let (free, join) = (x_join - length, x_join);
-        self.capsule(Point3::new(free, 0.0, z), Point3::new(join, 0.0, z), r, Affordance::Grasp, color);
+        self.capsule(
+            Point3::new(free, 0.0, z),
+            Point3::new(join, 0.0, z),
+            r,
+            Affordance::Grasp,
+            color,
+        );
         let mid = Point3::new((free + join) / 2.0, 0.0, z);
-        let across = |side| KeypointRule::Across { center: mid, axis: Vector3::x(), radius: r, side };
+        let across = |side| KeypointRule::Across {
+            center: mid,
+            axis: Vector3::x(),
+            radius: r,
+            side,
+        };
         self.regions.push(RegionSpec {
             affordance: Affordance::Grasp,
             symmetry: Symmetry::Swap34,
@@ -369,15 +425,30 @@ impl<R: Rng> Builder<'_, R> {
             (self.range(0.09, 0.13), self.range(0.008, 0.012))
         };
         let (bl, bw, bt) = if saw {
-            (self.range(0.20, 0.30), self.range(0.04, 0.07), self.range(0.0015, 0.0025))
+            (
+                self.range(0.20, 0.30),
+                self.range(0.04, 0.07),
+                self.range(0.0015, 0.0025),
+            )
         } else {
-            (self.range(0.10, 0.20), self.range(0.018, 0.035), self.range(0.002, 0.003))
+            (
+                self.range(0.10, 0.20),
+                self.range(0.018, 0.035),
+                self.range(0.002, 0.003),
+            )
         };
         let hc = self.pick(&HANDLE_COLOURS);
         let steel = self.vary(STEEL);
         self.handle(hl, hr, hr, 0.0, hc);
         let pose = at(bl / 2.0, 0.0, bt / 2.0);
-        self.solid(Solid::new(Convex::Cuboid(Vector3::new(bl / 2.0, bw / 2.0, bt / 2.0)), pose), Affordance::Cut, steel);
+        self.solid(
+            Solid::new(
+                Convex::Cuboid(Vector3::new(bl / 2.0, bw / 2.0, bt / 2.0)),
+                pose,
+            ),
+            Affordance::Cut,
+            steel,
+        );
         // DESIGN.md, cut: kp1 on the spine, kp2 on the edge opposite it (the
         // contact point), kp3 the blade's end at the handle, kp4 its tip; all
         // on the top face. Which long side is the edge is random (a mirror).
@@ -397,11 +468,24 @@ impl<R: Rng> Builder<'_, R> {
 
     /// An open shell: the lower half of an ellipsoid with semi-axes `r`
     /// centred at `c`, `t` thick; its rim lies in the plane `z = c.z`.
-    fn ellipsoid_shell(&mut self, c: Point3<f64>, r: Vector3<f64>, t: f64, label: Affordance, color: [f32; 3]) {
+    fn ellipsoid_shell(
+        &mut self,
+        c: Point3<f64>,
+        r: Vector3<f64>,
+        t: f64,
+        label: Affordance,
+        color: [f32; 3],
+    ) {
         let pose = at(c.x, c.y, c.z);
         let outer = Solid::new(Convex::Ellipsoid(r), pose).clipped(0.0);
         let inner = Solid::new(Convex::Ellipsoid(r - Vector3::repeat(t)), pose);
-        self.parts.push(Part { outer, inner: Some(inner), label, inner_label: label, color });
+        self.parts.push(Part {
+            outer,
+            inner: Some(inner),
+            label,
+            inner_label: label,
+            color,
+        });
     }
 
     /// DESIGN.md, scoop and contain: kp1, kp2 the ends of the long rim
@@ -424,15 +508,33 @@ impl<R: Rng> Builder<'_, R> {
         let (hl, hr, a, b, c) = match category {
             ToolCategory::Spoon => {
                 let a = self.range(0.018, 0.028);
-                (self.range(0.10, 0.14), self.range(0.004, 0.006), a, a * self.range(0.6, 0.75), a * self.range(0.35, 0.5))
+                (
+                    self.range(0.10, 0.14),
+                    self.range(0.004, 0.006),
+                    a,
+                    a * self.range(0.6, 0.75),
+                    a * self.range(0.35, 0.5),
+                )
             }
             ToolCategory::Ladle => {
                 let a = self.range(0.026, 0.032);
-                (self.range(0.18, 0.26), self.range(0.005, 0.007), a, a, a * self.range(0.7, 0.9))
+                (
+                    self.range(0.18, 0.26),
+                    self.range(0.005, 0.007),
+                    a,
+                    a,
+                    a * self.range(0.7, 0.9),
+                )
             }
             ToolCategory::Scoop => {
                 let a = self.range(0.022, 0.03);
-                (self.range(0.09, 0.12), self.range(0.010, 0.013), a, a, a * self.range(0.8, 1.0))
+                (
+                    self.range(0.09, 0.12),
+                    self.range(0.010, 0.013),
+                    a,
+                    a,
+                    a * self.range(0.8, 1.0),
+                )
             }
             ToolCategory::Trowel => (
                 self.range(0.10, 0.13),
@@ -451,23 +553,45 @@ impl<R: Rng> Builder<'_, R> {
         };
         let t = 0.0015_f64.max(0.04 * b);
         let hc = self.pick(&HANDLE_COLOURS);
-        let metal = if self.rng.random_bool(0.7) { self.vary(STEEL) } else { hc };
+        let metal = if self.rng.random_bool(0.7) {
+            self.vary(STEEL)
+        } else {
+            hc
+        };
         let z_handle = c.max(hr);
         self.handle(hl, hr, z_handle, 0.0, hc);
         let center = Point3::new(a, 0.0, c);
         self.ellipsoid_shell(center, Vector3::new(a, b, c), t, Affordance::Scoop, metal);
-        self.rim_region(Affordance::Scoop, Symmetry::Swap34, center, [a - t / 2.0, b - t / 2.0]);
+        self.rim_region(
+            Affordance::Scoop,
+            Symmetry::Swap34,
+            center,
+            [a - t / 2.0, b - t / 2.0],
+        );
     }
 
     fn turner(&mut self) {
         let (hl, hr) = (self.range(0.12, 0.16), self.range(0.008, 0.012));
         let (bx, by, bz) = (self.range(0.035, 0.05), self.range(0.025, 0.032), 0.0012);
         let hc = self.pick(&HANDLE_COLOURS);
-        let blade = if self.rng.random_bool(0.5) { self.vary(STEEL) } else { hc };
+        let blade = if self.rng.random_bool(0.5) {
+            self.vary(STEEL)
+        } else {
+            hc
+        };
         self.handle(hl, hr, hr, 0.0, hc);
-        self.solid(Solid::new(Convex::Cuboid(Vector3::new(bx, by, bz)), at(bx, 0.0, bz)), Affordance::Scoop, blade);
+        self.solid(
+            Solid::new(Convex::Cuboid(Vector3::new(bx, by, bz)), at(bx, 0.0, bz)),
+            Affordance::Scoop,
+            blade,
+        );
         let inset = 0.1 * by;
-        self.rim_region(Affordance::Scoop, Symmetry::Swap34, Point3::new(bx, 0.0, 2.0 * bz), [bx - inset, by - inset]);
+        self.rim_region(
+            Affordance::Scoop,
+            Symmetry::Swap34,
+            Point3::new(bx, 0.0, 2.0 * bz),
+            [bx - inset, by - inset],
+        );
     }
 
     fn cup(&mut self, handle: bool) {
@@ -478,8 +602,20 @@ impl<R: Rng> Builder<'_, R> {
         };
         let bottom = 0.006;
         let body = self.pick(&BODY_COLOURS);
-        let outer = Solid::new(Convex::Cylinder { radius: r, half_height: h / 2.0 }, at(0.0, 0.0, h / 2.0));
-        let inner = Solid::new(Convex::Cylinder { radius: r - wall, half_height: h / 2.0 }, at(0.0, 0.0, h / 2.0 + bottom));
+        let outer = Solid::new(
+            Convex::Cylinder {
+                radius: r,
+                half_height: h / 2.0,
+            },
+            at(0.0, 0.0, h / 2.0),
+        );
+        let inner = Solid::new(
+            Convex::Cylinder {
+                radius: r - wall,
+                half_height: h / 2.0,
+            },
+            at(0.0, 0.0, h / 2.0 + bottom),
+        );
         self.parts.push(Part {
             outer,
             inner: Some(inner),
@@ -496,10 +632,30 @@ impl<R: Rng> Builder<'_, R> {
             affordance: Affordance::Contain,
             symmetry: Symmetry::Both,
             keypoints: [
-                KeypointRule::Across { center: rim, axis: z, radius: rr / 0.95, side: 1.0 },
-                KeypointRule::Across { center: rim, axis: z, radius: rr / 0.95, side: -1.0 },
-                KeypointRule::Facing { center: rim, axis: z, radius: rr, side: -1.0 },
-                KeypointRule::Facing { center: rim, axis: z, radius: rr, side: 1.0 },
+                KeypointRule::Across {
+                    center: rim,
+                    axis: z,
+                    radius: rr / 0.95,
+                    side: 1.0,
+                },
+                KeypointRule::Across {
+                    center: rim,
+                    axis: z,
+                    radius: rr / 0.95,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: rim,
+                    axis: z,
+                    radius: rr,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: rim,
+                    axis: z,
+                    radius: rr,
+                    side: 1.0,
+                },
             ],
         });
         // DESIGN.md, wrap-grasp: kp1, kp2 across the body at the grasp
@@ -509,22 +665,69 @@ impl<R: Rng> Builder<'_, R> {
             affordance: Affordance::WrapGrasp,
             symmetry: Symmetry::Swap12,
             keypoints: [
-                KeypointRule::Across { center: grasp, axis: z, radius: r, side: 1.0 },
-                KeypointRule::Across { center: grasp, axis: z, radius: r, side: -1.0 },
-                KeypointRule::Facing { center: Point3::new(0.0, 0.0, h), axis: z, radius: r, side: 1.0 },
-                KeypointRule::Facing { center: Point3::origin(), axis: z, radius: r, side: 1.0 },
+                KeypointRule::Across {
+                    center: grasp,
+                    axis: z,
+                    radius: r,
+                    side: 1.0,
+                },
+                KeypointRule::Across {
+                    center: grasp,
+                    axis: z,
+                    radius: r,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: Point3::new(0.0, 0.0, h),
+                    axis: z,
+                    radius: r,
+                    side: 1.0,
+                },
+                KeypointRule::Facing {
+                    center: Point3::origin(),
+                    axis: z,
+                    radius: r,
+                    side: 1.0,
+                },
             ],
         });
         if handle {
             let (hr, out) = (self.range(0.005, 0.007), r + self.range(0.022, 0.032));
             let (lo, hi) = (0.3 * h, 0.75 * h);
-            let hc = if self.rng.random_bool(0.8) { body } else { self.pick(&BODY_COLOURS) };
+            let hc = if self.rng.random_bool(0.8) {
+                body
+            } else {
+                self.pick(&BODY_COLOURS)
+            };
             let g = Affordance::Grasp;
-            self.capsule(Point3::new(r - wall, 0.0, hi), Point3::new(out, 0.0, hi), hr, g, hc);
-            self.capsule(Point3::new(out, 0.0, hi), Point3::new(out, 0.0, lo), hr, g, hc);
-            self.capsule(Point3::new(out, 0.0, lo), Point3::new(r - wall, 0.0, lo), hr, g, hc);
+            self.capsule(
+                Point3::new(r - wall, 0.0, hi),
+                Point3::new(out, 0.0, hi),
+                hr,
+                g,
+                hc,
+            );
+            self.capsule(
+                Point3::new(out, 0.0, hi),
+                Point3::new(out, 0.0, lo),
+                hr,
+                g,
+                hc,
+            );
+            self.capsule(
+                Point3::new(out, 0.0, lo),
+                Point3::new(r - wall, 0.0, lo),
+                hr,
+                g,
+                hc,
+            );
             let mid = Point3::new(out, 0.0, (lo + hi) / 2.0);
-            let across = |side| KeypointRule::Across { center: mid, axis: z, radius: hr, side };
+            let across = |side| KeypointRule::Across {
+                center: mid,
+                axis: z,
+                radius: hr,
+                side,
+            };
             self.regions.push(RegionSpec {
                 affordance: g,
                 symmetry: Symmetry::Swap34,
@@ -544,7 +747,8 @@ impl<R: Rng> Builder<'_, R> {
         // R = (rho^2 + d^2) / (2 d) (intersecting chords).
         let big_r = (rho * rho + depth * depth) / (2.0 * depth);
         let pose = at(0.0, 0.0, big_r);
-        let outer = Solid::new(Convex::Ellipsoid(Vector3::repeat(big_r)), pose).clipped(depth - big_r);
+        let outer =
+            Solid::new(Convex::Ellipsoid(Vector3::repeat(big_r)), pose).clipped(depth - big_r);
         let inner = Solid::new(Convex::Ellipsoid(Vector3::repeat(big_r - t)), pose);
         let color = self.pick(&BODY_COLOURS);
         self.parts.push(Part {
@@ -563,10 +767,30 @@ impl<R: Rng> Builder<'_, R> {
             affordance: Affordance::Contain,
             symmetry: Symmetry::Both,
             keypoints: [
-                KeypointRule::Across { center: rim, axis: z, radius: rr / 0.95, side: 1.0 },
-                KeypointRule::Across { center: rim, axis: z, radius: rr / 0.95, side: -1.0 },
-                KeypointRule::Facing { center: rim, axis: z, radius: rr, side: -1.0 },
-                KeypointRule::Facing { center: rim, axis: z, radius: rr, side: 1.0 },
+                KeypointRule::Across {
+                    center: rim,
+                    axis: z,
+                    radius: rr / 0.95,
+                    side: 1.0,
+                },
+                KeypointRule::Across {
+                    center: rim,
+                    axis: z,
+                    radius: rr / 0.95,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: rim,
+                    axis: z,
+                    radius: rr,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: rim,
+                    axis: z,
+                    radius: rr,
+                    side: 1.0,
+                },
             ],
         });
     }
@@ -597,19 +821,43 @@ impl<R: Rng> Builder<'_, R> {
             (self.range(0.14, 0.20), self.range(0.012, 0.015))
         };
         let half = if hammer {
-            Vector3::new(self.range(0.012, 0.017), self.range(0.045, 0.065), self.range(0.012, 0.017))
+            Vector3::new(
+                self.range(0.012, 0.017),
+                self.range(0.045, 0.065),
+                self.range(0.012, 0.017),
+            )
         } else {
-            Vector3::new(self.range(0.02, 0.028), self.range(0.025, 0.035), self.range(0.02, 0.028))
+            Vector3::new(
+                self.range(0.02, 0.028),
+                self.range(0.025, 0.035),
+                self.range(0.02, 0.028),
+            )
         };
         let hc = self.pick(&HANDLE_COLOURS);
-        let head = if self.rng.random_bool(0.5) { hc } else { self.vary(STEEL) };
+        let head = if self.rng.random_bool(0.5) {
+            hc
+        } else {
+            self.vary(STEEL)
+        };
         let zc = half.z.max(hr);
         self.handle(hl, hr, zc, 0.0, hc);
-        self.solid(Solid::new(Convex::Cuboid(half), at(half.x, 0.0, zc)), Affordance::Pound, head);
+        self.solid(
+            Solid::new(Convex::Cuboid(half), at(half.x, 0.0, zc)),
+            Affordance::Pound,
+            head,
+        );
         // A hammer strikes with one face (random side: the claw is the
         // back); a tenderizer with either.
-        let face = if self.rng.random_bool(0.5) { half.y } else { -half.y };
-        let sym = if hammer { Symmetry::None } else { Symmetry::Swap12 };
+        let face = if self.rng.random_bool(0.5) {
+            half.y
+        } else {
+            -half.y
+        };
+        let sym = if hammer {
+            Symmetry::None
+        } else {
+            Symmetry::Swap12
+        };
         self.pound_region(sym, [0.0, 2.0 * half.x], face, zc + half.z);
     }
 
@@ -617,10 +865,24 @@ impl<R: Rng> Builder<'_, R> {
         let (hl, hr) = (self.range(0.20, 0.28), self.range(0.011, 0.014));
         let (r, hh) = (self.range(0.025, 0.035), self.range(0.045, 0.06));
         let hc = self.pick(&HANDLE_COLOURS);
-        let head = if self.rng.random_bool(0.5) { hc } else { self.pick(&HANDLE_COLOURS) };
+        let head = if self.rng.random_bool(0.5) {
+            hc
+        } else {
+            self.pick(&HANDLE_COLOURS)
+        };
         self.handle(hl, hr, r, 0.0, hc);
         let pose = Isometry3::from_parts(Translation3::new(r, 0.0, r), z_onto(&Vector3::y()));
-        self.solid(Solid::new(Convex::Cylinder { radius: r, half_height: hh }, pose), Affordance::Pound, head);
+        self.solid(
+            Solid::new(
+                Convex::Cylinder {
+                    radius: r,
+                    half_height: hh,
+                },
+                pose,
+            ),
+            Affordance::Pound,
+            head,
+        );
         // kp3/kp4 on the round head at 45 degrees from its top toward the
         // handle and away from it.
         let s = std::f64::consts::FRAC_1_SQRT_2 * r;
@@ -641,7 +903,14 @@ impl<R: Rng> Builder<'_, R> {
         let squash = self.range(0.8, 0.95);
         let color = self.vary([0.80, 0.15, 0.10]);
         let c = Point3::new(0.0, 0.0, r * squash);
-        self.solid(Solid::new(Convex::Ellipsoid(Vector3::new(r, r, r * squash)), at(0.0, 0.0, c.z)), Affordance::WrapGrasp, color);
+        self.solid(
+            Solid::new(
+                Convex::Ellipsoid(Vector3::new(r, r, r * squash)),
+                at(0.0, 0.0, c.z),
+            ),
+            Affordance::WrapGrasp,
+            color,
+        );
         let z = Vector3::z();
         // kp3 / kp4 at 60 degrees above / below the equator, facing the camera.
         let (up, side) = (0.866 * r * squash, 0.5 * r);
@@ -649,10 +918,30 @@ impl<R: Rng> Builder<'_, R> {
             affordance: Affordance::WrapGrasp,
             symmetry: Symmetry::Swap12,
             keypoints: [
-                KeypointRule::Across { center: c, axis: z, radius: r, side: 1.0 },
-                KeypointRule::Across { center: c, axis: z, radius: r, side: -1.0 },
-                KeypointRule::Facing { center: c + z * up, axis: z, radius: side, side: 1.0 },
-                KeypointRule::Facing { center: c - z * up, axis: z, radius: side, side: 1.0 },
+                KeypointRule::Across {
+                    center: c,
+                    axis: z,
+                    radius: r,
+                    side: 1.0,
+                },
+                KeypointRule::Across {
+                    center: c,
+                    axis: z,
+                    radius: r,
+                    side: -1.0,
+                },
+                KeypointRule::Facing {
+                    center: c + z * up,
+                    axis: z,
+                    radius: side,
+                    side: 1.0,
+                },
+                KeypointRule::Facing {
+                    center: c - z * up,
+                    axis: z,
+                    radius: side,
+                    side: 1.0,
+                },
             ],
         });
     }
@@ -672,8 +961,14 @@ mod tests {
                 let tool = Tool::random(cat, &mut rng);
                 let labels: Vec<_> = tool.regions.iter().map(|r| r.affordance).collect();
                 let expected: &[Affordance] = match cat {
-                    ToolCategory::Knife | ToolCategory::Saw => &[Affordance::Grasp, Affordance::Cut],
-                    ToolCategory::Mug => &[Affordance::Contain, Affordance::WrapGrasp, Affordance::Grasp],
+                    ToolCategory::Knife | ToolCategory::Saw => {
+                        &[Affordance::Grasp, Affordance::Cut]
+                    }
+                    ToolCategory::Mug => &[
+                        Affordance::Contain,
+                        Affordance::WrapGrasp,
+                        Affordance::Grasp,
+                    ],
                     ToolCategory::Cup => &[Affordance::Contain, Affordance::WrapGrasp],
                     ToolCategory::Bowl => &[Affordance::Contain],
                     ToolCategory::Hammer | ToolCategory::Mallet | ToolCategory::Tenderizer => {
@@ -685,7 +980,10 @@ mod tests {
                 assert_eq!(labels, expected, "{cat}");
                 // Every part label appears among the regions.
                 for p in &tool.parts {
-                    assert!(labels.contains(&p.label) && labels.contains(&p.inner_label), "{cat}");
+                    assert!(
+                        labels.contains(&p.label) && labels.contains(&p.inner_label),
+                        "{cat}"
+                    );
                 }
                 // The tool rests on the table (boxes of tilted capsules may
                 // poke a little below it).
@@ -700,7 +998,10 @@ mod tests {
     fn names_round_trip() {
         for c in ToolCategory::ALL {
             assert_eq!(c.name().parse::<ToolCategory>().unwrap(), c);
-            assert_eq!(serde_json::to_string(&c).unwrap(), format!("\"{}\"", c.name()));
+            assert_eq!(
+                serde_json::to_string(&c).unwrap(),
+                format!("\"{}\"", c.name())
+            );
         }
         assert!("spork".parse::<ToolCategory>().is_err());
     }
@@ -717,7 +1018,9 @@ mod tests {
             side: 1.0,
         };
         let p = rule.resolve(&pose);
-        assert!((p.x.abs() - 0.095).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 1.0).abs() < 1e-12);
+        assert!(
+            (p.x.abs() - 0.095).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 1.0).abs() < 1e-12
+        );
         let facing = KeypointRule::Facing {
             center: Point3::origin(),
             axis: Vector3::y(),
@@ -741,7 +1044,14 @@ mod tests {
             for c in [ToolCategory::Mug, ToolCategory::Cup, ToolCategory::Bowl] {
                 assert!(short_diameter(&Tool::random(c, &mut rng), Affordance::Contain) >= 0.05);
             }
-            for c in [ToolCategory::Spoon, ToolCategory::Ladle, ToolCategory::Scoop, ToolCategory::Trowel, ToolCategory::Shovel, ToolCategory::Turner] {
+            for c in [
+                ToolCategory::Spoon,
+                ToolCategory::Ladle,
+                ToolCategory::Scoop,
+                ToolCategory::Trowel,
+                ToolCategory::Shovel,
+                ToolCategory::Turner,
+            ] {
                 assert!(short_diameter(&Tool::random(c, &mut rng), Affordance::Scoop) < 0.065);
             }
         }

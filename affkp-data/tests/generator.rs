@@ -1,0 +1,217 @@
+//! The synthetic generator: determinism, label / region consistency,
+//! keypoints on the visible surface with their DESIGN.md meaning, and the
+//! depth noise model's statistics.
+
+use affkp_core::{Affordance, CameraIntrinsics};
+use affkp_data::{DepthNoise, Scene, SceneConfig, generate};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+fn config(w: u32, h: u32) -> SceneConfig {
+    SceneConfig::with_size(w, h).unwrap()
+}
+
+#[test]
+fn same_seed_same_sample_other_seed_other_sample() {
+    let c = config(64, 48);
+    let a = generate(&c, 9).unwrap();
+    assert_eq!(a, generate(&c, 9).unwrap());
+    assert_ne!(a.rgb, generate(&c, 10).unwrap().rgb);
+}
+
+#[test]
+fn every_labelled_pixel_belongs_to_a_region_with_that_count() {
+    let c = config(160, 120);
+    for seed in 0..15 {
+        let s = generate(&c, seed).unwrap();
+        assert!(!s.regions.is_empty());
+        s.label.check_affordance_ids().unwrap();
+        let mut counts = std::collections::HashMap::new();
+        for (l, k) in s.label.as_array().iter().zip(s.instance.as_array().iter()) {
+            assert_eq!(
+                *l == 0,
+                *k == 0,
+                "labels and instances agree on the background"
+            );
+            if *l > 0 {
+                *counts.entry((*k, *l)).or_insert(0usize) += 1;
+            }
+        }
+        assert_eq!(counts.len(), s.regions.len(), "seed {seed}");
+        for r in &s.regions {
+            assert_eq!(counts[&(r.instance, r.affordance.id())], r.points);
+            assert!(r.keypoints.is_finite());
+        }
+    }
+}
+
+#[test]
+fn keypoints_lie_on_the_visible_surface() {
+    let mut c = config(320, 240);
+    c.noise = DepthNoise::none();
+    let (mut on, mut total) = (0, 0);
+    for seed in 0..25 {
+        let s = generate(&c, seed).unwrap();
+        for r in &s.regions {
+            for p in &r.keypoints.0 {
+                total += 1;
+                let uv = s.camera.project(p).expect("in front of the camera");
+                assert!(
+                    s.camera.contains(&uv),
+                    "keypoint {p} projects outside the image"
+                );
+                let (u, v) = (uv.x.round() as usize, uv.y.round() as usize);
+                // Look at the pixel and its 8 neighbours: the keypoint's own
+                // tool must be seen there at the keypoint's depth.
+                let hit = (-1i64..=1).any(|dv| {
+                    (-1i64..=1).any(|du| {
+                        let (uu, vv) = ((u as i64 + du) as usize, (v as i64 + dv) as usize);
+                        s.instance.get(uu, vv) == Some(r.instance)
+                            && s.depth
+                                .get(uu, vv)
+                                .is_some_and(|mm| (mm as f64 / 1000.0 - p.z).abs() < 0.012)
+                    })
+                });
+                on += usize::from(hit);
+            }
+        }
+    }
+    // Only keypoints hidden by another tool may fail.
+    assert!(
+        on as f64 >= 0.97 * total as f64,
+        "{on} of {total} keypoints visible"
+    );
+}
+
+#[test]
+fn keypoints_have_their_design_meaning() {
+    let c = config(160, 120);
+    let d = |a: &Point3<f64>, b: &Point3<f64>| (a - b).norm();
+    let mut seen = std::collections::HashSet::new();
+    for seed in 0..60 {
+        for r in generate(&c, seed).unwrap().regions {
+            let [k1, k2, k3, k4] = r.keypoints.0;
+            let tool = r.tool.clone().unwrap();
+            seen.insert(r.affordance);
+            let cos = |a: Vector3<f64>, b: Vector3<f64>| (a.normalize().dot(&b.normalize())).abs();
+            match r.affordance {
+                Affordance::Grasp => {
+                    // Contact points across a handle, kp1 -> kp2 along it.
+                    assert!(d(&k3, &k4) < 0.045, "{tool} grasp width {}", d(&k3, &k4));
+                    assert!(d(&k1, &k2) > 0.025, "{tool} handle length {}", d(&k1, &k2));
+                }
+                Affordance::Cut => {
+                    // Spine -> edge across the blade, kp3 -> kp4 along it.
+                    assert!(d(&k1, &k2) < 0.08 && d(&k3, &k4) > 0.07, "{tool}");
+                    assert!(
+                        cos(k2 - k1, k4 - k3) < 0.2,
+                        "{tool}: cutting direction across the blade"
+                    );
+                }
+                Affordance::Scoop => {
+                    assert!(d(&k1, &k2).min(d(&k3, &k4)) < 0.065, "{tool}");
+                }
+                Affordance::Contain => {
+                    assert!(d(&k1, &k2).min(d(&k3, &k4)) > 0.05, "{tool}");
+                    assert!(cos(k2 - k1, k4 - k3) < 0.35, "{tool}: rim diameters cross");
+                }
+                Affordance::WrapGrasp => {
+                    let w = d(&k1, &k2);
+                    assert!((0.035..0.1).contains(&w), "{tool} wrap width {w}");
+                }
+                Affordance::Pound => {
+                    assert!(
+                        cos(k2 - k1, k4 - k3) < 0.35,
+                        "{tool}: striking direction across the head"
+                    );
+                }
+                Affordance::Background => panic!("background region"),
+            }
+        }
+    }
+    assert_eq!(
+        seen.len(),
+        6,
+        "all six affordances appear in 60 scenes: {seen:?}"
+    );
+}
+
+/// A camera 0.8 m above an empty table, looking straight down.
+fn empty_table(w: u32, h: u32) -> Scene {
+    let camera = CameraIntrinsics::new(
+        570.3 * w as f64 / 640.0,
+        570.3 * w as f64 / 640.0,
+        w as f64 / 2.0,
+        h as f64 / 2.0,
+        w,
+        h,
+    )
+    .unwrap();
+    // Camera z (forward) = world -z; camera x = world x; y = world -y.
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
+    let world_from_camera = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.8), rot);
+    Scene {
+        camera,
+        camera_from_world: world_from_camera.inverse(),
+        tools: Vec::new(),
+        light: Vector3::new(0.0, 0.0, -1.0),
+        table_color: [0.5; 3],
+        table_stripes: 10.0,
+    }
+}
+
+#[test]
+fn depth_noise_matches_the_model() {
+    let scene = empty_table(320, 240);
+    let exact = scene.render(&DepthNoise::none(), 0);
+    // Straight down at 0.8 m the exact depth is 800 mm at the centre.
+    assert_eq!(exact.depth.get(160, 120), Some(800));
+    let axial_only = DepthNoise {
+        quantize: false,
+        random_dropout: 0.0,
+        ..DepthNoise::default()
+    };
+    let noisy = scene.render(&axial_only, 1);
+    let (mut n, mut sum, mut sum2) = (0.0, 0.0, 0.0);
+    for (a, b) in exact
+        .depth
+        .as_array()
+        .iter()
+        .zip(noisy.depth.as_array().iter())
+    {
+        if *a > 0 && *b > 0 {
+            let e = *b as f64 - *a as f64;
+            n += 1.0;
+            sum += e;
+            sum2 += e * e;
+        }
+    }
+    let mean = sum / n;
+    let std = (sum2 / n - mean * mean).sqrt();
+    // Nguyen et al.: sigma(0.8 m, ~0 deg) = 1.2 + 1.9 * 0.16 = 1.504 mm
+    // (up to 1.51 mm toward the image corners), plus two mm roundings
+    // (1/12 mm^2 each) in quadrature.
+    let expected = (1.504f64.powi(2) + 2.0 / 12.0).sqrt();
+    assert!(mean.abs() < 0.05, "mean error {mean}");
+    assert!((std - expected).abs() < 0.08, "std {std} vs {expected}");
+    // Quantised: depths come in disparity steps of 2.85e-3 z^2 (1.8 mm at 0.8 m).
+    let q = scene.render(
+        &DepthNoise {
+            axial: false,
+            quantize: true,
+            ..DepthNoise::none()
+        },
+        2,
+    );
+    let step = 2.85e-3 * 0.8f64 * 0.8 * 1000.0;
+    let centre = q.depth.get(160, 120).unwrap() as f64;
+    let k = (centre / step).round();
+    assert!(
+        (centre - k * step).abs() <= 0.5 + 1e-9,
+        "{centre} is not a multiple of {step}"
+    );
+    // Dropout: about 0.2 % at random.
+    let dropped = scene.render(&DepthNoise::default(), 3);
+    let zeros =
+        dropped.depth.as_array().iter().filter(|&&z| z == 0).count() as f64 / (320.0 * 240.0);
+    assert!((0.0005..0.006).contains(&zeros), "{zeros}");
+}
