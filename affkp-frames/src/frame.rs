@@ -10,9 +10,10 @@ use serde::{Deserialize, Serialize};
 use crate::axis::Axis;
 use crate::error::{FrameError, Result};
 
-/// The frame of one affordance region (paper, Sec. V-A "Frames"), in the
-/// frame of the keypoints it was built from (the camera frame for voted
-/// keypoints; the robot base after [`AffordanceFrame::transformed`]).
+/// The frame of one affordance region (paper, Sec. VI "Keypoint
+/// Interpretation"), in the frame of the keypoints it was built from (the
+/// camera frame for voted keypoints; the robot base after
+/// [`AffordanceFrame::transformed`]).
 ///
 /// `pose` maps frame coordinates to parent coordinates: its translation is
 /// the frame's origin and the columns of its rotation matrix are the x, y, z
@@ -33,11 +34,11 @@ pub struct AffordanceFrame {
     /// Frame -> parent transform: origin and axes.
     pub pose: Isometry3<f64>,
     /// Gripper opening, metres: grasp `|kp3 - kp4|` (the contact points
-    /// across the handle), wrap-grasp `|kp1 - kp2|` (paper, Sec. V-B
+    /// across the handle), wrap-grasp `|kp1 - kp2|` (paper, Sec. VI
     /// "Wrap-grasp a cup").
     pub width_m: Option<f64>,
     /// The point where the part meets its target: cut kp2, the blade's
-    /// contact point (paper, Sec. V-B "Cut sausage"); pound kp2, the centre
+    /// contact point (paper, Sec. VI "Cut sausage"); pound kp2, the centre
     /// of the striking face.
     pub contact: Option<Point3<f64>>,
     /// The unit task direction, equal to the y axis: cut's cutting direction
@@ -157,7 +158,7 @@ impl AffordanceFrame {
     /// (`franka_ros` `franka_hand.xacro`: the TCP's z points out of the
     /// flange toward the object, the fingers close along its y):
     /// `z_tcp = -approach direction`, `y_tcp = y` (the frame's task axis,
-    /// e.g. the grasp's kp3 -> kp4 closing direction, paper Sec. V-B),
+    /// e.g. the grasp's kp3 -> kp4 closing direction, paper Sec. VI),
     /// `x_tcp = y_tcp x z_tcp`.
     ///
     /// For grasp and wrap-grasp this is the grasp pose itself; for the other

@@ -1,5 +1,5 @@
 //! From a keypoint quadruplet to an executable SE(3) frame per affordance
-//! region: the *how* of FAKP-Net (paper, Sec. V-A).
+//! region: the *how* of FAKP-Net (paper, Sec. VI "Keypoint Interpretation").
 //!
 //! Each region's four keypoints become an [`AffordanceFrame`]: an origin,
 //! right-handed orthonormal axes whose x is the part's principal axis, and

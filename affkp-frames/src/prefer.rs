@@ -165,3 +165,30 @@ pub fn preferred_frame(
     best.map(|(_, f)| f)
         .ok_or(FrameError::NoFrameRule { affordance })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preference_and_tolerance_json_forms() {
+        let p: Preference = serde_json::from_str(r#"{"along_direction": [0, 0, 1]}"#).unwrap();
+        assert_eq!(p, Preference::AlongDirection(Vector3::z()));
+        let p: Preference = serde_json::from_str(r#"{"toward_point": [1, 2, 3]}"#).unwrap();
+        assert_eq!(p, Preference::TowardPoint(Point3::new(1.0, 2.0, 3.0)));
+        assert!(serde_json::from_str::<Preference>(r#"{"away": [0, 0, 1]}"#).is_err());
+        let t: FrameTolerance = serde_json::from_str(r#"{"min_separation_m": 0.002}"#).unwrap();
+        assert_eq!(t.min_separation_m, 0.002);
+        assert_eq!(t.min_angle_rad, FrameTolerance::default().min_angle_rad);
+    }
+
+    #[test]
+    fn natural_symmetries_follow_the_keypoint_conventions() {
+        assert_eq!(natural_symmetry(Affordance::Grasp), Symmetry::Swap34);
+        assert_eq!(natural_symmetry(Affordance::Scoop), Symmetry::Swap34);
+        assert_eq!(natural_symmetry(Affordance::Contain), Symmetry::Both);
+        assert_eq!(natural_symmetry(Affordance::WrapGrasp), Symmetry::Swap12);
+        assert_eq!(natural_symmetry(Affordance::Cut), Symmetry::None);
+        assert_eq!(natural_symmetry(Affordance::Pound), Symmetry::None);
+    }
+}

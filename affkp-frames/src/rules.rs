@@ -1,8 +1,9 @@
 //! The paper's frame rules: from a keypoint quadruplet to an
 //! [`AffordanceFrame`], one rule per affordance.
 //!
-//! Source: paper, Sec. V-A (the list "Grasp / Contain and scoop /
-//! Wrap-grasp / Cut"), as restated in DESIGN.md "Frames from a quadruplet".
+//! Source: paper, Sec. VI "Keypoint Interpretation" (the list "Grasp /
+//! Contain and scoop / Wrap-grasp / Cut"), as restated in DESIGN.md
+//! "Frames from a quadruplet".
 //! With `c` the mean of kp1..kp4, "y from kpA -> kpB" meaning
 //! `y = normalize(kpB - kpA)` and "x from y and kpA, kpB" the Gram-Schmidt
 //! step `x = normalize(d - (d . y) y)` with `d = kpB - kpA`:
