@@ -3,11 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use affkp_core::Region;
+use affkp_core::nalgebra;
 use affkp_frames::{
     AffordanceFrame, FrameTolerance, Preference, frame_from_with, isometry_from_rows,
     natural_symmetry, preferred_frame,
 };
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 /// Arguments of `affkp frames`.
 #[derive(clap::Args)]
@@ -23,16 +24,29 @@ pub struct Args {
     /// Use the keypoints exactly in the given order. By default, for
     /// affordances with interchangeable keypoint pairs (grasp and scoop
     /// kp3/kp4, contain both pairs, wrap-grasp kp1/kp2) the ordering whose
-    /// approach axis (x for contain and scoop, z otherwise) faces the camera
-    /// is used.
-    #[arg(long)]
+    /// approach axis (x for contain and scoop, z otherwise) best follows
+    /// --prefer is used.
+    #[arg(long, conflicts_with = "prefer")]
     exact: bool,
+    /// Where approach axes should point: `camera` (toward the camera) or
+    /// `up` (along the base's +z; needs --extrinsic).
+    #[arg(long, value_enum, default_value_t = Prefer::Camera)]
+    prefer: Prefer,
     /// Keypoint pairs not farther apart than this (metres) are degenerate.
     #[arg(long, default_value_t = FrameTolerance::default().min_separation_m)]
     min_separation_m: f64,
     /// A Gram-Schmidt pair within this angle (degrees) of the task axis is degenerate.
     #[arg(long, default_value_t = FrameTolerance::default().min_angle_rad.to_degrees())]
     min_angle_deg: f64,
+}
+
+/// The `--prefer` choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Prefer {
+    /// Toward the camera centre.
+    Camera,
+    /// Along the robot base's +z ("approach from above").
+    Up,
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
@@ -60,9 +74,16 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
-    // The camera sits at the origin of the camera frame, where the
-    // keypoints are; frames are chosen there and then moved.
-    let camera = Preference::default();
+    // Frames are chosen in the camera frame, where the keypoints are (the
+    // camera sits at its origin), and then moved; "up" is the base's +z
+    // seen from the camera, R^T e_z.
+    let preference = match (args.prefer, &base_t_camera) {
+        (Prefer::Camera, _) => Preference::default(),
+        (Prefer::Up, Some(t)) => {
+            Preference::AlongDirection(t.rotation.inverse() * nalgebra::Vector3::z())
+        }
+        (Prefer::Up, None) => bail!("--prefer up needs --extrinsic (where is up?)"),
+    };
     let frames = regions
         .iter()
         .enumerate()
@@ -74,7 +95,7 @@ pub fn run(args: Args) -> Result<()> {
                     r.affordance,
                     &r.keypoints,
                     natural_symmetry(r.affordance),
-                    &camera,
+                    &preference,
                     &tolerance,
                 )
             }

@@ -228,3 +228,56 @@ fn bad_input_fails_with_a_message() {
     );
     assert!(err.contains("min_separation_m"), "{err}");
 }
+
+#[test]
+fn prefer_up_in_the_base() {
+    let dir = tempfile::tempdir().unwrap();
+    // A mug seen from the side, its rim 5 cm above the camera's optical
+    // axis (camera y points down): rim kp1/kp2 across x, kp3/kp4 along depth.
+    let rim = write(
+        dir.path(),
+        "mug.json",
+        &json!([{"affordance": "contain", "keypoints":
+            [[-0.04, -0.05, 0.6], [0.04, -0.05, 0.6], [0.0, -0.05, 0.56], [0.0, -0.05, 0.64]]}]),
+    );
+    // Camera looking horizontally along base +x from 0.3 m height: its x
+    // (right) is base -y, its y (down) base -z, its z (forward) base +x.
+    let t = write(
+        dir.path(),
+        "T.json",
+        &json!([[0, 0, 1, 0], [-1, 0, 0, 0], [0, -1, 0, 0.3], [0, 0, 0, 1]]),
+    );
+    let x_axis = |frames: &Value| -> Vec<f64> {
+        (0..3)
+            .map(|r| frames[0]["rotation"][r][0].as_f64().unwrap())
+            .collect()
+    };
+    // Toward the camera, the opening axis x points down, toward the camera
+    // below the rim: camera (0,1,0) = base (0,0,-1).
+    let toward = run_ok(
+        affkp()
+            .args(["frames", "--regions"])
+            .arg(&rim)
+            .arg("--extrinsic")
+            .arg(&t),
+    );
+    assert_close(&json!(x_axis(&toward)), &[0.0, 0.0, -1.0], "toward camera");
+    // Up: x = base +z, out of the opening.
+    let up = run_ok(
+        affkp()
+            .args(["frames", "--prefer", "up", "--regions"])
+            .arg(&rim)
+            .arg("--extrinsic")
+            .arg(&t),
+    );
+    assert_close(&json!(x_axis(&up)), &[0.0, 0.0, 1.0], "up");
+    // Rim centre (0, -0.05, 0.6) -> base (0.6, 0, 0.35) either way.
+    assert_close(&up[0]["origin"], &[0.6, 0.0, 0.35], "origin in base");
+    // "up" needs to know where up is.
+    let err = run_err(
+        affkp()
+            .args(["frames", "--prefer", "up", "--regions"])
+            .arg(&rim),
+    );
+    assert!(err.contains("--extrinsic"), "{err}");
+}
