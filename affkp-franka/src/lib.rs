@@ -42,8 +42,12 @@ mod error;
 mod ik_analytic;
 mod ik_numeric;
 mod limits;
+mod plan;
 mod pose;
 mod robot;
+mod task;
+mod task_frame;
+mod trajectory;
 
 pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
@@ -57,5 +61,12 @@ pub use robot::{
     DH, EndFrame, FLANGE_D, HAND_TCP_D, Jacobian, Q_READY, Robot, RobotKind, joints_from_slice,
     twist,
 };
+
+pub use plan::{
+    Continuity, Plan, PlanConfig, PlannedWaypoint, plan_task, plan_waypoints, solve_near,
+};
+pub use task::{Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints};
+pub use task_frame::{TaskFrame, parse_frames};
+pub use trajectory::{JointWaypoint, Trajectory, TrajectoryConfig, TrajectorySample};
 
 pub use nalgebra;

@@ -1,0 +1,520 @@
+//! The paper's four tasks as TCP waypoints (FAKP-Net, section on robot
+//! experiments; DESIGN.md "Tasks the paper runs"), from affordance frames in
+//! the robot base frame.
+//!
+//! Conventions: the Franka Hand closes along its TCP y axis and approaches
+//! along its TCP z axis; base z points up. What each task reads from the
+//! frames (by affordance name; other frames are ignored):
+//!
+//! | task | frames | extras used |
+//! |---|---|---|
+//! | `tomato` | `grasp` (the tomato), `contain` (the bowl) | grasp `width_m` (default 0.06), contain `opening_center` (default origin) |
+//! | `cut` | `grasp` (knife handle), `cut` (blade) | grasp `width_m`; cut `contact` (required), `direction` (default the frame's y) |
+//! | `scoop` | `grasp` (spoon handle), `scoop` (spoon bowl), `contain` (the bowl) | grasp `width_m`; contain `opening_center` |
+//! | `wrap` | `wrap-grasp` (the cup) | `width_m` (required) |
+//!
+//! With several frames of one affordance, `tomato` and `wrap` take the first;
+//! `cut` and `scoop` take the `grasp` frame nearest the tool frame (the same
+//! tool's handle).
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{FrankaError, Result};
+use crate::task_frame::TaskFrame;
+
+/// One of the paper's four tasks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Task {
+    /// Put a tomato into a bowl: grasp the tomato, release above the contain origin.
+    Tomato,
+    /// Cut a sausage with a knife: grasp the handle, move the blade contact
+    /// point (kp2) along the cutting direction (the cut frame's y).
+    Cut,
+    /// Scoop from a bowl: grasp the spoon, align the scoop's y with the
+    /// contain's y, enter the bowl, sweep and leave.
+    Scoop,
+    /// Wrap-grasp a cup: close to the width kp1-kp2, lift and hold.
+    Wrap,
+}
+
+impl Task {
+    /// Lower-case name (`tomato`, `cut`, `scoop`, `wrap`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Tomato => "tomato",
+            Self::Cut => "cut",
+            Self::Scoop => "scoop",
+            Self::Wrap => "wrap",
+        }
+    }
+}
+
+impl fmt::Display for Task {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Task {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "tomato" => Ok(Self::Tomato),
+            "cut" => Ok(Self::Cut),
+            "scoop" => Ok(Self::Scoop),
+            "wrap" | "wrap-grasp" => Ok(Self::Wrap),
+            _ => Err(format!(
+                "unknown task {s:?} (expected tomato, cut, scoop or wrap)"
+            )),
+        }
+    }
+}
+
+/// Distances and times of the tasks (metres, seconds).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TaskConfig {
+    /// Pre-grasp offset: the TCP starts this far back along its approach axis.
+    pub approach_m: f64,
+    /// Retreat after releasing or cutting.
+    pub retreat_m: f64,
+    /// Lift after grasping (along base z).
+    pub lift_m: f64,
+    /// Height of the release point above the contain opening (tomato).
+    pub release_height_m: f64,
+    /// How far the blade travels past the contact point (cut).
+    pub cut_depth_m: f64,
+    /// Where the blade contact point starts cutting (the sausage), base
+    /// frame; `None` cuts where the knife is after lifting.
+    pub cut_target: Option<[f64; 3]>,
+    /// Depth of the scoop's origin below the opening centre (scoop).
+    pub scoop_depth_m: f64,
+    /// Length of the scooping sweep along the contain's y (scoop).
+    pub scoop_sweep_m: f64,
+    /// How long the lifted cup is held (wrap).
+    pub hold_s: f64,
+    /// Time given to the gripper to open or close.
+    pub gripper_dwell_s: f64,
+    /// Object width assumed when a grasp frame has no `width_m`.
+    pub default_width_m: f64,
+    /// Largest opening of the gripper (Franka Hand: 0.08 m).
+    pub max_gripper_width_m: f64,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            approach_m: 0.10,
+            retreat_m: 0.10,
+            lift_m: 0.15,
+            release_height_m: 0.10,
+            cut_depth_m: 0.03,
+            cut_target: None,
+            scoop_depth_m: 0.02,
+            scoop_sweep_m: 0.06,
+            hold_s: 2.0,
+            gripper_dwell_s: 0.5,
+            default_width_m: 0.06,
+            max_gripper_width_m: 0.08,
+        }
+    }
+}
+
+/// A gripper command executed on arrival at a waypoint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "action")]
+pub enum Gripper {
+    /// Open to `width_m`.
+    Open {
+        /// Opening (m).
+        width_m: f64,
+    },
+    /// Grasp an object of `width_m`.
+    Grasp {
+        /// Object width (m).
+        width_m: f64,
+    },
+}
+
+/// How the TCP reaches a waypoint from the previous one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Motion {
+    /// Any joint-space motion (transfer).
+    Joint,
+    /// A short Cartesian straight line (approach, lift, cut, scoop): tracked
+    /// through intermediate poses so that the arm stays on one IK branch.
+    Linear,
+}
+
+/// A TCP waypoint of a task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TcpWaypoint {
+    /// Name (`pre-grasp`, `grasp`, `lift`, ...).
+    pub name: &'static str,
+    /// TCP pose in the base frame.
+    pub pose: Isometry3<f64>,
+    /// How to get there.
+    pub motion: Motion,
+    /// Gripper command on arrival.
+    pub gripper: Option<Gripper>,
+    /// Dwell time on arrival (s).
+    pub dwell_s: f64,
+}
+
+fn find<'a>(task: Task, frames: &'a [TaskFrame], affordance: &str) -> Result<&'a TaskFrame> {
+    frames
+        .iter()
+        .find(|f| f.affordance == affordance)
+        .ok_or_else(|| FrankaError::TaskInput {
+            task: task.name(),
+            reason: format!(
+                "needs a {affordance:?} frame, found [{}]",
+                frames
+                    .iter()
+                    .map(|f| f.affordance.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        })
+}
+
+fn nearest_grasp<'a>(
+    task: Task,
+    frames: &'a [TaskFrame],
+    tool: &TaskFrame,
+) -> Result<&'a TaskFrame> {
+    find(task, frames, "grasp")?;
+    let d = |f: &TaskFrame| (f.pose.translation.vector - tool.pose.translation.vector).norm();
+    Ok(frames
+        .iter()
+        .filter(|f| f.affordance == "grasp")
+        .min_by(|a, b| d(a).total_cmp(&d(b)))
+        .expect("checked above"))
+}
+
+/// Horizontal direction from the base to `p` (x when `p` is above the base).
+fn radial(p: &Vector3<f64>) -> Vector3<f64> {
+    let h = Vector3::new(p.x, p.y, 0.0);
+    if h.norm() < 1e-6 {
+        Vector3::x()
+    } else {
+        h.normalize()
+    }
+}
+
+/// A TCP pose at `origin` closing along `closing` and approaching along
+/// `approach` (both unit, not parallel). Of the two gripper orientations
+/// (the hand is symmetric under a half turn about its z) the one whose x is
+/// nearer `prefer_x` is returned.
+fn hand_pose(
+    task: Task,
+    origin: &Vector3<f64>,
+    closing: &Vector3<f64>,
+    approach: &Vector3<f64>,
+    prefer_x: &Vector3<f64>,
+) -> Result<Isometry3<f64>> {
+    let z = approach.normalize();
+    let y = closing - z * closing.dot(&z);
+    if y.norm() < 1e-6 {
+        return Err(FrankaError::TaskInput {
+            task: task.name(),
+            reason: "closing axis is parallel to the approach axis".to_string(),
+        });
+    }
+    let mut y = y.normalize();
+    let mut x = y.cross(&z);
+    if x.dot(prefer_x) < 0.0 {
+        x = -x;
+        y = -y;
+    }
+    let r = Rotation3::from_basis_unchecked(&[x, y, z]);
+    Ok(Isometry3::from_parts(
+        Translation3::from(*origin),
+        UnitQuaternion::from_rotation_matrix(&r),
+    ))
+}
+
+/// Top-down grasp of a `grasp` frame: close along its y, approach along its
+/// z turned to point down.
+fn top_grasp(task: Task, f: &TaskFrame) -> Result<Isometry3<f64>> {
+    let [_, y, z] = f.axes();
+    let approach = if z.z <= 0.0 { z } else { -z };
+    let o = f.pose.translation.vector;
+    hand_pose(task, &o, &y, &approach, &radial(&o))
+}
+
+fn width(task: Task, f: &TaskFrame, cfg: &TaskConfig, required: bool) -> Result<f64> {
+    let w = match f.width_m {
+        Some(w) => w,
+        None if required => {
+            return Err(FrankaError::TaskInput {
+                task: task.name(),
+                reason: format!("the {:?} frame has no width_m", f.affordance),
+            });
+        }
+        None => cfg.default_width_m,
+    };
+    if w > cfg.max_gripper_width_m {
+        return Err(FrankaError::TaskInput {
+            task: task.name(),
+            reason: format!(
+                "object width {w:.4} m exceeds the gripper's {:.4} m",
+                cfg.max_gripper_width_m
+            ),
+        });
+    }
+    Ok(w)
+}
+
+fn shifted(p: &Isometry3<f64>, d: Vector3<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::from(p.translation.vector + d), p.rotation)
+}
+
+fn wp(
+    name: &'static str,
+    pose: Isometry3<f64>,
+    motion: Motion,
+    gripper: Option<Gripper>,
+    dwell_s: f64,
+) -> TcpWaypoint {
+    TcpWaypoint {
+        name,
+        pose,
+        motion,
+        gripper,
+        dwell_s,
+    }
+}
+
+fn check_config(cfg: &TaskConfig) -> Result<()> {
+    for (name, v) in [
+        ("approach_m", cfg.approach_m),
+        ("retreat_m", cfg.retreat_m),
+        ("lift_m", cfg.lift_m),
+        ("release_height_m", cfg.release_height_m),
+        ("cut_depth_m", cfg.cut_depth_m),
+        ("scoop_depth_m", cfg.scoop_depth_m),
+        ("scoop_sweep_m", cfg.scoop_sweep_m),
+        ("hold_s", cfg.hold_s),
+        ("gripper_dwell_s", cfg.gripper_dwell_s),
+        ("default_width_m", cfg.default_width_m),
+        ("max_gripper_width_m", cfg.max_gripper_width_m),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(FrankaError::InvalidParameter {
+                name,
+                value: v,
+                reason: "must be finite and >= 0",
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Pre-grasp, grasp (close) and lift of a top-down grasp.
+fn pick(grasp: &Isometry3<f64>, w: f64, cfg: &TaskConfig) -> Vec<TcpWaypoint> {
+    let z = grasp.rotation * Vector3::z();
+    let open = (w + 0.02).min(cfg.max_gripper_width_m);
+    vec![
+        wp(
+            "pre-grasp",
+            shifted(grasp, -z * cfg.approach_m),
+            Motion::Joint,
+            Some(Gripper::Open { width_m: open }),
+            cfg.gripper_dwell_s,
+        ),
+        wp(
+            "grasp",
+            *grasp,
+            Motion::Linear,
+            Some(Gripper::Grasp { width_m: w }),
+            cfg.gripper_dwell_s,
+        ),
+        wp(
+            "lift",
+            shifted(grasp, Vector3::z() * cfg.lift_m),
+            Motion::Linear,
+            None,
+            0.0,
+        ),
+    ]
+}
+
+/// The TCP waypoints of `task` from frames in the robot base frame.
+///
+/// # Errors
+/// [`FrankaError::TaskInput`] naming the missing frame or extra (or an object
+/// wider than the gripper); [`FrankaError::InvalidParameter`] for a bad config.
+pub fn task_waypoints(
+    task: Task,
+    frames: &[TaskFrame],
+    cfg: &TaskConfig,
+) -> Result<Vec<TcpWaypoint>> {
+    check_config(cfg)?;
+    let up = Vector3::z();
+    match task {
+        Task::Tomato => {
+            let g = find(task, frames, "grasp")?;
+            let c = find(task, frames, "contain")?;
+            let grasp = top_grasp(task, g)?;
+            let w = width(task, g, cfg, false)?;
+            let mut out = pick(&grasp, w, cfg);
+            let center = c.opening_center.unwrap_or_else(|| c.origin());
+            let release = Isometry3::from_parts(
+                Translation3::from(center.coords + up * cfg.release_height_m),
+                grasp.rotation,
+            );
+            out.push(wp(
+                "release",
+                release,
+                Motion::Joint,
+                Some(Gripper::Open {
+                    width_m: cfg.max_gripper_width_m,
+                }),
+                cfg.gripper_dwell_s,
+            ));
+            out.push(wp(
+                "retreat",
+                shifted(&release, up * cfg.retreat_m),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            Ok(out)
+        }
+        Task::Cut => {
+            let c = find(task, frames, "cut")?;
+            let g = nearest_grasp(task, frames, c)?;
+            let contact = c.contact.ok_or_else(|| FrankaError::TaskInput {
+                task: task.name(),
+                reason: "the cut frame has no contact point".to_string(),
+            })?;
+            let d = c.direction.unwrap_or_else(|| c.axes()[1]);
+            let grasp = top_grasp(task, g)?;
+            let w = width(task, g, cfg, false)?;
+            let mut out = pick(&grasp, w, cfg);
+            // The knife is rigid in the hand: after the lift the contact
+            // point has moved by the lift too.
+            let lifted = shifted(&grasp, up * cfg.lift_m);
+            let contact_lifted: Point3<f64> = contact + up * cfg.lift_m;
+            let (start, stroke) = match cfg.cut_target {
+                Some(t) => {
+                    let t = Vector3::from(t);
+                    (
+                        shifted(&lifted, t - d * cfg.approach_m - contact_lifted.coords),
+                        cfg.approach_m + cfg.cut_depth_m,
+                    )
+                }
+                None => (lifted, cfg.cut_depth_m),
+            };
+            out.push(wp("cut-start", start, Motion::Joint, None, 0.0));
+            out.push(wp(
+                "cut-end",
+                shifted(&start, d * stroke),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            out.push(wp(
+                "retreat",
+                shifted(&start, up * cfg.retreat_m),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            Ok(out)
+        }
+        Task::Scoop => {
+            let s = find(task, frames, "scoop")?;
+            let c = find(task, frames, "contain")?;
+            let g = nearest_grasp(task, frames, s)?;
+            let grasp = top_grasp(task, g)?;
+            let w = width(task, g, cfg, false)?;
+            let mut out = pick(&grasp, w, cfg);
+            // The spoon is rigid in the hand: tcp_T_scoop stays fixed.
+            let tcp_t_scoop = grasp.inverse() * s.pose;
+            let ys = s.axes()[1];
+            let yc = c.axes()[1];
+            let yc = if ys.dot(&yc) >= 0.0 { yc } else { -yc };
+            let align =
+                UnitQuaternion::rotation_between(&ys, &yc).unwrap_or_else(UnitQuaternion::identity);
+            let rot = align * s.pose.rotation;
+            let center = c.opening_center.unwrap_or_else(|| c.origin()).coords;
+            let half = yc * (cfg.scoop_sweep_m * 0.5);
+            let scoop_at = |p: Vector3<f64>| {
+                Isometry3::from_parts(Translation3::from(p), rot) * tcp_t_scoop.inverse()
+            };
+            out.push(wp(
+                "above-contain",
+                scoop_at(center - half + up * cfg.approach_m),
+                Motion::Joint,
+                None,
+                0.0,
+            ));
+            out.push(wp(
+                "enter",
+                scoop_at(center - half - up * cfg.scoop_depth_m),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            out.push(wp(
+                "sweep",
+                scoop_at(center + half - up * cfg.scoop_depth_m),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            out.push(wp(
+                "leave",
+                scoop_at(center + half + up * cfg.approach_m),
+                Motion::Linear,
+                None,
+                0.0,
+            ));
+            Ok(out)
+        }
+        Task::Wrap => {
+            let f = find(task, frames, "wrap-grasp")?;
+            let w = width(task, f, cfg, true)?;
+            let [_, y, z] = f.axes();
+            let o = f.pose.translation.vector;
+            // Approach from the robot's side: TCP z along the frame's z turned
+            // away from the base; the hand's x up (the wrist pitched from its
+            // q_ready posture).
+            let r = radial(&o);
+            let approach = if z.dot(&r) >= 0.0 { z } else { -z };
+            let grasp = hand_pose(task, &o, &y, &approach, &up)?;
+            let open = (w + 0.02).min(cfg.max_gripper_width_m);
+            Ok(vec![
+                wp(
+                    "pre-grasp",
+                    shifted(&grasp, -approach * cfg.approach_m),
+                    Motion::Joint,
+                    Some(Gripper::Open { width_m: open }),
+                    cfg.gripper_dwell_s,
+                ),
+                wp(
+                    "grasp",
+                    grasp,
+                    Motion::Linear,
+                    Some(Gripper::Grasp { width_m: w }),
+                    cfg.gripper_dwell_s,
+                ),
+                wp(
+                    "lift",
+                    shifted(&grasp, up * cfg.lift_m),
+                    Motion::Linear,
+                    None,
+                    cfg.hold_s,
+                ),
+            ])
+        }
+    }
+}
