@@ -23,8 +23,8 @@ impl Canvas {
     fn put(&mut self, u: i64, v: i64, c: [u8; 3]) {
         let (h, w, _) = self.img.dim();
         if u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h {
-            for k in 0..3 {
-                self.img[[v as usize, u as usize, k]] = c[k];
+            for (k, &x) in c.iter().enumerate() {
+                self.img[[v as usize, u as usize, k]] = x;
             }
         }
     }

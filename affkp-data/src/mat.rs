@@ -306,7 +306,7 @@ pub fn umd_label_from_mat(bytes: &[u8], path: &Path) -> Result<LabelImage> {
         .into_iter()
         .find(|a| a.name == "gt_label")
         .ok_or_else(|| DataError::mat(path, "no numeric variable gt_label"))?;
-    if a.dims.len() != 2 || a.dims.iter().any(|&d| d == 0) {
+    if a.dims.len() != 2 || a.dims.contains(&0) {
         return Err(DataError::mat(
             path,
             format!("gt_label has dimensions {:?}, a 2-D image expected", a.dims),

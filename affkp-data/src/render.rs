@@ -210,6 +210,13 @@ fn cast_tool(tool: &PreparedTool, d: &Vector3<f64>, best: f64) -> Option<ToolHit
     out
 }
 
+/// `acos(x)` for x in [0, 1], Abramowitz and Stegun 4.4.45 (error below
+/// 6.7e-5 rad), a fraction of the cost of `f64::acos`.
+fn fast_acos(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    (1.0 - x).sqrt() * (1.570_728_8 + x * (-0.212_114_4 + x * (0.074_261 - 0.018_729_3 * x)))
+}
+
 /// Fractional triangle wave in [0, 1].
 fn tri(x: f64) -> f64 {
     (2.0 * (x - x.floor()) - 1.0).abs()
@@ -230,13 +237,17 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
     let table_n = scene.camera_from_world.rotation * Vector3::z();
     let table_h = table_n.dot(&scene.camera_from_world.translation.vector);
     let light = scene.light;
-    let pixel_seed = mix(seed, 0x5eed_0f_de97);
+    let pixel_seed = mix(seed, 0x005e_ed0f_de97);
 
     let mut z_clean = vec![0.0f64; w * h];
     let mut cos_theta = vec![1.0f64; w * h];
-    let mut label = Array2::<u8>::zeros((h, w));
-    let mut instance = Array2::<u8>::zeros((h, w));
-    let mut rgb = Array3::<u8>::zeros((h, w, 3));
+    let mut label = vec![0u8; w * h];
+    let mut instance = vec![0u8; w * h];
+    let mut rgb = vec![0u8; w * h * 3];
+    // Gamma 2 (square root) encoding through a table, 4096 levels.
+    let gamma: Vec<u8> = (0..4096)
+        .map(|i| ((i as f32 / 4095.0).sqrt() * 255.0 + 0.5) as u8)
+        .collect();
     for v in 0..h {
         for u in 0..w {
             let i = v * w + u;
@@ -272,8 +283,8 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
             let dn = d.norm();
             let (normal, base) = match &hit {
                 Some((th, k)) => {
-                    label[[v, u]] = th.label;
-                    instance[[v, u]] = *k;
+                    label[i] = th.label;
+                    instance[i] = *k;
                     (th.normal, th.color)
                 }
                 None if best.is_finite() => {
@@ -300,18 +311,21 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
             let jitter = (unit(bits, 3) as f32 - 0.5) * 0.02;
             for c in 0..3 {
                 let lin = (base[c] * shade + 0.12 * spec as f32 + jitter).clamp(0.0, 1.0);
-                rgb[[v, u, c]] = (lin.sqrt() * 255.0 + 0.5) as u8;
+                rgb[3 * i + c] = gamma[(lin * 4095.0) as usize];
             }
         }
     }
 
     let depth = noisy_depth(&z_clean, &cos_theta, w, h, noise, pixel_seed);
-    let label = LabelImage::from_array(label);
-    let instance = LabelImage::from_array(instance);
+    let label =
+        LabelImage::from_array(Array2::from_shape_vec((h, w), label).expect("w * h labels"));
+    let instance =
+        LabelImage::from_array(Array2::from_shape_vec((h, w), instance).expect("w * h ids"));
     let regions = ground_truth(scene, &tools, &label, &instance);
     Sample {
         camera: cam,
-        rgb: RgbImage::from_array(rgb).expect("three channels"),
+        rgb: RgbImage::from_array(Array3::from_shape_vec((h, w, 3), rgb).expect("w * h * 3 bytes"))
+            .expect("three channels"),
         depth: DepthImage::from_array(depth),
         label,
         instance,
@@ -343,7 +357,7 @@ fn noisy_depth(
         if unit(bits2, 0) < noise.random_dropout {
             return 0;
         }
-        let theta = cos_theta[i].acos();
+        let theta = fast_acos(cos_theta[i]);
         if theta >= g1 || (theta > g0 && unit(bits2, 1) < (theta - g0) / (g1 - g0)) {
             return 0;
         }
@@ -435,13 +449,23 @@ mod tests {
     }
 
     #[test]
+    fn fast_acos_is_close() {
+        for i in 0..=1000 {
+            let x = i as f64 / 1000.0;
+            assert!((fast_acos(x) - x.acos()).abs() < 7e-5, "{x}");
+        }
+    }
+
+    #[test]
     fn validation_names_fields() {
         let mut n = DepthNoise::default();
         assert!(n.validate().is_ok());
         n.edge_dropout = 1.5;
         assert!(n.validate().unwrap_err().to_string().contains("dropout"));
-        let mut n = DepthNoise::default();
-        n.range_m = [1.0, 0.5];
+        let n = DepthNoise {
+            range_m: [1.0, 0.5],
+            ..DepthNoise::default()
+        };
         assert!(n.validate().unwrap_err().to_string().contains("range_m"));
     }
 }

@@ -1,0 +1,103 @@
+//! Training examples: labels, instances and offsets agree with the sample,
+//! before and after augmentation.
+
+use affkp_core::{CloudConfig, CoreError};
+use affkp_data::{Augment, DataError, ExampleConfig, SceneConfig, generate, training_example};
+use proptest::prelude::*;
+
+fn config(augment: Augment) -> ExampleConfig {
+    ExampleConfig {
+        cloud: CloudConfig {
+            num_points: Some(400),
+            min_valid: 100,
+            ..CloudConfig::default()
+        },
+        augment,
+    }
+}
+
+fn check(seed: u64, augment: Augment) -> Result<(), TestCaseError> {
+    let sample = generate(&SceneConfig::with_size(96, 72).unwrap(), seed).unwrap();
+    let ex = training_example(&sample, &config(augment), seed).unwrap();
+    let s = &ex.sample;
+    prop_assert_eq!(ex.points.dim(), (400, 3));
+    let mut in_regions = 0;
+    for i in 0..400 {
+        let (u, v) = (ex.pixels[[i, 0]] as usize, ex.pixels[[i, 1]] as usize);
+        prop_assert_eq!(Some(ex.labels[i]), s.label.get(u, v));
+        prop_assert_eq!(Some(ex.instances[i]), s.instance.get(u, v));
+        // The point projects back to its pixel with the example's camera.
+        let p = nalgebra::Point3::new(
+            ex.points[[i, 0]] as f64,
+            ex.points[[i, 1]] as f64,
+            ex.points[[i, 2]] as f64,
+        );
+        let uv = s.camera.project(&p).unwrap();
+        prop_assert!((uv.x - u as f64).abs() < 1e-3 && (uv.y - v as f64).abs() < 1e-3);
+        // The depth is the (augmented) depth image's.
+        prop_assert!((p.z * 1000.0 - s.depth.get(u, v).unwrap() as f64).abs() < 1e-3);
+        let n = (0..3)
+            .map(|a| (ex.normals[[i, a]] as f64).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        prop_assert!(n == 0.0 || (n - 1.0).abs() < 1e-4);
+        if ex.region[i] < 0 {
+            prop_assert_eq!(ex.labels[i], 0, "every labelled pixel has a region");
+            prop_assert!(
+                ex.offsets
+                    .slice(ndarray::s![i, .., ..])
+                    .iter()
+                    .all(|&o| o == 0.0)
+            );
+            continue;
+        }
+        in_regions += 1;
+        let r = &s.regions[ex.region[i] as usize];
+        prop_assert_eq!(
+            (r.instance, r.affordance.id()),
+            (ex.instances[i], ex.labels[i])
+        );
+        // offset = kp - x, so x + offset is the keypoint (DESIGN.md vote).
+        for j in 0..4 {
+            for a in 0..3 {
+                let vote = ex.points[[i, a]] + ex.offsets[[i, j, a]];
+                prop_assert!((vote as f64 - r.keypoints.0[j][a]).abs() < 1e-5);
+            }
+        }
+    }
+    prop_assert!(in_regions > 0);
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn targets_are_consistent(seed in 0u64..10_000) {
+        check(seed, Augment::default())?;
+    }
+
+    #[test]
+    fn targets_stay_consistent_under_augmentation(seed in 0u64..10_000) {
+        check(seed, Augment::training())?;
+    }
+}
+
+#[test]
+fn too_little_depth_is_a_typed_error() {
+    let sample = generate(&SceneConfig::with_size(64, 48).unwrap(), 1).unwrap();
+    let cfg = ExampleConfig {
+        cloud: CloudConfig {
+            min_valid: 10_000,
+            ..CloudConfig::default()
+        },
+        ..ExampleConfig::default()
+    };
+    assert!(matches!(
+        training_example(&sample, &cfg, 0),
+        Err(DataError::Core(CoreError::TooFewValidPixels {
+            required: 10_000,
+            ..
+        }))
+    ));
+}
