@@ -1,0 +1,206 @@
+//! PCK-curve pictures: PCK (percent) against the threshold (0..1, in units
+//! of d_aff), one line per class in the paper's colours
+//! ([`Affordance::color`]), drawn straight into an RGB buffer and written
+//! with the `image` crate. Text (tick labels, axis titles, legend) uses a
+//! built-in 3x5 pixel font, so no font files or font libraries are needed.
+
+use std::path::Path;
+
+use affkp_core::Affordance;
+use image::{Rgb, RgbImage};
+
+use crate::error::{MetricsError, Result};
+use crate::keypoint_metrics::{KeypointEvaluation, PckRule, curve_thresholds};
+
+const WIDTH: u32 = 800;
+const HEIGHT: u32 = 560;
+const LEFT: i32 = 80;
+const RIGHT: i32 = 620;
+const TOP: i32 = 30;
+const BOTTOM: i32 = 490;
+const PLOT_BG: [u8; 3] = [226, 226, 226];
+const GRID: [u8; 3] = [250, 250, 250];
+const INK: [u8; 3] = [20, 20, 20];
+
+/// 3x5 glyphs, rows top to bottom, bit 2 = left column.
+fn glyph(ch: char) -> Option<[u8; 5]> {
+    Some(match ch {
+        '0' | 'O' => [7, 5, 5, 5, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 7, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '5' | 'S' => [7, 4, 7, 1, 7],
+        '6' => [7, 4, 7, 5, 7],
+        '7' => [7, 1, 1, 1, 1],
+        '8' => [7, 5, 7, 5, 7],
+        '9' => [7, 5, 7, 1, 7],
+        '.' => [0, 0, 0, 0, 2],
+        '-' => [0, 0, 7, 0, 0],
+        '%' => [5, 1, 2, 4, 5],
+        '@' => [7, 5, 7, 4, 7],
+        '(' => [1, 2, 2, 2, 1],
+        ')' => [4, 2, 2, 2, 4],
+        '_' => [0, 0, 0, 0, 7],
+        'A' => [2, 5, 7, 5, 5],
+        'C' => [7, 4, 4, 4, 7],
+        'D' => [6, 5, 5, 5, 6],
+        'E' => [7, 4, 6, 4, 7],
+        'F' => [7, 4, 6, 4, 4],
+        'G' => [7, 4, 5, 5, 7],
+        'H' => [5, 5, 7, 5, 5],
+        'I' => [7, 2, 2, 2, 7],
+        'K' => [5, 5, 6, 5, 5],
+        'L' => [4, 4, 4, 4, 7],
+        'M' => [5, 7, 7, 5, 5],
+        'N' => [6, 5, 5, 5, 5],
+        'P' => [7, 5, 7, 4, 4],
+        'R' => [6, 5, 6, 5, 5],
+        'T' => [7, 2, 2, 2, 2],
+        'U' => [5, 5, 5, 5, 7],
+        'W' => [5, 5, 5, 7, 5],
+        ' ' => [0; 5],
+        _ => return None,
+    })
+}
+
+struct Canvas(RgbImage);
+
+impl Canvas {
+    fn put(&mut self, x: i32, y: i32, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as u32) < self.0.width() && (y as u32) < self.0.height() {
+            self.0.put_pixel(x as u32, y as u32, Rgb(c));
+        }
+    }
+
+    fn rect(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, c: [u8; 3]) {
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                self.put(x, y, c);
+            }
+        }
+    }
+
+    /// A line of width ~`2 r + 1` pixels: discs stamped every half pixel.
+    fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), r: i32, c: [u8; 3]) {
+        let n = (((x1 - x0).hypot(y1 - y0)) * 2.0).ceil().max(1.0) as usize;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (
+                (x0 + t * (x1 - x0)).round() as i32,
+                (y0 + t * (y1 - y0)).round() as i32,
+            );
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    if dx * dx + dy * dy <= r * r + r {
+                        self.put(x + dx, y + dy, c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Text at scale `s` (pixels per font pixel); unknown characters are
+    /// skipped as blanks. Returns the width drawn.
+    fn text(&mut self, x: i32, y: i32, s: i32, text: &str, c: [u8; 3]) -> i32 {
+        let mut cx = x;
+        for ch in text.chars() {
+            if let Some(g) = glyph(ch.to_ascii_uppercase()) {
+                for (row, bits) in g.iter().enumerate() {
+                    for col in 0..3 {
+                        if bits >> (2 - col) & 1 == 1 {
+                            self.rect(
+                                cx + col * s,
+                                y + row as i32 * s,
+                                cx + col * s + s - 1,
+                                y + row as i32 * s + s - 1,
+                                c,
+                            );
+                        }
+                    }
+                }
+            }
+            cx += 4 * s;
+        }
+        cx - x
+    }
+}
+
+fn text_width(text: &str, s: i32) -> i32 {
+    text.chars().count() as i32 * 4 * s - s
+}
+
+/// Draws the PCK curves of `eval` (`steps + 1` thresholds from 0 to 1)
+/// under `rule`. Classes without GT regions are left out of the plot and
+/// the legend.
+pub fn render_pck_curves(eval: &KeypointEvaluation, rule: PckRule, steps: usize) -> RgbImage {
+    let mut cv = Canvas(RgbImage::from_pixel(WIDTH, HEIGHT, Rgb([255, 255, 255])));
+    cv.rect(LEFT, TOP, RIGHT, BOTTOM, PLOT_BG);
+    let px = |t: f64| LEFT as f64 + t * (RIGHT - LEFT) as f64;
+    let py = |p: f64| BOTTOM as f64 - p * (BOTTOM - TOP) as f64;
+    for k in 0..=10 {
+        let v = k as f64 / 10.0;
+        let (x, y) = (px(v).round() as i32, py(v).round() as i32);
+        cv.rect(x, TOP, x, BOTTOM, GRID);
+        cv.rect(LEFT, y, RIGHT, y, GRID);
+        cv.rect(x, BOTTOM, x, BOTTOM + 5, INK);
+        cv.rect(LEFT - 5, y, LEFT, y, INK);
+        if k % 2 == 0 {
+            let xl = format!("{}", v);
+            cv.text(x - text_width(&xl, 2) / 2, BOTTOM + 12, 2, &xl, INK);
+            let yl = format!("{}", k * 10);
+            cv.text(LEFT - 12 - text_width(&yl, 2), y - 5, 2, &yl, INK);
+        }
+    }
+    cv.rect(LEFT, BOTTOM, RIGHT, BOTTOM + 1, INK);
+    cv.rect(LEFT - 1, TOP, LEFT, BOTTOM, INK);
+    let xt = "THRESHOLD (D_AFF)";
+    cv.text(
+        (LEFT + RIGHT) / 2 - text_width(xt, 3) / 2,
+        BOTTOM + 40,
+        3,
+        xt,
+        INK,
+    );
+    let yt = format!("PCK % ({})", rule.name());
+    cv.text(8, 8, 2, &yt, INK);
+    let thresholds = curve_thresholds(steps);
+    let curve = eval.pck_curve(&thresholds, rule);
+    let mut legend_y = TOP + 10;
+    for (k, &a) in Affordance::FOREGROUND.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = thresholds
+            .iter()
+            .zip(&curve)
+            .filter_map(|(&t, row)| row[k].map(|p| (px(t), py(p))))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let color = a.color();
+        for w in pts.windows(2) {
+            cv.line(w[0], w[1], 2, color);
+        }
+        cv.line(
+            ((RIGHT + 20) as f64, (legend_y + 7) as f64),
+            ((RIGHT + 50) as f64, (legend_y + 7) as f64),
+            2,
+            color,
+        );
+        cv.text(RIGHT + 60, legend_y + 2, 2, a.name(), INK);
+        legend_y += 28;
+    }
+    cv.0
+}
+
+/// Writes [`render_pck_curves`] (100 steps) as a PNG file.
+///
+/// # Errors
+/// [`MetricsError::Write`] when the file cannot be written.
+pub fn write_pck_curves_png(eval: &KeypointEvaluation, rule: PckRule, path: &Path) -> Result<()> {
+    render_pck_curves(eval, rule, 100)
+        .save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| MetricsError::Write {
+            path: path.to_owned(),
+            reason: e.to_string(),
+        })
+}

@@ -1,0 +1,277 @@
+//! The evaluation report: per-class wFb, NMSE and PCK@t as the paper's
+//! Tables I and II print them, and as JSON for tools.
+//!
+//! JSON shape (fixed; tools read it):
+//!
+//! ```json
+//! {
+//!   "wfb":  {"grasp": 0.74, "cut": 0.89, "scoop": null, "contain": 0.92, "pound": null, "wrap-grasp": 0.92, "mean": 0.87},
+//!   "nmse": {"grasp": 0.39, ..., "mean": 0.27},
+//!   "pck":  {"grasp": 42.91, ..., "mean": 67.61},
+//!   "matched": 120, "missed": 7,
+//!   "threshold": 0.3, "rule": "mean",
+//!   "regions": {"grasp": {"gt": 40, "matched": 38, "missed": 2}, ...}
+//! }
+//! ```
+//!
+//! PCK is in percent, as the paper prints it; `null` marks a class absent
+//! from the ground truth (or, for NMSE, a class with no matched region);
+//! `mean` is the mean over the classes that have a value.
+
+use std::fmt::Write as _;
+
+use affkp_core::Affordance;
+use serde::{Deserialize, Serialize};
+
+use crate::classwise::WfbAccumulator;
+use crate::keypoint_metrics::{KeypointEvaluation, PckRule};
+
+/// One value per foreground class and their mean; serialised as an object
+/// keyed by class name plus `"mean"`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(from = "ClassTableJson", into = "ClassTableJson")]
+pub struct ClassTable {
+    /// Values in [`Affordance::FOREGROUND`] order.
+    pub values: [Option<f64>; 6],
+}
+
+impl ClassTable {
+    /// A table of the given values.
+    pub fn new(values: [Option<f64>; 6]) -> Self {
+        ClassTable { values }
+    }
+
+    /// The value of `class` (`None` for background or no value).
+    pub fn get(&self, class: Affordance) -> Option<f64> {
+        Affordance::FOREGROUND
+            .iter()
+            .position(|&a| a == class)
+            .and_then(|k| self.values[k])
+    }
+
+    /// The mean over the classes that have a value.
+    pub fn mean(&self) -> Option<f64> {
+        let v: Vec<f64> = self.values.iter().flatten().copied().collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct ClassTableJson {
+    grasp: Option<f64>,
+    cut: Option<f64>,
+    scoop: Option<f64>,
+    contain: Option<f64>,
+    pound: Option<f64>,
+    #[serde(rename = "wrap-grasp")]
+    wrap_grasp: Option<f64>,
+    mean: Option<f64>,
+}
+
+impl From<ClassTable> for ClassTableJson {
+    fn from(t: ClassTable) -> Self {
+        let [grasp, cut, scoop, contain, pound, wrap_grasp] = t.values;
+        ClassTableJson {
+            grasp,
+            cut,
+            scoop,
+            contain,
+            pound,
+            wrap_grasp,
+            mean: t.mean(),
+        }
+    }
+}
+
+impl From<ClassTableJson> for ClassTable {
+    fn from(j: ClassTableJson) -> Self {
+        ClassTable::new([j.grasp, j.cut, j.scoop, j.contain, j.pound, j.wrap_grasp])
+    }
+}
+
+/// Region counts of one class.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RegionCounts {
+    /// GT regions.
+    pub gt: usize,
+    /// GT regions with a matched prediction.
+    pub matched: usize,
+    /// GT regions without one.
+    pub missed: usize,
+}
+
+/// Per-class region counts, keyed by class name in JSON.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ClassCounts {
+    /// grasp.
+    pub grasp: RegionCounts,
+    /// cut.
+    pub cut: RegionCounts,
+    /// scoop.
+    pub scoop: RegionCounts,
+    /// contain.
+    pub contain: RegionCounts,
+    /// pound.
+    pub pound: RegionCounts,
+    /// wrap-grasp.
+    #[serde(rename = "wrap-grasp")]
+    pub wrap_grasp: RegionCounts,
+}
+
+/// The evaluation report (module docs give its JSON form).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Weighted F-measure per class.
+    pub wfb: ClassTable,
+    /// NMSE_aff per class.
+    pub nmse: ClassTable,
+    /// PCK_aff@threshold per class, percent.
+    pub pck: ClassTable,
+    /// Matched GT regions, all classes.
+    pub matched: usize,
+    /// Missed GT regions, all classes.
+    pub missed: usize,
+    /// The PCK threshold, in units of d_aff.
+    pub threshold: f64,
+    /// The PCK rule.
+    pub rule: PckRule,
+    /// Region counts per class.
+    pub regions: ClassCounts,
+}
+
+impl Default for Report {
+    fn default() -> Self {
+        Report {
+            wfb: ClassTable::default(),
+            nmse: ClassTable::default(),
+            pck: ClassTable::default(),
+            matched: 0,
+            missed: 0,
+            threshold: 0.3,
+            rule: PckRule::Mean,
+            regions: ClassCounts::default(),
+        }
+    }
+}
+
+fn fmt_value(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".to_owned(), |x| format!("{x:.2}"))
+}
+
+/// The paper's short column names (Table I/II write "w-grasp").
+fn paper_name(a: Affordance) -> &'static str {
+    match a {
+        Affordance::WrapGrasp => "w-grasp",
+        other => other.name(),
+    }
+}
+
+impl Report {
+    /// An empty report (every value `null`) with PCK threshold 0.3, rule mean.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets the wFb row from per-class accumulated scores.
+    pub fn with_wfb(mut self, wfb: &WfbAccumulator) -> Self {
+        self.wfb = ClassTable::new(wfb.class_scores());
+        self
+    }
+
+    /// Sets NMSE, PCK@`threshold` (rule `rule`) and the counts.
+    pub fn with_keypoints(
+        mut self,
+        kp: &KeypointEvaluation,
+        threshold: f64,
+        rule: PckRule,
+    ) -> Self {
+        let mut nmse = [None; 6];
+        let mut pck = [None; 6];
+        let mut counts = [RegionCounts::default(); 6];
+        for (k, &a) in Affordance::FOREGROUND.iter().enumerate() {
+            if let Some(c) = kp.class(a) {
+                nmse[k] = c.nmse();
+                pck[k] = c.pck(threshold, rule).map(|p| 100.0 * p);
+                counts[k] = RegionCounts {
+                    gt: c.gt_regions,
+                    matched: c.matched(),
+                    missed: c.missed(),
+                };
+            }
+        }
+        self.nmse = ClassTable::new(nmse);
+        self.pck = ClassTable::new(pck);
+        self.matched = kp.matched();
+        self.missed = kp.missed();
+        self.threshold = threshold;
+        self.rule = rule;
+        let [grasp, cut, scoop, contain, pound, wrap_grasp] = counts;
+        self.regions = ClassCounts {
+            grasp,
+            cut,
+            scoop,
+            contain,
+            pound,
+            wrap_grasp,
+        };
+        self
+    }
+
+    /// The report as JSON (module docs).
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("a report is plain data")
+    }
+
+    /// The report as Markdown in the paper's layout: Table I (one row per
+    /// class, wFb) and Table II (NMSE and PCK rows, one column per class),
+    /// two decimals, `-` for no value.
+    ///
+    /// ```
+    /// use affkp_metrics::{ClassTable, Report};
+    /// let mut r = Report::new();
+    /// r.wfb = ClassTable::new([Some(0.74), Some(0.891), None, None, None, None]);
+    /// let md = r.to_markdown();
+    /// assert!(md.contains("| grasp | 0.74 |"));
+    /// assert!(md.contains("| average | 0.82 |"));
+    /// assert!(md.contains("| NMSE | - | - | - | - | - | - | - |"));
+    /// ```
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "| Affordance | wFb |");
+        let _ = writeln!(s, "|---|---|");
+        for (k, &a) in Affordance::FOREGROUND.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {} | {} |",
+                paper_name(a),
+                fmt_value(self.wfb.values[k])
+            );
+        }
+        let _ = writeln!(s, "| average | {} |", fmt_value(self.wfb.mean()));
+        s.push('\n');
+        let names: Vec<&str> = Affordance::FOREGROUND
+            .iter()
+            .map(|&a| paper_name(a))
+            .collect();
+        let _ = writeln!(s, "| Affordance | {} | mean |", names.join(" | "));
+        let _ = writeln!(s, "|---|{}---|", "---|".repeat(6));
+        for (label, table) in [
+            ("NMSE".to_owned(), &self.nmse),
+            (format!("PCK@{}", self.threshold), &self.pck),
+        ] {
+            let cells: Vec<String> = table.values.iter().map(|&v| fmt_value(v)).collect();
+            let _ = writeln!(
+                s,
+                "| {label} | {} | {} |",
+                cells.join(" | "),
+                fmt_value(table.mean())
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nGT regions matched: {}, missed: {} (PCK rule: {}).",
+            self.matched, self.missed, self.rule
+        );
+        s
+    }
+}
