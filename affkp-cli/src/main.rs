@@ -10,6 +10,8 @@ use clap::{Parser, Subcommand};
 
 mod cloud;
 mod frames;
+mod kp_metrics;
+mod wfb;
 
 /// Affordance keypoints for robot manipulation, on plain files.
 #[derive(Parser)]
@@ -26,6 +28,10 @@ enum Command {
     Cloud(cloud::Args),
     /// Turn regions (four keypoints each) into SE(3) frames with task extras, as JSON.
     Frames(frames::Args),
+    /// Weighted F-measure (Margolin et al. 2014, as WFb.m) of a foreground map .npy against a GT mask .npy.
+    Wfb(wfb::Args),
+    /// NMSE and PCK3D of predicted keypoints against ground truth (JSON in, report JSON out).
+    KpMetrics(kp_metrics::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +39,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Cloud(args) => cloud::run(args),
         Command::Frames(args) => frames::run(args),
+        Command::Wfb(args) => wfb::run(args),
+        Command::KpMetrics(args) => kp_metrics::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
