@@ -11,6 +11,8 @@ use clap::{Parser, Subcommand};
 mod cloud;
 mod frames;
 mod kp_metrics;
+mod show;
+mod synth;
 mod wfb;
 
 /// Affordance keypoints for robot manipulation, on plain files.
@@ -28,6 +30,10 @@ enum Command {
     Cloud(cloud::Args),
     /// Turn regions (four keypoints each) into SE(3) frames with task extras, as JSON.
     Frames(frames::Args),
+    /// Write a synthetic RGB-D affordance data set (scenes in parallel, with a progress bar).
+    Synth(synth::Args),
+    /// Draw a sample's labels in the paper's colours with numbered keypoints, as PNG.
+    Show(show::Args),
     /// Weighted F-measure (Margolin et al. 2014, as WFb.m) of a foreground map .npy against a GT mask .npy.
     Wfb(wfb::Args),
     /// NMSE and PCK3D of predicted keypoints against ground truth (JSON in, report JSON out).
@@ -39,6 +45,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Cloud(args) => cloud::run(args),
         Command::Frames(args) => frames::run(args),
+        Command::Synth(args) => synth::run(args),
+        Command::Show(args) => show::run(args),
         Command::Wfb(args) => wfb::run(args),
         Command::KpMetrics(args) => kp_metrics::run(args),
     };
