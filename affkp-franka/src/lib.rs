@@ -38,6 +38,10 @@
 //! # Ok::<(), affkp_franka::FrankaError>(())
 //! ```
 
+// Joint-indexed math over parallel arrays (q, limits, DH rows) reads best
+// with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 mod error;
 mod ik_analytic;
 mod ik_numeric;
@@ -63,9 +67,12 @@ pub use robot::{
 };
 
 pub use plan::{
-    Continuity, Plan, PlanConfig, PlannedWaypoint, plan_task, plan_waypoints, solve_near,
+    Continuity, Plan, PlanConfig, PlannedWaypoint, ik_candidates, plan_task, plan_waypoints,
+    solve_near,
 };
-pub use task::{Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints};
+pub use task::{
+    Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
+};
 pub use task_frame::{TaskFrame, parse_frames};
 pub use trajectory::{JointWaypoint, Trajectory, TrajectoryConfig, TrajectorySample};
 

@@ -174,6 +174,25 @@ impl JointLimits {
         (lo, up)
     }
 
+    /// Position limits tightened to where the position-dependent velocity law
+    /// still allows at least `min_velocity` (rad/s) toward each limit (the
+    /// FR3's upper law is 0 beyond `upper_position - offset^2 / deceleration`,
+    /// e.g. q7 > 3.016 rad, inside its position limit 3.0508). Joints moving
+    /// into those bands cannot be timed, so the planner solves IK within
+    /// these limits. Without a law the limits are returned unchanged.
+    pub fn motion_limits(&self, min_velocity: f64) -> JointLimits {
+        let mut out = self.clone();
+        if let Some(law) = &self.velocity_law {
+            let v = min_velocity.max(0.0);
+            for i in 0..7 {
+                let band = (law[i].velocity_offset + v).powi(2) / law[i].deceleration;
+                out.q_max[i] = out.q_max[i].min(law[i].upper_position - band);
+                out.q_min[i] = out.q_min[i].max(law[i].lower_position + band);
+            }
+        }
+        out
+    }
+
     /// Wraps `angle` by multiples of 2 pi into joint `joint`'s open limit
     /// interval (0-based index), or `None` when no representative fits.
     /// Every joint's range is narrower than 2 pi, so the answer is unique.

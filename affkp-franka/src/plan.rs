@@ -9,7 +9,9 @@ use crate::ik_analytic::{AnalyticIk, IkSolution};
 use crate::ik_numeric::NumericIk;
 use crate::limits::Joints;
 use crate::robot::{EndFrame, Robot};
-use crate::task::{Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints};
+use crate::task::{
+    Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
+};
 use crate::task_frame::TaskFrame;
 use crate::trajectory::{JointWaypoint, Trajectory, TrajectoryConfig};
 
@@ -40,6 +42,13 @@ pub struct Continuity {
     /// Largest change of any joint between tracked poses (rad); more means
     /// a branch switch or a singularity, and the waypoint fails.
     pub max_joint_step_rad: f64,
+    /// Least velocity (rad/s) the FR3's position-dependent law must still
+    /// allow toward a limit at any waypoint (see [`crate::JointLimits::motion_limits`]).
+    pub min_velocity_rad_s: f64,
+    /// Number of q7 values on the grid of transfer-waypoint IK candidates.
+    pub q7_grid: usize,
+    /// Most IK candidates tried per transfer waypoint.
+    pub max_candidates: usize,
 }
 
 impl Default for Continuity {
@@ -48,6 +57,9 @@ impl Default for Continuity {
             step_m: 0.01,
             step_rad: 0.05,
             max_joint_step_rad: 0.3,
+            min_velocity_rad_s: 0.1,
+            q7_grid: 36,
+            max_candidates: 300,
         }
     }
 }
@@ -176,12 +188,61 @@ fn track_line(
     Ok(last.expect("n >= 1"))
 }
 
-/// Plans TCP waypoints from `start`: IK for every waypoint with continuity,
-/// then the timed trajectory.
+/// Candidate IK solutions for a transfer (joint-motion) waypoint, best
+/// first: the numerical solution from `prev`, then the analytic solutions on
+/// a grid of q7 values, ranked by [`AnalyticIk::cost`] (distance to `prev`,
+/// limit margin). The planner tries them in turn until the linear moves that
+/// follow the waypoint can be tracked.
 ///
 /// # Errors
-/// [`FrankaError::Waypoint`] naming the waypoint that failed and why;
-/// [`FrankaError::JointOutOfLimits`] for a bad start.
+/// [`FrankaError::Unreachable`] when no solver finds any solution.
+pub fn ik_candidates(
+    robot: &Robot,
+    pose: &Isometry3<f64>,
+    prev: &Joints,
+    cfg: &PlanConfig,
+) -> Result<Vec<IkSolution>> {
+    let mut out = Vec::new();
+    let numeric = cfg.numeric.solve(robot, pose, EndFrame::Tcp, prev);
+    let l = robot.limits();
+    let grid = cfg.continuity.q7_grid.max(1);
+    let mut last_err = None;
+    for k in 0..grid {
+        let q7 = l.q_min[6] + (k as f64 + 0.5) * (l.q_max[6] - l.q_min[6]) / grid as f64;
+        match cfg.analytic.solve_all(robot, pose, EndFrame::Tcp, q7, prev) {
+            Ok(s) => out.extend(s),
+            Err(e) => last_err = Some(e),
+        }
+    }
+    out.sort_by(|a, b| {
+        cfg.analytic
+            .cost(l, &a.q, prev)
+            .total_cmp(&cfg.analytic.cost(l, &b.q, prev))
+    });
+    match numeric {
+        Ok(n) => out.insert(0, n),
+        Err(e) if out.is_empty() => {
+            let analytic = last_err.map(|e| e.to_string()).unwrap_or_default();
+            return Err(FrankaError::Unreachable {
+                reason: format!("numerical: {e}; analytic: {analytic}"),
+            });
+        }
+        Err(_) => {}
+    }
+    Ok(out)
+}
+
+/// Plans TCP waypoints from `start`: IK for every waypoint with continuity,
+/// then the timed trajectory. A transfer waypoint ([`Motion::Joint`]) and the
+/// linear moves after it form a group; the group's IK candidates
+/// ([`ik_candidates`]) are tried in order until every linear move of the
+/// group can be tracked on one branch. IK is solved within
+/// [`crate::JointLimits::motion_limits`], so that the FR3's
+/// position-dependent velocity limits leave every waypoint reachable.
+///
+/// # Errors
+/// [`FrankaError::Waypoint`] naming the waypoint that failed (for the best
+/// candidate) and why; [`FrankaError::JointOutOfLimits`] for a bad start.
 pub fn plan_waypoints(
     robot: &Robot,
     task: Task,
@@ -190,28 +251,82 @@ pub fn plan_waypoints(
     cfg: &PlanConfig,
 ) -> Result<Plan> {
     robot.check_joints(start)?;
-    let mut planned = Vec::with_capacity(waypoints.len());
+    let ik_robot = robot.clone().with_limits(
+        robot
+            .limits()
+            .motion_limits(cfg.continuity.min_velocity_rad_s),
+    );
+    let wrap = |index: usize, e: FrankaError| FrankaError::Waypoint {
+        task: task.name(),
+        index,
+        name: waypoints[index].name.to_string(),
+        source: Box::new(e),
+    };
+    let mut planned: Vec<PlannedWaypoint> = Vec::with_capacity(waypoints.len());
     let mut q = *start;
     let mut pose = robot.fk(start, EndFrame::Tcp);
-    for (index, w) in waypoints.iter().enumerate() {
-        let sol = match w.motion {
-            Motion::Joint => solve_near(robot, &w.pose, &q, cfg),
-            Motion::Linear => track_line(robot, &pose, &w.pose, &q, cfg),
+    let mut i = 0;
+    while i < waypoints.len() {
+        let end = i
+            + 1
+            + waypoints[i + 1..]
+                .iter()
+                .take_while(|w| w.motion == Motion::Linear)
+                .count();
+        let heads = match waypoints[i].motion {
+            Motion::Joint => {
+                ik_candidates(&ik_robot, &waypoints[i].pose, &q, cfg).map_err(|e| wrap(i, e))?
+            }
+            Motion::Linear => vec![
+                track_line(&ik_robot, &pose, &waypoints[i].pose, &q, cfg)
+                    .map_err(|e| wrap(i, e))?,
+            ],
+        };
+        let mut first_err: Option<FrankaError> = None;
+        let mut group = None;
+        for head in heads.iter().take(cfg.continuity.max_candidates.max(1)) {
+            let mut sols = vec![*head];
+            let mut failed = None;
+            for k in i + 1..end {
+                let prev = sols.last().expect("non-empty").q;
+                match track_line(
+                    &ik_robot,
+                    &waypoints[k - 1].pose,
+                    &waypoints[k].pose,
+                    &prev,
+                    cfg,
+                ) {
+                    Ok(s) => sols.push(s),
+                    Err(e) => {
+                        failed = Some(wrap(k, e));
+                        break;
+                    }
+                }
+            }
+            match failed {
+                None => {
+                    group = Some(sols);
+                    break;
+                }
+                Some(e) => {
+                    first_err.get_or_insert(e);
+                }
+            }
         }
-        .map_err(|e| FrankaError::Waypoint {
-            task: task.name(),
-            index,
-            name: w.name.to_string(),
-            source: Box::new(e),
-        })?;
-        q = sol.q;
-        pose = w.pose;
-        planned.push(PlannedWaypoint {
-            waypoint: w.clone(),
-            q,
-            pos_err_m: sol.pos_err_m,
-            rot_err_rad: sol.rot_err_rad,
-        });
+        let Some(sols) = group else {
+            return Err(first_err.expect("at least one candidate was tried"));
+        };
+        for (k, sol) in (i..end).zip(sols) {
+            planned.push(PlannedWaypoint {
+                waypoint: waypoints[k].clone(),
+                q: sol.q,
+                pos_err_m: sol.pos_err_m,
+                rot_err_rad: sol.rot_err_rad,
+            });
+        }
+        q = planned.last().expect("non-empty").q;
+        pose = waypoints[end - 1].pose;
+        i = end;
     }
     let mut joints = vec![JointWaypoint {
         q: *start,
@@ -221,7 +336,12 @@ pub fn plan_waypoints(
         q: p.q,
         dwell_s: p.waypoint.dwell_s,
     }));
-    let trajectory = Trajectory::new(&joints, robot.limits(), &cfg.trajectory)?;
+    // Segment k ends at waypoint k: report a timing failure there.
+    let trajectory =
+        Trajectory::new(&joints, robot.limits(), &cfg.trajectory).map_err(|e| match e {
+            FrankaError::Trajectory { segment, .. } if segment < planned.len() => wrap(segment, e),
+            other => other,
+        })?;
     Ok(Plan {
         task,
         start: *start,
@@ -244,5 +364,13 @@ pub fn plan_task(
     cfg: &PlanConfig,
 ) -> Result<Plan> {
     let waypoints = task_waypoints(task, frames, &cfg.task)?;
-    plan_waypoints(robot, task, &waypoints, start, cfg)
+    match plan_waypoints(robot, task, &waypoints, start, cfg) {
+        Ok(plan) => Ok(plan),
+        Err(first) => {
+            // The same grasps with the hand turned by a half turn: another
+            // arm posture, the same grasp for a parallel gripper.
+            let flipped = task_waypoints_with_hand(task, frames, &cfg.task, true)?;
+            plan_waypoints(robot, task, &flipped, start, cfg).map_err(|_| first)
+        }
+    }
 }

@@ -98,6 +98,8 @@ pub struct TaskConfig {
     pub scoop_sweep_m: f64,
     /// How long the lifted cup is held (wrap).
     pub hold_s: f64,
+    /// Downward tilt of the wrap-grasp approach from the horizontal (rad).
+    pub wrap_tilt_rad: f64,
     /// Time given to the gripper to open or close.
     pub gripper_dwell_s: f64,
     /// Object width assumed when a grasp frame has no `width_m`.
@@ -118,6 +120,7 @@ impl Default for TaskConfig {
             scoop_depth_m: 0.02,
             scoop_sweep_m: 0.06,
             hold_s: 2.0,
+            wrap_tilt_rad: std::f64::consts::FRAC_PI_4,
             gripper_dwell_s: 0.5,
             default_width_m: 0.06,
             max_gripper_width_m: 0.08,
@@ -302,6 +305,7 @@ fn check_config(cfg: &TaskConfig) -> Result<()> {
         ("scoop_depth_m", cfg.scoop_depth_m),
         ("scoop_sweep_m", cfg.scoop_sweep_m),
         ("hold_s", cfg.hold_s),
+        ("wrap_tilt_rad", cfg.wrap_tilt_rad),
         ("gripper_dwell_s", cfg.gripper_dwell_s),
         ("default_width_m", cfg.default_width_m),
         ("max_gripper_width_m", cfg.max_gripper_width_m),
@@ -356,13 +360,35 @@ pub fn task_waypoints(
     frames: &[TaskFrame],
     cfg: &TaskConfig,
 ) -> Result<Vec<TcpWaypoint>> {
+    task_waypoints_with_hand(task, frames, cfg, false)
+}
+
+/// As [`task_waypoints`], with the hand turned by a half turn about its z
+/// axis when `flipped` (the parallel gripper grasps the same way; the arm
+/// posture differs, which can bring a grasp into the joint limits).
+///
+/// # Errors
+/// As [`task_waypoints`].
+pub fn task_waypoints_with_hand(
+    task: Task,
+    frames: &[TaskFrame],
+    cfg: &TaskConfig,
+    flipped: bool,
+) -> Result<Vec<TcpWaypoint>> {
     check_config(cfg)?;
+    let flip = |g: Isometry3<f64>| {
+        if flipped {
+            g * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+        } else {
+            g
+        }
+    };
     let up = Vector3::z();
     match task {
         Task::Tomato => {
             let g = find(task, frames, "grasp")?;
             let c = find(task, frames, "contain")?;
-            let grasp = top_grasp(task, g)?;
+            let grasp = flip(top_grasp(task, g)?);
             let w = width(task, g, cfg, false)?;
             let mut out = pick(&grasp, w, cfg);
             let center = c.opening_center.unwrap_or_else(|| c.origin());
@@ -396,7 +422,7 @@ pub fn task_waypoints(
                 reason: "the cut frame has no contact point".to_string(),
             })?;
             let d = c.direction.unwrap_or_else(|| c.axes()[1]);
-            let grasp = top_grasp(task, g)?;
+            let grasp = flip(top_grasp(task, g)?);
             let w = width(task, g, cfg, false)?;
             let mut out = pick(&grasp, w, cfg);
             // The knife is rigid in the hand: after the lift the contact
@@ -434,7 +460,7 @@ pub fn task_waypoints(
             let s = find(task, frames, "scoop")?;
             let c = find(task, frames, "contain")?;
             let g = nearest_grasp(task, frames, s)?;
-            let grasp = top_grasp(task, g)?;
+            let grasp = flip(top_grasp(task, g)?);
             let w = width(task, g, cfg, false)?;
             let mut out = pick(&grasp, w, cfg);
             // The spoon is rigid in the hand: tcp_T_scoop stays fixed.
@@ -486,11 +512,17 @@ pub fn task_waypoints(
             let [_, y, z] = f.axes();
             let o = f.pose.translation.vector;
             // Approach from the robot's side: TCP z along the frame's z turned
-            // away from the base; the hand's x up (the wrist pitched from its
-            // q_ready posture).
+            // away from the base (tilted down, below); the hand's x up (the
+            // wrist pitched from its q_ready posture).
             let r = radial(&o);
-            let approach = if z.dot(&r) >= 0.0 { z } else { -z };
-            let grasp = hand_pose(task, &o, &y, &approach, &up)?;
+            let horizontal = if z.dot(&r) >= 0.0 { z } else { -z };
+            // Tilted down by wrap_tilt_rad about the closing axis: a level
+            // hand needs q6 near 0, at the Panda's limit and beyond the FR3's.
+            let side = horizontal - y * horizontal.dot(&y);
+            let approach = (side.normalize() * cfg.wrap_tilt_rad.cos()
+                - up * cfg.wrap_tilt_rad.sin())
+            .normalize();
+            let grasp = flip(hand_pose(task, &o, &y, &approach, &up)?);
             let open = (w + 0.02).min(cfg.max_gripper_width_m);
             Ok(vec![
                 wp(

@@ -122,14 +122,14 @@ impl TaskFrame {
             }
             None => None,
         };
-        if let Some(w) = raw.width_m {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(FrankaError::InvalidParameter {
-                    name: "width_m",
-                    value: w,
-                    reason: "must be finite and >= 0",
-                });
-            }
+        if let Some(w) = raw.width_m
+            && !(w.is_finite() && w >= 0.0)
+        {
+            return Err(FrankaError::InvalidParameter {
+                name: "width_m",
+                value: w,
+                reason: "must be finite and >= 0",
+            });
         }
         Ok(Self {
             affordance: raw.affordance,
