@@ -11,14 +11,13 @@
 //! when `cluster_all` is false.
 
 use std::cmp::Ordering;
-use std::collections::HashMap;
 
 use rayon::prelude::*;
 
 use crate::error::{Result, VoteError};
 use crate::meanshift::{MeanShift, check_finite};
-use crate::seeding::{bin_seeds, densest_bin_seeds};
-use crate::tree::PointIndex;
+use crate::seeding::{BitsKey, FastMap, bin_seeds, densest_bin_seeds};
+use crate::tree::{LINEAR_SCAN_MAX, PointIndex};
 
 /// The result of [`MeanShift::fit`]: scikit-learn's `cluster_centers_` and
 /// `labels_`, plus the strengths that ordered the centres.
@@ -109,7 +108,12 @@ impl MeanShift {
         if seeds.is_empty() {
             return Err(VoteError::EmptyInput { what: "seeds" });
         }
-        let index = PointIndex::new(points)?;
+        // A small set with few seeds is cheaper to scan than to search.
+        let index = if points.len() <= LINEAR_SCAN_MAX && seeds.len() * points.len() <= 1 << 20 {
+            PointIndex::linear(points)?
+        } else {
+            PointIndex::new(points)?
+        };
         let results = self.converge_all(&index, seeds);
         let iterations = results.iter().map(|r| r.iterations).max().unwrap_or(0);
 
@@ -117,14 +121,14 @@ impl MeanShift {
         // same mean in scikit-learn (numpy sums the window in tree order);
         // our tree visits windows in query-dependent order, so the window's
         // set (strength and hash) decides identity, then the bits.
-        let mut by_window: HashMap<(usize, u64), [f64; D]> = HashMap::new();
-        let mut slot: HashMap<[u64; D], usize> = HashMap::new();
+        let mut by_window: FastMap<(usize, u64), [f64; D]> = FastMap::default();
+        let mut slot: FastMap<BitsKey<D>, usize> = FastMap::default();
         let mut entries: Vec<([f64; D], usize)> = Vec::new();
         for r in results.iter().filter(|r| r.strength > 0) {
             let c = *by_window
                 .entry((r.strength, r.window_hash))
                 .or_insert(r.center);
-            let bits = c.map(|x| (x + 0.0).to_bits());
+            let bits = BitsKey::of(&c);
             match slot.get(&bits) {
                 Some(&e) => entries[e].1 = r.strength,
                 None => {
@@ -163,7 +167,12 @@ impl MeanShift {
         points: &[[f64; D]],
         centers: &[[f64; D]],
     ) -> Result<Vec<Option<usize>>> {
-        let index = PointIndex::new(centers)?;
+        // A few centres are faster to scan than to search.
+        let index = if centers.len() <= 32 {
+            PointIndex::linear(centers)?
+        } else {
+            PointIndex::new(centers)?
+        };
         let bw = self.bandwidth_m;
         let cluster_all = self.cluster_all;
         Ok(points

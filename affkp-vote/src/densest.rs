@@ -54,7 +54,7 @@ impl MeanShift {
     pub fn densest_mode<const D: usize>(&self, votes: &[[f64; D]]) -> Result<Mode<D>> {
         self.validate()?;
         check_finite("votes", votes)?;
-        let index = PointIndex::new(votes)?;
+        let index = PointIndex::for_wide_windows(votes)?;
         Ok(self.densest_in(&index))
     }
 
@@ -89,7 +89,7 @@ impl MeanShift {
         let mut modes = Vec::new();
         while modes.len() < max_modes && !remaining.is_empty() && remaining.len() >= min_inliers {
             let subset: Vec<[f64; D]> = remaining.iter().map(|&i| votes[i]).collect();
-            let index = PointIndex::new(&subset)?;
+            let index = PointIndex::for_wide_windows(&subset)?;
             let mode = self.densest_in(&index);
             if mode.inliers.len() < min_inliers.max(1) {
                 break;
@@ -120,15 +120,11 @@ impl MeanShift {
         let candidates: Vec<([f64; D], usize)> = seeds
             .par_iter()
             .map(|s| {
-                let c = self.shift_seed(index, *s);
+                let c = self.shift_seed(index, *s, false);
                 let support = match self.kernel {
                     // The Gaussian shift already counts around its end point.
                     Kernel::Gaussian => c.strength,
-                    Kernel::Flat => {
-                        let mut n = 0;
-                        index.for_each_within(&c.center, bw2, |_, _| n += 1);
-                        n
-                    }
+                    Kernel::Flat => index.sum_within_expecting(&c.center, bw2, c.strength).1,
                 };
                 (c.center, support)
             })
@@ -155,6 +151,39 @@ impl MeanShift {
         Mode {
             center: best,
             inliers,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tree_and_scan_find_the_same_mode() {
+        // A deterministic spiral of votes with a dense knot near the origin.
+        let votes: Vec<[f64; 3]> = (0..3000)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                let r = if i % 3 == 0 { 0.002 } else { 0.05 + 0.01 * t };
+                [r * t.cos(), r * t.sin(), 0.001 * (i % 7) as f64]
+            })
+            .collect();
+        for kernel in [Kernel::Flat, Kernel::Gaussian] {
+            let ms = MeanShift {
+                kernel,
+                bin_seeding: true,
+                max_seeds: Some(6),
+                ..MeanShift::new(0.01)
+            };
+            let tree = PointIndex::new(&votes).unwrap();
+            let scan = PointIndex::linear(&votes).unwrap();
+            let (a, b) = (ms.densest_in(&tree), ms.densest_in(&scan));
+            assert_eq!(a.inliers, b.inliers, "{kernel:?}");
+            assert!(a.inliers.len() >= 1000, "{}", a.inliers.len());
+            for k in 0..3 {
+                assert!((a.center[k] - b.center[k]).abs() < 1e-12, "{kernel:?}");
+            }
         }
     }
 }

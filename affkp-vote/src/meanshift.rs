@@ -155,48 +155,52 @@ impl MeanShift {
     ) -> Vec<Converged<D>> {
         seeds
             .par_iter()
-            .map(|s| self.shift_seed(index, *s))
+            .map(|s| self.shift_seed(index, *s, true))
             .collect()
     }
 
     /// Shifts one seed to convergence (scikit-learn's
-    /// `_mean_shift_single_seed` for the flat kernel).
+    /// `_mean_shift_single_seed` for the flat kernel). Without
+    /// `track_window` the window hash is left 0 (a faster scan).
     pub(crate) fn shift_seed<const D: usize>(
         &self,
         index: &PointIndex<'_, D>,
         seed: [f64; D],
+        track_window: bool,
     ) -> Converged<D> {
         let points = index.points();
         let bw = self.bandwidth_m;
         let stop2 = (self.tolerance * bw) * (self.tolerance * bw);
-        let (radius2, inv_two_bw2) = match self.kernel {
-            Kernel::Flat => (bw * bw, 0.0),
-            Kernel::Gaussian => {
-                let r = self.gaussian_cutoff * bw;
-                (r * r, 0.5 / (bw * bw))
-            }
+        let gaussian = self.kernel == Kernel::Gaussian;
+        let radius = if gaussian {
+            self.gaussian_cutoff * bw
+        } else {
+            bw
         };
+        let inv_two_bw2 = 0.5 / (bw * bw);
         let mut mean = seed;
         let mut iterations = 0;
-        let (mut count, mut hash);
+        let mut expected = 0;
+        let mut last_query;
         loop {
             let mut sum = [0.0; D];
             let mut weight = 0.0;
-            count = 0;
-            hash = 0u64;
-            index.for_each_within(&mean, radius2, |i, d2| {
-                let w = match self.kernel {
-                    Kernel::Flat => 1.0,
-                    Kernel::Gaussian => (-d2 * inv_two_bw2).exp(),
-                };
-                for (s, x) in sum.iter_mut().zip(&points[i]) {
-                    *s += w * x;
-                }
-                weight += w;
-                count += 1;
-                hash = hash.wrapping_add(mix(i as u64));
-            });
-            if count == 0 {
+            let mut count = 0;
+            if gaussian {
+                index.for_each_within_expecting(&mean, radius * radius, expected, |i, d2| {
+                    let w = (-d2 * inv_two_bw2).exp();
+                    for (s, x) in sum.iter_mut().zip(&points[i]) {
+                        *s += w * x;
+                    }
+                    weight += w;
+                    count += 1;
+                });
+            } else {
+                (sum, count) = index.sum_within_expecting(&mean, radius * radius, expected);
+                weight = count as f64;
+            }
+            expected = count;
+            if weight == 0.0 {
                 return Converged {
                     center: mean,
                     strength: 0,
@@ -204,26 +208,36 @@ impl MeanShift {
                     iterations,
                 };
             }
-            let old = mean;
+            last_query = mean;
             mean = sum.map(|s| s / weight);
             // sklearn: `norm(new - old) <= stop_thresh or completed == max_iter`.
-            if dist2(&mean, &old) <= stop2 || iterations == self.max_iter {
+            if dist2(&mean, &last_query) <= stop2 || iterations == self.max_iter {
                 break;
             }
             iterations += 1;
         }
-        if self.kernel == Kernel::Gaussian {
-            count = 0;
-            hash = 0;
-            index.for_each_within(&mean, bw * bw, |i, _| {
-                count += 1;
-                hash = hash.wrapping_add(mix(i as u64));
-            });
-        }
+        // The strength: for the flat kernel the size of the last window (the
+        // one around `last_query`), for the Gaussian the count around the
+        // end point. Tracking re-visits that window once to hash it.
+        let mut window: Vec<u32> = Vec::new();
+        let strength = match (gaussian, track_window) {
+            (false, false) => expected,
+            (true, false) => index.sum_within_expecting(&mean, bw * bw, expected).1,
+            (_, true) => {
+                let at = if gaussian { mean } else { last_query };
+                index.for_each_within_expecting(&at, bw * bw, expected, |i, _| {
+                    window.push(i as u32)
+                });
+                window.len()
+            }
+        };
+        let window_hash = window
+            .iter()
+            .fold(0u64, |h, &i| h.wrapping_add(mix(u64::from(i))));
         Converged {
             center: mean,
-            strength: count,
-            window_hash: hash,
+            strength,
+            window_hash,
             iterations,
         }
     }
@@ -259,15 +273,15 @@ mod tests {
         let pts = [[0.0], [1.0], [2.0]];
         let index = PointIndex::new(&pts).unwrap();
         let ms = MeanShift::new(1.0);
-        let c = ms.shift_seed(&index, [0.0]);
+        let c = ms.shift_seed(&index, [0.0], true);
         assert_eq!(c.center, [0.5]);
         assert_eq!(c.strength, 2);
         assert_eq!(c.iterations, 1);
         // From 1 the window is all three points (distance exactly 1 counts).
-        let c = ms.shift_seed(&index, [1.0]);
+        let c = ms.shift_seed(&index, [1.0], true);
         assert_eq!((c.center, c.strength, c.iterations), ([1.0], 3, 0));
         // Far from every point: no window, strength 0.
-        assert_eq!(ms.shift_seed(&index, [10.0]).strength, 0);
+        assert_eq!(ms.shift_seed(&index, [10.0], true).strength, 0);
     }
 
     #[test]
@@ -279,7 +293,7 @@ mod tests {
             ..MeanShift::new(1.0)
         };
         // One move from 0 to mean{0, 1} = 0.5, then stop.
-        let c = ms.shift_seed(&index, [0.0]);
+        let c = ms.shift_seed(&index, [0.0], true);
         assert_eq!((c.center, c.iterations), ([0.5], 0));
     }
 
@@ -294,7 +308,7 @@ mod tests {
         // For points at -a, a the shift is y -> a tanh(a y / bw^2), here
         // y -> 0.5 tanh(0.5 y): about 0.25 y per step toward the origin, so it
         // stops within 1e-3 of it.
-        let c = ms.shift_seed(&index, [0.5, 0.0]);
+        let c = ms.shift_seed(&index, [0.5, 0.0], true);
         assert!(
             c.center[0].abs() < 1e-3 && c.center[0] > 0.0,
             "{:?}",

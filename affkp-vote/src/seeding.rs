@@ -2,6 +2,64 @@
 //! (`sklearn/cluster/_mean_shift.py`).
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A multiply-rotate hasher (the rustc `FxHasher` scheme) for the bin and
+/// centre maps: their keys are float bit patterns, not attacker-chosen, and
+/// SipHash costs more than the mean shift on small vote sets.
+#[derive(Default)]
+pub(crate) struct FastHasher(u64);
+
+impl Hasher for FastHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut word = [0u8; 8];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        // Float bit patterns of small integers end in long runs of zeros,
+        // which a multiply keeps; the table indexes by the low bits, so fold
+        // the high bits down (SplitMix64's finaliser).
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+}
+
+/// A `HashMap` with [`FastHasher`].
+pub(crate) type FastMap<K, V> = HashMap<K, V, BuildHasherDefault<FastHasher>>;
+
+/// Float coordinates as a hash key: their bit patterns, hashed word by word
+/// (no length prefix, no byte slicing).
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub(crate) struct BitsKey<const D: usize>(pub [u64; D]);
+
+impl<const D: usize> BitsKey<D> {
+    /// The key of `x`, with -0.0 and 0.0 equal as Python's dict has them.
+    pub(crate) fn of(x: &[f64; D]) -> Self {
+        BitsKey(x.map(|v| (v + 0.0).to_bits()))
+    }
+}
+
+impl<const D: usize> std::hash::Hash for BitsKey<D> {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        for w in self.0 {
+            state.write_u64(w);
+        }
+    }
+}
 
 /// One occupied bin of the seeding grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,12 +91,12 @@ pub struct Bin<const D: usize> {
 /// assert_eq!((b[1].key, b[1].count), ([2.0], 2));
 /// ```
 pub fn bins<const D: usize>(points: &[[f64; D]], bin_size: f64) -> Vec<Bin<D>> {
-    let mut slot: HashMap<[u64; D], usize> = HashMap::new();
+    let mut slot: FastMap<BitsKey<D>, usize> = FastMap::default();
     let mut out: Vec<Bin<D>> = Vec::new();
     for p in points {
         // `+ 0.0` turns -0.0 into 0.0 so both share a key.
-        let key = p.map(|x| (x / bin_size).round_ties_even() + 0.0);
-        let bits = key.map(f64::to_bits);
+        let key = p.map(|x| round_half_even(x / bin_size) + 0.0);
+        let bits = BitsKey::of(&key);
         match slot.get(&bits) {
             Some(&i) => out[i].count += 1,
             None => {
@@ -54,6 +112,21 @@ pub fn bins<const D: usize>(points: &[[f64; D]], bin_size: f64) -> Vec<Bin<D>> {
         }
     }
     out
+}
+
+/// `x` rounded to the nearest integer, ties to even (`np.round`). Below
+/// 2^51 in magnitude, adding and subtracting 1.5 * 2^52 rounds in the FPU's
+/// default mode, which is ties-to-even; that is exact and avoids a libm call
+/// per coordinate.
+#[inline]
+fn round_half_even(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+    if x.abs() < 2_251_799_813_685_248.0 {
+        // 2^51
+        (x + MAGIC) - MAGIC
+    } else {
+        x.round_ties_even()
+    }
 }
 
 /// Seeds for mean shift from the bins with at least `min_bin_freq` points,
@@ -116,6 +189,29 @@ mod tests {
         assert_eq!(b[0].count, 2);
         assert_eq!(b[1].key, [-2.0, 4.0]);
         assert_eq!(b[1].seed, [-2.0, 4.0]);
+    }
+
+    #[test]
+    fn fast_rounding_matches_round_ties_even() {
+        let mut x = -1e6;
+        while x < 1e6 {
+            for y in [x, x + 0.5, x - 0.5, x + 0.4999999999, -x - 0.5] {
+                assert_eq!(round_half_even(y), y.round_ties_even(), "{y}");
+            }
+            x += 12345.5;
+        }
+        for y in [
+            0.5,
+            1.5,
+            2.5,
+            -0.5,
+            -2.5,
+            4.5e15,
+            -3e300,
+            2.0f64.powi(51) - 0.5,
+        ] {
+            assert_eq!(round_half_even(y), y.round_ties_even(), "{y}");
+        }
     }
 
     #[test]

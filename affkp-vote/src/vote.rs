@@ -1,6 +1,7 @@
 //! From per-point labels and keypoint offsets to affordance regions with
 //! four keypoints each (paper, Sec. III-C "keypoint voting"; PVN3D's
-//! instance clustering followed by per-keypoint mean shift).
+//! instance clustering followed by per-keypoint mean shift, with FFB6D's
+//! mode peeling for several instances).
 //!
 //! Sign convention (the affkp-model convention): `offsets[i][j] = kp_j -
 //! x_i` in metres, camera frame, so point `i` votes `vkp_i^j = x_i +
@@ -39,8 +40,8 @@ pub enum PointClasses<'a> {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VoteConfig {
-    /// Bandwidth (metres) of the flat, scikit-learn-compatible mean shift
-    /// that separates instances by their voted centres (default 0.05).
+    /// Bandwidth (metres) of the flat mean shift that separates instances
+    /// by their voted centres (default 0.05).
     pub instance_bandwidth_m: f64,
     /// Bandwidth (metres) of the per-keypoint densest-mode search
     /// (default 0.02).
@@ -56,8 +57,8 @@ pub struct VoteConfig {
     pub max_iter: usize,
     /// Convergence threshold as a fraction of the bandwidth (default 1e-3).
     pub tolerance: f64,
-    /// Seeds per keypoint search: the most populated bins of a grid with the
-    /// keypoint bandwidth as spacing (default 8).
+    /// Seeds per mode search (instances and keypoints): the most populated
+    /// bins of a grid with the bandwidth as spacing (default 4).
     pub max_seeds: usize,
     /// Truncation of the Gaussian kernel in bandwidths (default 3).
     pub gaussian_cutoff: f64,
@@ -75,7 +76,7 @@ impl Default for VoteConfig {
             min_probability: 0.0,
             max_iter: 300,
             tolerance: 1e-3,
-            max_seeds: 8,
+            max_seeds: 4,
             gaussian_cutoff: 3.0,
             keep_members: true,
         }
@@ -83,8 +84,13 @@ impl Default for VoteConfig {
 }
 
 impl VoteConfig {
-    /// The instance-separating mean shift: flat, bin seeding, points beyond
-    /// one bandwidth from every instance centre left out.
+    /// The instance-separating mean shift: the scikit-learn-compatible flat
+    /// clustering with bin seeding, points beyond one bandwidth from every
+    /// instance centre left out. Only bins with at least `min_points / 8`
+    /// centres seed: the voted centres of an instance worth keeping (at least
+    /// `min_points` of them within one bandwidth of its centre) fill at most
+    /// 8 bins of that size around it, so one of those holds an eighth of
+    /// them; sparse outlier bins then cost nothing.
     pub fn instance_mean_shift(&self) -> MeanShift {
         MeanShift {
             bandwidth_m: self.instance_bandwidth_m,
@@ -92,7 +98,7 @@ impl VoteConfig {
             max_iter: self.max_iter,
             tolerance: self.tolerance,
             bin_seeding: true,
-            min_bin_freq: 1,
+            min_bin_freq: (self.min_points / 8).max(1),
             max_seeds: None,
             cluster_all: false,
             gaussian_cutoff: self.gaussian_cutoff,
@@ -173,11 +179,17 @@ struct LabelVotes {
 ///
 /// For each foreground label: the points' voted centres (the mean of their
 /// four votes) are clustered with the flat, scikit-learn-compatible mean
-/// shift ([`VoteConfig::instance_mean_shift`]) to separate instances;
-/// instances with fewer than `min_points` points are dropped; keypoint `j`
-/// of an instance is the densest mode ([`MeanShift::densest_mode`]) of its
-/// members' votes for `j`; the score is the mean over the four keypoints of
-/// the share of member votes within one keypoint bandwidth of the mode.
+/// shift ([`MeanShift::fit`] with [`VoteConfig::instance_mean_shift`]) to
+/// separate instances: each point joins its nearest instance centre within
+/// one bandwidth (else it is unassigned), and instances with fewer than
+/// `min_points` members are dropped. (Peeling modes off instead, as FFB6D
+/// does, lets the outlier shell around a removed instance form a false
+/// one.) Keypoint `j` of an instance is the densest mode of its members'
+/// votes for `j`: the densest flat mode from the `max_seeds` densest bins
+/// ([`MeanShift::densest_mode`]), then, for the Gaussian kernel, the
+/// Gaussian mode reached from it (the flat search finds the basin without
+/// an `exp` per vote). The score is the mean over the four keypoints of the
+/// share of member votes within one keypoint bandwidth of the keypoint.
 /// Points that are not finite, or whose votes overflow, are skipped and
 /// counted.
 ///
@@ -286,6 +298,10 @@ pub fn vote_with_report(
         .collect();
 
     let keypoint_ms = config.keypoint_mean_shift();
+    let flat_ms = MeanShift {
+        kernel: Kernel::Flat,
+        ..keypoint_ms.clone()
+    };
     let regions: Vec<Region> = instances
         .par_iter()
         .map(|(affordance, lv, group)| -> Result<Region> {
@@ -293,9 +309,15 @@ pub fn vote_with_report(
                 .into_par_iter()
                 .map(|j| -> Result<([f64; 3], usize)> {
                     let votes: Vec<[f64; 3]> = group.iter().map(|&k| lv.votes[j][k]).collect();
-                    let index = PointIndex::new(&votes)?;
-                    let mode = keypoint_ms.densest_in(&index);
-                    Ok((mode.center, mode.inliers.len()))
+                    let index = PointIndex::for_wide_windows(&votes)?;
+                    // The basin: the densest flat mode (cheap, no exp); then
+                    // the configured kernel's mode from there.
+                    let coarse = flat_ms.densest_in(&index);
+                    if keypoint_ms.kernel == Kernel::Flat {
+                        return Ok((coarse.center, coarse.inliers.len()));
+                    }
+                    let fine = keypoint_ms.shift_seed(&index, coarse.center, false);
+                    Ok((fine.center, fine.strength))
                 })
                 .collect::<Result<_>>()?;
             let keypoints = Keypoints::new(std::array::from_fn(|j| {

@@ -1,6 +1,9 @@
 //! Mean shift against an O(N^2) brute-force reference, fixed points of the
 //! shift, invariants (proptest) and planted clusters under outliers.
 
+// Coordinates indexed by axis read like the formulas they check.
+#![allow(clippy::needless_range_loop)]
+
 use affkp_vote::{Kernel, MeanShift};
 use proptest::prelude::*;
 use rand::rngs::StdRng;
@@ -106,8 +109,10 @@ fn brute_sklearn(
 #[test]
 fn kd_tree_fit_matches_brute_force() {
     for (seed, max_iter) in [(1, 300), (2, 300), (3, 1)] {
+        // 1200 points seeding from every point: large enough for the k-d
+        // tree (the fit scans sets below 2^20 point-seed pairs).
         let pts = planted(
-            300,
+            1200,
             &[[0.0, 0.0, 0.5], [0.05, 0.0, 0.5], [0.0, 0.06, 0.52]],
             0.01,
             0.3,

@@ -7,6 +7,9 @@
 //! numpy 2.4.6): random blobs with uniform outliers in 2D and 3D, every
 //! combination of `bin_seeding`, `cluster_all` and `max_iter` in {300, 2}.
 
+// Coordinates indexed by axis read like the formulas they check.
+#![allow(clippy::needless_range_loop)]
+
 use affkp_vote::{MeanShift, VoteError};
 use serde_json::Value;
 

@@ -1,6 +1,9 @@
 //! `vote`: synthetic scenes with known keypoints, two instances of one
 //! label, outlier offsets, and every kind of bad input.
 
+// Coordinates indexed by axis read like the formulas they check.
+#![allow(clippy::needless_range_loop)]
+
 use affkp_core::{Affordance, Region};
 use affkp_vote::{PointClasses, VoteConfig, VoteError, vote, vote_with_report};
 use ndarray::{Array2, Array3};
