@@ -9,6 +9,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cloud;
+mod fk;
+mod ik;
+mod plan;
 mod frames;
 mod kp_metrics;
 mod show;
@@ -38,6 +41,12 @@ enum Command {
     Wfb(wfb::Args),
     /// NMSE and PCK3D of predicted keypoints against ground truth (JSON in, report JSON out).
     KpMetrics(kp_metrics::Args),
+    /// Forward kinematics of the Panda / FR3: joint vectors to flange or TCP poses (4x4 row-major).
+    Fk(fk::Args),
+    /// Inverse kinematics of the Panda / FR3 (analytic with q7 sweep, or numerical), one result per pose.
+    Ik(ik::Args),
+    /// Plan a paper task (tomato, cut, scoop, wrap) from base-frame affordance frames to a timed joint trajectory.
+    Plan(plan::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +58,9 @@ fn main() -> ExitCode {
         Command::Show(args) => show::run(args),
         Command::Wfb(args) => wfb::run(args),
         Command::KpMetrics(args) => kp_metrics::run(args),
+        Command::Fk(args) => fk::run(args),
+        Command::Ik(args) => ik::run(args),
+        Command::Plan(args) => plan::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -58,8 +58,8 @@ pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
 pub use ik_numeric::NumericIk;
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
 pub use pose::{
-    from_libfranka, from_row_major, isometry_from_matrix, pose_distance, rotation_log,
-    to_libfranka, to_row_major,
+    RIGID_TOLERANCE, from_libfranka, from_row_major, isometry_from_matrix, pose_distance,
+    rotation_log, to_libfranka, to_row_major,
 };
 pub use robot::{
     DH, EndFrame, FLANGE_D, HAND_TCP_D, Jacobian, Q_READY, Robot, RobotKind, joints_from_slice,

@@ -1,0 +1,100 @@
+//! `affkp plan` on frames written here (robot base frame).
+
+use std::process::Command;
+
+use serde_json::{Value, json};
+
+fn affkp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_affkp"))
+}
+
+const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+#[test]
+fn plan_prints_a_trajectory_within_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    // A cup 0.55 m in front of the robot (x along its axis = up, y across),
+    // a tomato and a bowl, in the frame JSON `affkp frames` prints.
+    let frames = json!([
+        {"affordance": "wrap-grasp", "origin": [0.55, 0.0, 0.08], "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
+         "quaternion": [0, -H, 0, H], "width_m": 0.07, "extra": "ignored"},
+        {"affordance": "grasp", "origin": [0.5, 0.15, 0.04], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "quaternion": [0, 0, 0, 1], "width_m": 0.06},
+        {"affordance": "contain", "origin": [0.45, -0.2, 0.05], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "quaternion": [0, 0, 0, 1],
+         "opening_center": [0.45, -0.2, 0.09], "opening_size_m": [0.16, 0.16]}
+    ]);
+    std::fs::write(dir.path().join("frames.json"), frames.to_string()).unwrap();
+    for (task, n_waypoints) in [("wrap", 3), ("tomato", 5)] {
+        let out = affkp()
+            .current_dir(dir.path())
+            .args([
+                "plan",
+                "--task",
+                task,
+                "--frames",
+                "frames.json",
+                "--robot",
+                "fr3",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["task"], task);
+        assert_eq!(v["waypoints"].as_array().unwrap().len(), n_waypoints);
+        let traj = v["trajectory"].as_array().unwrap();
+        assert!(traj.len() > 10);
+        let mut prev_t = -1.0;
+        for s in traj {
+            let t = s["time"].as_f64().unwrap();
+            assert!(t > prev_t);
+            prev_t = t;
+            assert_eq!(s["q"].as_array().unwrap().len(), 7);
+            // Default scaling uses half the limits: FR3 dq_max >= 2.62 rad/s.
+            assert!(
+                s["dq"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .all(|d| d.as_f64().unwrap().abs() <= 0.5 * 5.26 + 1e-9)
+            );
+        }
+        let summary = &v["summary"];
+        assert!(summary["max_velocity_fraction"].as_f64().unwrap() <= 0.5 + 1e-9);
+        assert!(summary["max_acceleration_fraction"].as_f64().unwrap() <= 0.5 + 1e-9);
+        assert!((summary["duration_s"].as_f64().unwrap() - prev_t).abs() < 1e-9);
+        assert_eq!(v["waypoints"][1]["gripper"]["action"], "grasp");
+    }
+}
+
+#[test]
+fn plan_fails_with_the_missing_frame_or_failing_waypoint() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("none.json"), "[]").unwrap();
+    let out = affkp()
+        .current_dir(dir.path())
+        .args(["plan", "--task", "cut", "--frames", "none.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("\"cut\""));
+    let far = json!([{"affordance": "wrap-grasp", "origin": [2.0, 0.0, 0.1], "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]], "width_m": 0.05}]);
+    std::fs::write(dir.path().join("far.json"), far.to_string()).unwrap();
+    let out = affkp()
+        .current_dir(dir.path())
+        .args(["plan", "--task", "wrap", "--frames", "far.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("waypoint 0 (pre-grasp)"), "{err}");
+    let out = affkp()
+        .current_dir(dir.path())
+        .args(["plan", "--task", "juggle", "--frames", "far.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+}
