@@ -12,7 +12,7 @@ use affkp_core::Affordance;
 use ndarray::{ArrayView2, ArrayView3, Axis};
 
 use crate::error::{MetricsError, Result};
-use crate::wfb::{MapValue, WfbEvaluator};
+use crate::wfb::{HardPred, LabelGt, MapValue, ViewPred, WfbEvaluator};
 
 /// Scores of one image per label id (index 0, background, is never scored);
 /// `None` where the class is absent from the image's ground truth.
@@ -42,8 +42,16 @@ pub struct WfbAccumulator {
 }
 
 fn check_labels(what: &'static str, labels: ArrayView2<u8>) -> Result<()> {
+    let bad = |&l: &u8| l as usize >= Affordance::COUNT;
+    let any_bad = match labels.as_slice() {
+        Some(s) => s.iter().fold(false, |acc, l| acc | bad(l)),
+        None => labels.iter().any(bad),
+    };
+    if !any_bad {
+        return Ok(());
+    }
     for ((row, col), &label) in labels.indexed_iter() {
-        if label as usize >= Affordance::COUNT {
+        if bad(&label) {
             return Err(MetricsError::BadLabel {
                 what,
                 label,
@@ -97,13 +105,15 @@ impl WfbAccumulator {
             if !present[a.index()] {
                 continue;
             }
-            let n_gt = self.evaluator.set_gt(gt.dim(), |v| match gt.as_slice() {
-                Some(s) => v.extend(s.iter().map(|&l| l == id)),
-                None => v.extend(gt.iter().map(|&l| l == id)),
-            })?;
-            self.evaluator
-                .set_error(probs.index_axis(Axis(2), a.index()))?;
-            image[a.index()] = self.evaluator.finish(n_gt);
+            let map = ViewPred(probs.index_axis(Axis(2), a.index()));
+            image[a.index()] = self.evaluator.score_sources(
+                gt.dim(),
+                &map,
+                &LabelGt {
+                    labels: gt,
+                    class: id,
+                },
+            )?;
         }
         self.push(&image);
         Ok(image)
@@ -127,12 +137,18 @@ impl WfbAccumulator {
             if !present[a.index()] {
                 continue;
             }
-            let n_gt = self.evaluator.set_gt(gt.dim(), |v| match gt.as_slice() {
-                Some(s) => v.extend(s.iter().map(|&l| l == id)),
-                None => v.extend(gt.iter().map(|&l| l == id)),
-            })?;
-            self.evaluator.set_error_hard(pred.iter().map(|&l| l == id));
-            image[a.index()] = self.evaluator.finish(n_gt);
+            let map = HardPred {
+                labels: pred,
+                class: id,
+            };
+            image[a.index()] = self.evaluator.score_sources(
+                gt.dim(),
+                &map,
+                &LabelGt {
+                    labels: gt,
+                    class: id,
+                },
+            )?;
         }
         self.push(&image);
         Ok(image)

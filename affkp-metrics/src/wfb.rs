@@ -2,13 +2,27 @@
 //! Evaluate Foreground Maps?", CVPR 2014, computed step by step as the
 //! authors' `WFb.m` (beta = 1), with scipy's tie rule for the nearest
 //! foreground pixel (see [`crate::edt`]). REFERENCE.md section 1 lists the
-//! steps; each is marked in [`WfbEvaluator::score`].
+//! steps; each is marked in the code.
+//!
+//! The computation is fused into two sweeps over the image so that no
+//! full-size intermediate (E, Et, distances) is stored:
+//!
+//! - top-down: the GT mask row by row, the nearest GT row above each pixel
+//!   in its column, |GT| and the GT bounding box;
+//! - bottom-up: the nearest GT row below, so the column-nearest GT row (pass
+//!   1 of the feature transform), then pass 2 for the row, and with the
+//!   nearest GT pixel and squared distance of every pixel of the row: the
+//!   background sum `FPw = sum E * B` and `Et` within 3 pixels of the GT box
+//!   (the only place the Gaussian reads it).
+//!
+//! On GT pixels `E = 1 - FG`, on the background `E = FG`, so E is read from
+//! the map where needed.
 
 use std::sync::OnceLock;
 
-use ndarray::ArrayView2;
+use ndarray::{ArrayView2, Zip};
 
-use crate::edt::{column_pass, row_pass};
+use crate::edt::row_pass;
 use crate::error::{MetricsError, Result};
 use crate::gaussian::filter_window;
 
@@ -77,27 +91,139 @@ pub fn wfb<T: MapValue>(pred: ArrayView2<T>, gt: ArrayView2<bool>) -> Result<Opt
     WfbEvaluator::new().score(pred, gt)
 }
 
+/// A foreground map as the evaluator reads it: row by row (validated) and
+/// at single pixels.
+pub(crate) trait PredSource {
+    /// Writes row `r` as probabilities into `out` (length cols).
+    ///
+    /// # Errors
+    /// [`MetricsError::ValueOutOfRange`] for NaN or values outside [0, 1].
+    fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()>;
+    /// The probability at (`r`, `c`), in range (not validated).
+    fn at(&self, r: usize, c: usize) -> f64;
+}
+
+/// A ground-truth mask as the evaluator reads it, row by row.
+pub(crate) trait GtSource {
+    /// Writes row `r` into `out` (length cols).
+    fn read_row(&self, r: usize, out: &mut [bool]);
+}
+
+/// A map of [`MapValue`]s.
+pub(crate) struct ViewPred<'a, T>(pub ArrayView2<'a, T>);
+
+impl<T: MapValue> PredSource for ViewPred<'_, T> {
+    #[inline]
+    fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()> {
+        let row = self.0.row(r);
+        let mut ok = true;
+        let mut put = |o: &mut f64, v: T| {
+            let p = v.to_unit();
+            ok &= (0.0..=1.0).contains(&p);
+            *o = p;
+        };
+        match row.as_slice() {
+            Some(src) => out.iter_mut().zip(src).for_each(|(o, &v)| put(o, v)),
+            // Zip walks a strided row without ndarray's per-element dispatch.
+            None => Zip::from(out.as_mut()).and(row).for_each(|o, &v| put(o, v)),
+        }
+        if ok {
+            return Ok(());
+        }
+        let col = out
+            .iter()
+            .position(|p| !(0.0..=1.0).contains(p))
+            .unwrap_or(0);
+        Err(MetricsError::ValueOutOfRange {
+            row: r,
+            col,
+            value: out[col],
+        })
+    }
+
+    #[inline]
+    fn at(&self, r: usize, c: usize) -> f64 {
+        self.0[[r, c]].to_unit()
+    }
+}
+
+/// Applies `f` to row `r` of `a` and `out` element-wise, fast for
+/// contiguous rows.
+#[inline]
+fn map_row<T: Copy, U>(a: &ArrayView2<T>, r: usize, out: &mut [U], f: impl Fn(T) -> U) {
+    let row = a.row(r);
+    match row.as_slice() {
+        Some(src) => out.iter_mut().zip(src).for_each(|(o, &v)| *o = f(v)),
+        None => Zip::from(out).and(row).for_each(|o, &v| *o = f(v)),
+    }
+}
+
+/// The hard map `labels == class`, 0 or 1.
+pub(crate) struct HardPred<'a> {
+    pub labels: ArrayView2<'a, u8>,
+    pub class: u8,
+}
+
+impl PredSource for HardPred<'_> {
+    #[inline]
+    fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()> {
+        let class = self.class;
+        map_row(&self.labels, r, out, |l| if l == class { 1.0 } else { 0.0 });
+        Ok(())
+    }
+
+    #[inline]
+    fn at(&self, r: usize, c: usize) -> f64 {
+        if self.labels[[r, c]] == self.class {
+            1.0
+        } else {
+            0.0
+        }
+    }
+}
+
+/// A boolean GT mask.
+pub(crate) struct BoolGt<'a>(pub ArrayView2<'a, bool>);
+
+impl GtSource for BoolGt<'_> {
+    #[inline]
+    fn read_row(&self, r: usize, out: &mut [bool]) {
+        map_row(&self.0, r, out, |g| g);
+    }
+}
+
+/// The GT mask `labels == class`.
+pub(crate) struct LabelGt<'a> {
+    pub labels: ArrayView2<'a, u8>,
+    pub class: u8,
+}
+
+impl GtSource for LabelGt<'_> {
+    #[inline]
+    fn read_row(&self, r: usize, out: &mut [bool]) {
+        let class = self.class;
+        map_row(&self.labels, r, out, |l| l == class);
+    }
+}
+
 /// Computes [`wfb`] for many maps, reusing its scratch buffers.
 #[derive(Clone, Debug, Default)]
 pub struct WfbEvaluator {
-    rows: usize,
-    cols: usize,
-    /// GT mask, row-major.
-    gt: Vec<bool>,
-    /// E = |FG - GT|, row-major.
-    e: Vec<f64>,
-    /// Pass-1 nearest feature row per pixel.
-    colrow: Vec<i32>,
-    /// Et: E, with background pixels taking E of their nearest GT pixel.
+    /// Nearest GT row above (or at) each pixel in its column, -1 for none.
+    up: Vec<i32>,
+    /// Nearest GT row below (or at) per column, during the bottom-up sweep.
+    next: Vec<i32>,
+    /// Per-row scratch: GT row, map row, column-nearest GT rows, pass-2 output.
+    gt_row: Vec<bool>,
+    p_row: Vec<f64>,
+    line: Vec<i32>,
+    fcol: Vec<u32>,
+    d2: Vec<u32>,
+    stack: Vec<(i64, i64)>,
+    /// Et on the window (GT box grown by 3, clipped to the image).
     et: Vec<f64>,
     tmp: Vec<f64>,
     ea: Vec<f64>,
-    stack: Vec<(i64, i64)>,
-    /// Per-row pass-2 output: nearest feature column and squared distance.
-    fcol: Vec<u32>,
-    d2: Vec<u32>,
-    /// Bounding box of the GT pixels: first row, last row, first col, last col.
-    bbox: (usize, usize, usize, usize),
 }
 
 /// The pixel-importance weight `B = 2 - exp(alpha * sqrt(d2))` of WFb.m for
@@ -147,21 +273,16 @@ impl WfbEvaluator {
                 gt: gt.dim(),
             });
         }
-        let n_gt = self.set_gt(gt.dim(), |v| match gt.as_slice() {
-            Some(s) => v.extend_from_slice(s),
-            None => v.extend(gt.iter()),
-        })?;
-        self.set_error(pred)?;
-        Ok(self.finish(n_gt))
+        self.score_sources(gt.dim(), &ViewPred(pred), &BoolGt(gt))
     }
 
-    /// Stores the GT mask through `fill`, which appends `rows * cols` values
-    /// row-major; returns |GT|.
-    pub(crate) fn set_gt(
+    /// Steps 1 to 10 of WFb.m on a map and mask of shape `(rows, cols)`.
+    pub(crate) fn score_sources(
         &mut self,
         (rows, cols): (usize, usize),
-        fill: impl FnOnce(&mut Vec<bool>),
-    ) -> Result<usize> {
+        pred: &impl PredSource,
+        gt: &impl GtSource,
+    ) -> Result<Option<f64>> {
         if rows == 0 || cols == 0 {
             return Err(MetricsError::EmptyMap {
                 what: "ground truth",
@@ -169,146 +290,148 @@ impl WfbEvaluator {
                 cols,
             });
         }
-        self.rows = rows;
-        self.cols = cols;
-        self.gt.clear();
-        fill(&mut self.gt);
-        debug_assert_eq!(self.gt.len(), rows * cols);
-        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
-        let mut n = 0;
-        for (r, line) in self.gt.chunks_exact(cols).enumerate() {
-            let k = line.iter().map(|&g| g as usize).sum::<usize>();
-            if k == 0 {
-                continue;
-            }
-            n += k;
-            r0 = r0.min(r);
-            r1 = r;
-            c0 = c0.min(line.iter().position(|&g| g).unwrap_or(cols));
-            c1 = c1.max(line.iter().rposition(|&g| g).unwrap_or(0));
-        }
-        self.bbox = (r0, r1, c0, c1);
-        Ok(n)
-    }
-
-    /// Step 1, `E = |FG - GT|`, validating FG.
-    pub(crate) fn set_error<T: MapValue>(&mut self, pred: ArrayView2<T>) -> Result<()> {
-        self.e.clear();
-        if let Some(p) = pred.as_slice() {
-            // Contiguous: one branch-free pass, then locate a bad value only
-            // if there is one.
-            let mut ok = true;
-            self.e.extend(p.iter().zip(&self.gt).map(|(&v, &g)| {
-                let p = v.to_unit();
-                ok &= (0.0..=1.0).contains(&p);
-                (p - if g { 1.0 } else { 0.0 }).abs()
-            }));
-            if ok {
-                return Ok(());
-            }
-            self.e.clear();
-        }
-        self.e.reserve(self.gt.len());
-        let mut k = 0;
-        for (r, line) in pred.rows().into_iter().enumerate() {
-            for (c, &v) in line.iter().enumerate() {
-                let p = v.to_unit();
-                // The negated form also rejects NaN.
-                if !(0.0..=1.0).contains(&p) {
-                    return Err(MetricsError::ValueOutOfRange {
-                        row: r,
-                        col: c,
-                        value: p,
-                    });
-                }
-                let g = if self.gt[k] { 1.0 } else { 0.0 };
-                self.e.push((p - g).abs());
-                k += 1;
-            }
-        }
-        Ok(())
-    }
-
-    /// Step 1 for a hard mask: E is 0 where `(pred == class) == gt`, else 1.
-    pub(crate) fn set_error_hard(&mut self, pred_is_class: impl Iterator<Item = bool>) {
-        self.e.clear();
-        self.e.extend(
-            pred_is_class
-                .zip(&self.gt)
-                .map(|(p, &g)| if p == g { 0.0 } else { 1.0 }),
-        );
-    }
-
-    /// Steps 2 to 10 on the stored GT and E.
-    pub(crate) fn finish(&mut self, n_gt: usize) -> Option<f64> {
-        if n_gt == 0 {
-            return None;
-        }
-        let table = b_table();
-        let (rows, cols) = (self.rows, self.cols);
-        let (r0, r1, c0, c1) = self.bbox;
-        // Et is read by the filter only within 3 pixels of the GT box.
-        let (er0, er1) = (r0.saturating_sub(3), (r1 + 3).min(rows - 1));
-        let (ec0, ec1) = (c0.saturating_sub(3), (c1 + 3).min(cols - 1));
-        // Step 2: [Dst, IDXT] = bwdist(GT).
-        column_pass(&self.gt, rows, cols, &mut self.colrow);
-        // Every pixel of the window that the filter reads is written below,
-        // so stale values elsewhere do not matter.
-        self.et.resize(rows * cols, 0.0);
+        self.gt_row.resize(cols, false);
+        self.p_row.resize(cols, 0.0);
+        self.line.resize(cols, -1);
         self.fcol.resize(cols, 0);
         self.d2.resize(cols, 0);
+        self.next.clear();
+        self.next.resize(cols, -1);
+        self.up.resize(rows * cols, -1);
+
+        // Top-down sweep: pass 1 of the feature transform, upper half; |GT|
+        // and its bounding box.
+        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+        let mut n_gt = 0usize;
+        {
+            let last = &mut self.next;
+            for r in 0..rows {
+                gt.read_row(r, &mut self.gt_row);
+                let ri = r as i32;
+                let out = &mut self.up[r * cols..(r + 1) * cols];
+                let mut k = 0;
+                for ((&g, l), o) in self.gt_row.iter().zip(last.iter_mut()).zip(out.iter_mut()) {
+                    *l = if g { ri } else { *l };
+                    *o = *l;
+                    k += g as usize;
+                }
+                if k > 0 {
+                    n_gt += k;
+                    r0 = r0.min(r);
+                    r1 = r;
+                    c0 = c0.min(self.gt_row.iter().position(|&g| g).unwrap_or(cols));
+                    c1 = c1.max(self.gt_row.iter().rposition(|&g| g).unwrap_or(0));
+                }
+            }
+        }
+        if n_gt == 0 {
+            // Still validate the map, so bad input is an error either way.
+            for r in 0..rows {
+                pred.read_row(r, &mut self.p_row)?;
+            }
+            return Ok(None);
+        }
+        // The window of Et that the Gaussian reads: the GT box grown by 3.
+        let er0 = r0.saturating_sub(3);
+        let er1 = (r1 + 3).min(rows - 1);
+        let ec0 = c0.saturating_sub(3);
+        let ec1 = (c1 + 3).min(cols - 1);
+        let wcols = ec1 + 1 - ec0;
+        self.et.resize((er1 + 1 - er0) * wcols, 0.0);
+
+        let table = b_table();
         let mut fp_w = [0.0; 4];
-        for r in 0..rows {
-            let base = r * cols;
-            let line = &self.colrow[base..base + cols];
-            row_pass(line, r, &mut self.stack, &mut self.fcol, &mut self.d2);
-            let gt = &self.gt[base..base + cols];
-            let e = &self.e[base..base + cols];
-            // Steps 5-8 on the background: MIN_E_EA = E there, and Ew = E * B
-            // with B = 2 - exp(alpha * Dst). Four partial sums keep the
-            // additions independent.
+        self.next.fill(-1);
+        // Bottom-up sweep.
+        for r in (0..rows).rev() {
+            gt.read_row(r, &mut self.gt_row);
+            pred.read_row(r, &mut self.p_row)?;
+            let ri = r as i32;
+            // A row needs distances only where Ew can be nonzero (background
+            // pixels with FG > 0) or where Et is read (the window); hard masks
+            // and sparse maps skip most rows.
+            let in_window = (er0..=er1).contains(&r);
+            let bg_error = self
+                .gt_row
+                .iter()
+                .zip(&self.p_row)
+                .any(|(&g, &p)| !g && p != 0.0);
+            if !in_window && !bg_error {
+                for (&g, n) in self.gt_row.iter().zip(self.next.iter_mut()) {
+                    *n = if g { ri } else { *n };
+                }
+                continue;
+            }
+            // Step 2, pass 1 (lower half): the feature below wins only when
+            // strictly nearer (scipy's walk advances on strict improvement).
+            let up = &self.up[r * cols..(r + 1) * cols];
+            for (((&g, n), &u), l) in self
+                .gt_row
+                .iter()
+                .zip(self.next.iter_mut())
+                .zip(up)
+                .zip(self.line.iter_mut())
+            {
+                *n = if g { ri } else { *n };
+                let take_down = *n >= 0 && (u < 0 || *n - ri < ri - u);
+                *l = if take_down { *n } else { u };
+            }
+            // Step 2, pass 2: nearest GT pixel and squared distance per pixel.
+            row_pass(&self.line, r, &mut self.stack, &mut self.fcol, &mut self.d2);
+            // Steps 5-8 on the background: MIN_E_EA = E = FG there and
+            // Ew = E * B with B = 2 - exp(alpha * Dst). Four partial sums
+            // keep the additions independent.
+            let (g, p, d2) = (&self.gt_row, &self.p_row, &self.d2);
             let mut k = 0;
             while k + 4 <= cols {
                 for j in 0..4 {
-                    let bg = if gt[k + j] { 0.0 } else { 1.0 };
-                    fp_w[j] += bg * e[k + j] * b_weight(table, self.d2[k + j] as u64);
+                    let bg = if g[k + j] { 0.0 } else { 1.0 };
+                    fp_w[j] += bg * p[k + j] * b_weight(table, d2[k + j] as u64);
                 }
                 k += 4;
             }
             for j in k..cols {
-                let bg = if gt[j] { 0.0 } else { 1.0 };
-                fp_w[0] += bg * e[j] * b_weight(table, self.d2[j] as u64);
+                let bg = if g[j] { 0.0 } else { 1.0 };
+                fp_w[0] += bg * p[j] * b_weight(table, d2[j] as u64);
             }
-            // Step 3: Et = E, and Et(~GT) = E(IDXT(~GT)); a GT pixel is its
-            // own nearest GT pixel, so one expression serves both.
-            if (er0..=er1).contains(&r) {
-                for c in ec0..=ec1 {
+            // Step 3: Et = E on GT and Et(~GT) = E(IDXT(~GT)); both are E of
+            // a GT pixel, 1 - FG there (a GT pixel is its own nearest).
+            if in_window {
+                let dst = &mut self.et[(r - er0) * wcols..(r - er0 + 1) * wcols];
+                for (c, d) in (ec0..=ec1).zip(dst.iter_mut()) {
                     let fc = self.fcol[c] as usize;
-                    let fr = line[fc] as usize;
-                    self.et[base + c] = self.e[fr * cols + fc];
+                    let fr = self.line[fc] as usize;
+                    *d = 1.0 - if fr == r { p[fc] } else { pred.at(fr, fc) };
                 }
             }
         }
         let fp_w = (fp_w[0] + fp_w[1]) + (fp_w[2] + fp_w[3]);
-        // Step 4: EA = imfilter(Et, K), needed only on GT pixels (step 5
-        // replaces E by EA only there), so only over the GT bounding box.
+        // Step 4: EA = imfilter(Et, K) on the GT box (step 5 uses EA only on
+        // GT). Outside the window the filter sees zeros, which is right at
+        // the image border, and never reached elsewhere.
+        let eh = er1 + 1 - er0;
         filter_window(
             &self.et,
-            rows,
-            cols,
-            r0..r1 + 1,
-            c0..c1 + 1,
+            eh,
+            wcols,
+            (r0 - er0)..(r1 + 1 - er0),
+            (c0 - ec0)..(c1 + 1 - ec0),
             &mut self.tmp,
             &mut self.ea,
         );
-        let wcols = c1 + 1 - c0;
+        let bw = c1 + 1 - c0;
         let mut sum_gt = 0.0;
         for r in r0..=r1 {
-            let gt = &self.gt[r * cols + c0..r * cols + c1 + 1];
-            let e = &self.e[r * cols + c0..r * cols + c1 + 1];
-            let ea = &self.ea[(r - r0) * wcols..(r - r0 + 1) * wcols];
-            for ((&g, &e), &ea) in gt.iter().zip(e).zip(ea) {
+            gt.read_row(r, &mut self.gt_row);
+            pred.read_row(r, &mut self.p_row)?;
+            let ea = &self.ea[(r - r0) * bw..(r - r0 + 1) * bw];
+            for ((&g, &p), &ea) in self.gt_row[c0..=c1]
+                .iter()
+                .zip(&self.p_row[c0..=c1])
+                .zip(ea)
+            {
                 if g {
+                    let e = 1.0 - p;
                     // Step 5 (strict <) and step 7 with B = 1 on GT.
                     sum_gt += if ea < e { ea } else { e };
                 }
@@ -319,7 +442,7 @@ impl WfbEvaluator {
         let tp_w = n - sum_gt;
         let recall = 1.0 - sum_gt / n;
         let precision = tp_w / (EPS + tp_w + fp_w);
-        Some(2.0 * recall * precision / (EPS + recall + precision))
+        Ok(Some(2.0 * recall * precision / (EPS + recall + precision)))
     }
 }
 
@@ -404,6 +527,12 @@ mod tests {
         ));
         fg[[2, 3]] = -0.0;
         assert!(wfb(fg.view(), gt.view()).is_ok());
+        // A bad value is an error even when the GT is empty.
+        fg[[0, 0]] = 2.0;
+        assert!(matches!(
+            wfb(fg.view(), Array2::from_elem((4, 4), false).view()),
+            Err(MetricsError::ValueOutOfRange { row: 0, col: 0, .. })
+        ));
         let empty = Array2::<f64>::zeros((0, 4));
         assert!(matches!(
             wfb(empty.view(), Array2::from_elem((0, 4), true).view()),
