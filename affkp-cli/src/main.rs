@@ -14,8 +14,10 @@ mod ik;
 mod plan;
 mod frames;
 mod kp_metrics;
+mod meanshift;
 mod show;
 mod synth;
+mod vote;
 mod wfb;
 
 /// Affordance keypoints for robot manipulation, on plain files.
@@ -47,6 +49,10 @@ enum Command {
     Ik(ik::Args),
     /// Plan a paper task (tomato, cut, scoop, wrap) from base-frame affordance frames to a timed joint trajectory.
     Plan(plan::Args),
+    /// scikit-learn-compatible mean shift of an (N, 3) .npy array: centres, counts, labels as JSON.
+    Meanshift(meanshift::Args),
+    /// Vote regions (label, 4 keypoints, members, score) from points, class probabilities and offsets .npy, as JSON.
+    Vote(vote::Args),
 }
 
 fn main() -> ExitCode {
@@ -61,6 +67,8 @@ fn main() -> ExitCode {
         Command::Fk(args) => fk::run(args),
         Command::Ik(args) => ik::run(args),
         Command::Plan(args) => plan::run(args),
+        Command::Meanshift(args) => meanshift::run(args),
+        Command::Vote(args) => vote::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
