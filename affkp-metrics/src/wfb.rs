@@ -125,7 +125,7 @@ impl<T: MapValue> PredSource for ViewPred<'_, T> {
         match row.as_slice() {
             Some(src) => out.iter_mut().zip(src).for_each(|(o, &v)| put(o, v)),
             // Zip walks a strided row without ndarray's per-element dispatch.
-            None => Zip::from(out.as_mut()).and(row).for_each(|o, &v| put(o, v)),
+            None => Zip::from(&mut *out).and(row).for_each(|o, &v| put(o, v)),
         }
         if ok {
             return Ok(());
