@@ -220,3 +220,91 @@ fn lattice_and_diagonal_ties_match_brute_force() {
     let two = Array2::from_shape_fn((9, 40), |(r, c)| (r, c) == (0, 0) || (r, c) == (8, 39));
     check_against_brute_force(&two).unwrap();
 }
+
+/// WFb.m written out literally on full-size arrays: brute-force nearest GT
+/// pixel (scipy's tie rule), direct 49-tap zero-padded correlation, the
+/// weight formula evaluated per pixel.
+fn reference_wfb(fg: &Array2<f64>, gt: &Array2<bool>) -> Option<f64> {
+    let (h, w) = gt.dim();
+    let n_gt = gt.iter().filter(|&&g| g).count();
+    if n_gt == 0 {
+        return None;
+    }
+    let e = Array2::from_shape_fn((h, w), |(r, c)| {
+        (fg[[r, c]] - if gt[[r, c]] { 1.0 } else { 0.0 }).abs()
+    });
+    let mut et = e.clone();
+    let mut dst = Array2::<f64>::zeros((h, w));
+    for ((r, c), &g) in gt.indexed_iter() {
+        if !g {
+            let ((fr, fc), d2) = brute_nearest(gt, r, c);
+            et[[r, c]] = e[[fr, fc]];
+            dst[[r, c]] = (d2 as f64).sqrt();
+        }
+    }
+    let mut k = [[0.0; 7]; 7];
+    let mut sum = 0.0;
+    for (i, row) in k.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            let (x, y) = (i as f64 - 3.0, j as f64 - 3.0);
+            *v = (-(x * x + y * y) / 50.0).exp();
+            sum += *v;
+        }
+    }
+    let ea = Array2::from_shape_fn((h, w), |(r, c)| {
+        let mut acc = 0.0;
+        for (i, row) in k.iter().enumerate() {
+            for (j, kv) in row.iter().enumerate() {
+                let (rr, cc) = (r as isize + i as isize - 3, c as isize + j as isize - 3);
+                if rr >= 0 && cc >= 0 && (rr as usize) < h && (cc as usize) < w {
+                    acc += kv / sum * et[[rr as usize, cc as usize]];
+                }
+            }
+        }
+        acc
+    });
+    let alpha = 0.5f64.ln() / 5.0;
+    let (mut sum_gt, mut fp_w) = (0.0, 0.0);
+    for ((r, c), &g) in gt.indexed_iter() {
+        if g {
+            sum_gt += if ea[[r, c]] < e[[r, c]] {
+                ea[[r, c]]
+            } else {
+                e[[r, c]]
+            };
+        } else {
+            fp_w += e[[r, c]] * (2.0 - (alpha * dst[[r, c]]).exp());
+        }
+    }
+    let eps = f64::EPSILON;
+    let tp_w = n_gt as f64 - sum_gt;
+    let rec = 1.0 - sum_gt / n_gt as f64;
+    let prec = tp_w / (eps + tp_w + fp_w);
+    Some(2.0 * rec * prec / (eps + rec + prec))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// The fused two-sweep implementation against the literal one, on maps
+    /// with many exact zeros (rows the evaluator may skip) and without.
+    #[test]
+    fn fused_equals_literal_wfb(mask in mask_strategy(), seed in any::<u64>(), zeros in 0.0f64..0.9) {
+        let mut state = seed | 1;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let fg = mask.mapv(|g| {
+            let v = next();
+            if v < zeros { if g { 1.0 } else { 0.0 } } else { next() }
+        });
+        let got = wfb(fg.view(), mask.view()).unwrap();
+        let want = reference_wfb(&fg, &mask);
+        match (got, want) {
+            (None, None) => {}
+            (Some(a), Some(b)) => prop_assert!((a - b).abs() < 1e-12, "{} vs {}", a, b),
+            other => prop_assert!(false, "{:?}", other),
+        }
+    }
+}
