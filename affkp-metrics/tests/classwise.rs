@@ -49,14 +49,14 @@ fn probability_form_scores_each_present_class_as_wfb_does() {
     let probs = probabilities(&gt, 7);
     let mut acc = WfbAccumulator::new();
     let scores = acc.add_probabilities(probs.view(), gt.view()).unwrap();
-    for k in 0..7 {
+    for (k, &score) in scores.iter().enumerate() {
         let expected = if [1, 3, 6].contains(&k) {
             let map = probs.index_axis(Axis(2), k).to_owned();
             wfb(map.view(), class_mask(&gt, k).view()).unwrap()
         } else {
             None // background is never scored; absent classes are None
         };
-        assert_eq!(scores[k], expected, "class {k}");
+        assert_eq!(score, expected, "class {k}");
     }
     // The same tensor as (7, H, W), permuted: identical scores.
     let chw = probs.view().permuted_axes([2, 0, 1]).to_owned();
