@@ -40,6 +40,10 @@ pub struct NumericIk {
     pub limit_margin_rad: f64,
     /// Seed of the restarts.
     pub seed: u64,
+    /// When the attempt from the current joints fails, how many restart
+    /// solutions to collect (restarts permitting) before returning the one
+    /// nearest the current joints.
+    pub restart_solutions: usize,
 }
 
 impl Default for NumericIk {
@@ -52,6 +56,7 @@ impl Default for NumericIk {
             damping_bias: 1e-5,
             limit_margin_rad: 1e-6,
             seed: 0,
+            restart_solutions: 3,
         }
     }
 }
@@ -116,7 +121,9 @@ impl NumericIk {
 
     /// Solves for a pose of the flange or TCP (`frame`) in the base frame,
     /// starting at `current`, then from seeded random configurations. Returns
-    /// the first solution within tolerance; it is strictly inside the limits.
+    /// the solution from `current` when that converges (the continuous
+    /// answer), else the restart solution nearest `current` among the first
+    /// `restart_solutions`; it is strictly inside the limits.
     ///
     /// # Errors
     /// [`FrankaError::NotConverged`] (with the best error reached) when no
@@ -150,18 +157,32 @@ impl NumericIk {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.seed);
         let mut seed: Joints = std::array::from_fn(|i| current[i].clamp(lo[i], hi[i]));
         let mut best = (f64::INFINITY, f64::INFINITY);
+        let mut found: Option<(f64, IkSolution)> = None;
+        let mut converged = 0usize;
         for attempt in 0..=self.max_restarts {
             if attempt > 0 {
                 seed = std::array::from_fn(|i| rng.random_range(lo[i]..hi[i]));
             }
             match self.attempt(robot, &target, frame, seed, &lo, &hi) {
                 Attempt::Converged(q, pe, re) => {
-                    return Ok(IkSolution {
+                    let sol = IkSolution {
                         q,
                         branch: Branch::of(&q),
                         pos_err_m: pe,
                         rot_err_rad: re,
-                    });
+                    };
+                    // From the current joints: the local (continuous) answer.
+                    if attempt == 0 {
+                        return Ok(sol);
+                    }
+                    let d: f64 = q.iter().zip(&current).map(|(a, b)| (a - b) * (a - b)).sum();
+                    if found.as_ref().is_none_or(|(bd, _)| d < *bd) {
+                        found = Some((d, sol));
+                    }
+                    converged += 1;
+                    if converged >= self.restart_solutions.max(1) {
+                        break;
+                    }
                 }
                 Attempt::Failed(pe, re) => {
                     if pe + re < best.0 + best.1 {
@@ -169,6 +190,9 @@ impl NumericIk {
                     }
                 }
             }
+        }
+        if let Some((_, sol)) = found {
+            return Ok(sol);
         }
         Err(FrankaError::NotConverged {
             attempts: self.max_restarts + 1,
