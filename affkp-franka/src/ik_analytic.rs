@@ -392,11 +392,11 @@ impl AnalyticIk {
         current: &Joints,
     ) -> Result<Vec<IkSolution>> {
         let current = crate::robot::joints_from_slice(current)?;
-        if !(self.sweep_step_rad > 0.0 && self.sweep_step_rad.is_finite()) {
+        if !(self.sweep_step_rad >= 1e-6 && self.sweep_step_rad.is_finite()) {
             return Err(FrankaError::InvalidParameter {
                 name: "sweep_step_rad",
                 value: self.sweep_step_rad,
-                reason: "must be > 0",
+                reason: "must be >= 1e-6",
             });
         }
         let flange = Self::flange_of(robot, target, frame)?;

@@ -154,6 +154,15 @@ impl NumericIk {
         let lim = robot.limits();
         let lo: Joints = std::array::from_fn(|i| lim.q_min[i] + self.limit_margin_rad);
         let hi: Joints = std::array::from_fn(|i| lim.q_max[i] - self.limit_margin_rad);
+        for i in 0..7 {
+            if lo[i].partial_cmp(&hi[i]) != Some(std::cmp::Ordering::Less) {
+                return Err(FrankaError::InvalidParameter {
+                    name: "limit_margin_rad",
+                    value: self.limit_margin_rad,
+                    reason: "leaves an empty joint range",
+                });
+            }
+        }
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.seed);
         let mut seed: Joints = std::array::from_fn(|i| current[i].clamp(lo[i], hi[i]));
         let mut best = (f64::INFINITY, f64::INFINITY);

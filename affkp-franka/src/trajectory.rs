@@ -162,6 +162,17 @@ impl Trajectory {
                 reason: "must be > 0",
             });
         }
+        for i in 0..7 {
+            for (name, v) in [("dq_max", limits.dq_max[i]), ("ddq_max", limits.ddq_max[i])] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(FrankaError::InvalidParameter {
+                        name,
+                        value: v,
+                        reason: "limits must be finite and > 0",
+                    });
+                }
+            }
+        }
         if waypoints.is_empty() {
             return Err(FrankaError::Trajectory {
                 segment: 0,
@@ -240,6 +251,13 @@ impl Trajectory {
                 segments.push(dwell(t, b, pair[1].dwell_s));
                 t += pair[1].dwell_s;
             }
+        }
+        if t / config.sample_period_s > 1e7 {
+            return Err(FrankaError::InvalidParameter {
+                name: "sample_period_s",
+                value: config.sample_period_s,
+                reason: "gives more than 1e7 samples for this trajectory",
+            });
         }
         Ok(Self {
             segments,

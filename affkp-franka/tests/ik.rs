@@ -256,3 +256,34 @@ fn tcp_and_flange_targets_agree() {
     }
     let _ = Vector3::<f64>::zeros();
 }
+
+#[test]
+fn bad_solver_settings_are_errors_not_panics() {
+    let robot = Robot::panda();
+    let target = robot.fk(&Q_READY, EndFrame::Tcp);
+    let tiny = AnalyticIk {
+        sweep_step_rad: 1e-300,
+        ..AnalyticIk::default()
+    };
+    assert!(matches!(
+        tiny.solve_sweep(&robot, &target, EndFrame::Tcp, &Q_READY),
+        Err(FrankaError::InvalidParameter { .. })
+    ));
+    let wide = NumericIk {
+        limit_margin_rad: 10.0,
+        ..NumericIk::default()
+    };
+    assert!(matches!(
+        wide.solve(&robot, &target, EndFrame::Tcp, &Q_READY),
+        Err(FrankaError::InvalidParameter { .. })
+    ));
+    let loose = NumericIk {
+        tol_pos_m: 0.0,
+        ..NumericIk::default()
+    };
+    assert!(
+        loose
+            .solve(&robot, &target, EndFrame::Tcp, &Q_READY)
+            .is_err()
+    );
+}

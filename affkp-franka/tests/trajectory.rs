@@ -288,3 +288,37 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn zero_velocity_limits_and_huge_sample_counts_are_errors() {
+    let mut l = JointLimits::panda();
+    l.dq_max[2] = 0.0;
+    let wps = [
+        JointWaypoint {
+            q: Q_READY,
+            dwell_s: 0.0,
+        },
+        JointWaypoint {
+            q: Q_READY,
+            dwell_s: 1.0,
+        },
+    ];
+    assert!(matches!(
+        Trajectory::new(&wps, &l, &TrajectoryConfig::default()),
+        Err(FrankaError::InvalidParameter { name: "dq_max", .. })
+    ));
+    let cfg = TrajectoryConfig {
+        sample_period_s: 1e-9,
+        ..TrajectoryConfig::default()
+    };
+    assert!(Trajectory::new(&wps, &JointLimits::panda(), &cfg).is_err());
+    // A single waypoint with a dwell is a valid, motionless trajectory.
+    let tr = Trajectory::new(
+        &wps[1..],
+        &JointLimits::panda(),
+        &TrajectoryConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(tr.duration(), 1.0);
+    assert_eq!(tr.sample(0.5).q, Q_READY);
+}
