@@ -39,8 +39,8 @@ pub struct Args {
     config: Option<PathBuf>,
     /// Cut task: where the blade's contact point starts cutting (x,y,z in
     /// metres, base frame); default: where the knife is after lifting.
-    #[arg(long, value_delimiter = ',', num_args = 3)]
-    cut_target: Option<Vec<f64>>,
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    cut_target: Option<String>,
 }
 
 /// The `--task` choices.
@@ -74,7 +74,16 @@ pub fn run(args: Args) -> Result<()> {
         None => PlanConfig::default(),
     };
     if let Some(t) = &args.cut_target {
-        config.task.cut_target = Some([t[0], t[1], t[2]]);
+        let v: Vec<f64> = t
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .with_context(|| format!("--cut-target {t:?}: expected X,Y,Z in metres"))?;
+        anyhow::ensure!(
+            v.len() == 3 && v.iter().all(|x| x.is_finite()),
+            "--cut-target {t:?}: expected 3 finite numbers X,Y,Z"
+        );
+        config.task.cut_target = Some([v[0], v[1], v[2]]);
     }
     let text = std::fs::read_to_string(&args.frames)
         .with_context(|| format!("reading {}", args.frames.display()))?;

@@ -98,3 +98,73 @@ fn plan_fails_with_the_missing_frame_or_failing_waypoint() {
         .unwrap();
     assert!(!out.status.success());
 }
+
+#[test]
+fn plan_cut_takes_a_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let knife = json!([
+        {"affordance": "grasp", "origin": [0.5, 0.0, 0.03], "rotation": [[0, -1, 0], [1, 0, 0], [0, 0, 1]], "width_m": 0.02},
+        {"affordance": "cut", "origin": [0.5, 0.12, 0.03], "rotation": [[0, 0, -1], [1, 0, 0], [0, -1, 0]],
+         "contact": [0.5, 0.12, 0.01], "direction": [0, 0, -1]}
+    ]);
+    std::fs::write(dir.path().join("knife.json"), knife.to_string()).unwrap();
+    let out = affkp()
+        .current_dir(dir.path())
+        .args([
+            "plan",
+            "--task",
+            "cut",
+            "--frames",
+            "knife.json",
+            "--cut-target",
+            "0.55,-0.1,0.03",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<_> = v["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["name"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "pre-grasp",
+            "grasp",
+            "lift",
+            "cut-start",
+            "cut-end",
+            "retreat"
+        ]
+    );
+    // cut-end's TCP is cut-start's moved straight down by approach + depth = 0.13 m.
+    let (s, e) = (&v["waypoints"][3]["tcp"], &v["waypoints"][4]["tcp"]);
+    let d: Vec<f64> = (0..3)
+        .map(|i| e[i][3].as_f64().unwrap() - s[i][3].as_f64().unwrap())
+        .collect();
+    assert!(
+        d[0].abs() < 1e-9 && d[1].abs() < 1e-9 && (d[2] + 0.13).abs() < 1e-9,
+        "{d:?}"
+    );
+    let out = affkp()
+        .current_dir(dir.path())
+        .args([
+            "plan",
+            "--task",
+            "cut",
+            "--frames",
+            "knife.json",
+            "--cut-target",
+            "0.55,x,0.03",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+}
