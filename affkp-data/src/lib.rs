@@ -80,6 +80,7 @@
 //! ```
 
 mod augment;
+mod catalog;
 mod dataset;
 mod draw;
 mod error;

@@ -378,6 +378,7 @@ pub(crate) fn first_hit(
 mod tests {
     use super::*;
     use nalgebra::Translation3;
+    use proptest::prelude::*;
 
     fn prep(shape: Convex, at: [f64; 3]) -> PreparedSolid {
         PreparedSolid::new(&Solid::new(
@@ -489,5 +490,104 @@ mod tests {
             Isometry3::translation(0.0, 0.0, 1.0),
         ));
         assert!((first_hit(&full, None, &o, &Z, 0.0).unwrap().t - 0.9).abs() < 1e-12);
+    }
+
+    /// Whether a parent-frame point lies in the clipped solid (up to `eps`).
+    fn contains(s: &Solid, p: &Point3<f64>, eps: f64) -> bool {
+        let q = s.pose.inverse() * p;
+        if s.z_max.is_some_and(|z| q.z > z + eps) {
+            return false;
+        }
+        match s.shape {
+            Convex::Ellipsoid(r) => q.coords.component_div(&r).norm() <= 1.0 + eps / r.min(),
+            Convex::Cylinder {
+                radius,
+                half_height,
+            } => q.x.hypot(q.y) <= radius + eps && q.z.abs() <= half_height + eps,
+            Convex::Cuboid(h) => (0..3).all(|a| q[a].abs() <= h[a] + eps),
+            Convex::Capsule {
+                radius,
+                half_length,
+            } => {
+                let z = q.z.clamp(-half_length, half_length);
+                (q - Point3::new(0.0, 0.0, z)).norm() <= radius + eps
+            }
+        }
+    }
+
+    fn shape_strategy() -> impl Strategy<Value = Convex> {
+        let len = 0.02f64..0.1;
+        prop_oneof![
+            (len.clone(), len.clone(), len.clone())
+                .prop_map(|(a, b, c)| Convex::Ellipsoid(Vector3::new(a, b, c))),
+            (len.clone(), len.clone()).prop_map(|(radius, half_height)| Convex::Cylinder {
+                radius,
+                half_height
+            }),
+            (len.clone(), len.clone(), len.clone())
+                .prop_map(|(a, b, c)| Convex::Cuboid(Vector3::new(a, b, c))),
+            (len.clone(), len).prop_map(|(radius, half_length)| Convex::Capsule {
+                radius,
+                half_length
+            }),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(96))]
+
+        /// The analytic first hit of a shell `outer \ inner` (optionally
+        /// clipped) against a brute-force march along the ray.
+        #[test]
+        fn first_hit_matches_ray_marching(
+            outer in shape_strategy(),
+            shrink in 0.5f64..0.95,
+            hollow in proptest::bool::weighted(0.7),
+            clip in proptest::option::weighted(0.7, -0.8f64..0.8),
+            axis in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
+            angle in 0.0f64..std::f64::consts::PI,
+            at in (-0.05f64..0.05, -0.05f64..0.05, 0.6f64..0.9),
+            aim in (-0.04f64..0.04, -0.04f64..0.04),
+        ) {
+            let rot = nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(axis.0, axis.1, axis.2).normalize() * angle);
+            let pose = Isometry3::from_parts(Translation3::new(at.0, at.1, at.2), rot);
+            let half_z = match outer {
+                Convex::Ellipsoid(r) | Convex::Cuboid(r) => r.z,
+                Convex::Cylinder { half_height, .. } => half_height,
+                Convex::Capsule { radius, half_length } => radius + half_length,
+            };
+            let mut a = Solid::new(outer, pose);
+            a.z_max = clip.map(|f| f * half_z);
+            let inner_shape = match outer {
+                Convex::Ellipsoid(r) => Convex::Ellipsoid(r * shrink),
+                Convex::Cylinder { radius, half_height } => Convex::Cylinder { radius: radius * shrink, half_height: half_height * shrink },
+                Convex::Cuboid(h) => Convex::Cuboid(h * shrink),
+                Convex::Capsule { radius, half_length } => Convex::Capsule { radius: radius * shrink, half_length },
+            };
+            let b = hollow.then(|| Solid::new(inner_shape, pose));
+            let (pa, pb) = (PreparedSolid::new(&a), b.as_ref().map(PreparedSolid::new));
+            // Aim near the solid's centre.
+            let d = Vector3::new((at.0 + aim.0) / at.2, (at.1 + aim.1) / at.2, 1.0);
+            let o = Vector3::zeros();
+            let inside = |t: f64, eps: f64| {
+                let p = Point3::from(d * t);
+                contains(&a, &p, eps) && !b.as_ref().is_some_and(|b| contains(b, &p, -eps))
+            };
+            let step = 1e-4;
+            let marched = (0..12_000).map(|k| 0.3 + k as f64 * step).find(|&t| inside(t, 0.0));
+            let hit = first_hit(&pa, pb.as_ref(), &o, &d, 1e-3);
+            if let Some(t) = marched {
+                let h = hit.expect("the march found the solid, the caster must too");
+                prop_assert!(h.t <= t + 1e-9, "analytic {} after marched {}", h.t, t);
+            }
+            if let Some(h) = hit {
+                prop_assert!(inside(h.t, 1e-7), "the hit point lies on the solid");
+                if let Some(t) = marched {
+                    prop_assert!(h.t >= t - step - 1e-9, "analytic {} well before marched {}", h.t, t);
+                }
+                prop_assert!((h.normal.norm() - 1.0).abs() < 1e-9);
+                prop_assert!(h.normal.dot(&d) <= 1e-9, "the normal faces the ray");
+            }
+        }
     }
 }

@@ -8,7 +8,7 @@ use proptest::prelude::*;
 fn config(augment: Augment) -> ExampleConfig {
     ExampleConfig {
         cloud: CloudConfig {
-            num_points: Some(400),
+            num_points: None,
             min_valid: 100,
             ..CloudConfig::default()
         },
@@ -20,9 +20,19 @@ fn check(seed: u64, augment: Augment) -> Result<(), TestCaseError> {
     let sample = generate(&SceneConfig::with_size(96, 72).unwrap(), seed).unwrap();
     let ex = training_example(&sample, &config(augment), seed).unwrap();
     let s = &ex.sample;
-    prop_assert_eq!(ex.points.dim(), (400, 3));
+    // Every valid pixel becomes a point.
+    let valid: Vec<(usize, usize)> = (0..s.depth.height())
+        .flat_map(|v| (0..s.depth.width()).map(move |u| (u, v)))
+        .filter(|&(u, v)| s.depth.get(u, v).is_some_and(|z| z > 0 && z <= 2000))
+        .collect();
+    let n = valid.len();
+    prop_assert_eq!(ex.points.dim(), (n, 3));
+    let labelled = valid
+        .iter()
+        .filter(|&&(u, v)| s.label.get(u, v) != Some(0))
+        .count();
     let mut in_regions = 0;
-    for i in 0..400 {
+    for i in 0..n {
         let (u, v) = (ex.pixels[[i, 0]] as usize, ex.pixels[[i, 1]] as usize);
         prop_assert_eq!(Some(ex.labels[i]), s.label.get(u, v));
         prop_assert_eq!(Some(ex.instances[i]), s.instance.get(u, v));
@@ -65,7 +75,7 @@ fn check(seed: u64, augment: Augment) -> Result<(), TestCaseError> {
             }
         }
     }
-    prop_assert!(in_regions > 0);
+    prop_assert_eq!(in_regions, labelled);
     Ok(())
 }
 
