@@ -166,17 +166,39 @@ pub(crate) fn column_pass(mask: &[bool], rows: usize, cols: usize, colrow: &mut 
 }
 
 /// Pass 2 (scipy's `_VoronoiFT` along axis 1) for row `r`, whose pass-1
-/// result is `line` (at least one entry >= 0). Writes for every column the
-/// column of its nearest feature (`fcol`; the feature's row is
-/// `line[fcol]`) and the squared distance to it (`d2`, saturating). `stack` is scratch
-/// space. A row whose `line` is all -1 leaves the outputs untouched.
-#[inline]
+/// result is `line` (`line[c]`: row of the GT pixel nearest in column `c`,
+/// or -1). Writes for every column the column of its nearest feature
+/// (`fcol`; the feature's row is `line[fcol]`) and the squared distance to
+/// it (`d2`, saturating). `stack` is scratch space. A row whose `line` is all
+/// -1 leaves the outputs untouched.
 pub(crate) fn row_pass(
     line: &[i32],
     r: usize,
     stack: &mut Vec<(i64, i64)>,
     fcol: &mut [u32],
     d2: &mut [u32],
+) {
+    row_runs(line, r, stack, |s, s_r, cols| {
+        for x in cols {
+            let dx = s as i64 - x as i64;
+            fcol[x] = s as u32;
+            // Saturates beyond 4e9 pixels^2, where WFb's weight is constant.
+            d2[x] = (dx * dx + s_r).min(u32::MAX as i64) as u32;
+        }
+    });
+}
+
+/// Pass 2 for row `r` as runs: calls `run(site, site_r, columns)` for
+/// consecutive column ranges, left to right, whose nearest feature is at
+/// column `site` with squared row offset `site_r` (the feature's row is
+/// `line[site]`, the squared distance of column `x` is
+/// `(site - x)^2 + site_r`). The ranges cover the row unless `line` is all -1.
+#[inline]
+pub(crate) fn row_runs(
+    line: &[i32],
+    r: usize,
+    stack: &mut Vec<(i64, i64)>,
+    mut run: impl FnMut(usize, i64, std::ops::Range<usize>),
 ) {
     stack.clear();
     let ri = r as i64;
@@ -201,16 +223,13 @@ pub(crate) fn row_pass(
         }
         stack.push((w, w_r));
     }
-    if stack.is_empty() {
-        return;
-    }
     // Query. scipy walks every pixel from site l to l + 1 while l + 1 is
     // strictly nearer. For sites s < t the difference of squared distances
     // d_t(x) - d_s(x) = t^2 - s^2 + R_t - R_s - 2x(t - s) falls with x, so t is
     // strictly nearer exactly from x = floor(num / (2(t - s))) + 1 on, and
     // the walk's result is a run of pixels per site. The envelope keeps these
     // switch points non-decreasing (a site is popped only when its run would
-    // be empty in the real line, and kept on equality), so filling the runs
+    // be empty in the real line, and kept on equality), so emitting the runs
     // in stack order is the walk, without a comparison per pixel.
     let n = line.len() as i64;
     let mut x = 0i64;
@@ -222,11 +241,8 @@ pub(crate) fn row_pass(
             }
             None => n,
         };
-        for xx in x..end {
-            let dx = s - xx;
-            fcol[xx as usize] = s as u32;
-            // Saturates beyond 4e9 pixels^2, where WFb's weight is constant.
-            d2[xx as usize] = (dx * dx + s_r).min(u32::MAX as i64) as u32;
+        if end > x {
+            run(s as usize, s_r, x as usize..end as usize);
         }
         x = end;
     }

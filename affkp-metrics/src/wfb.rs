@@ -22,7 +22,7 @@ use std::sync::OnceLock;
 
 use ndarray::{ArrayView2, Zip};
 
-use crate::edt::row_pass;
+use crate::edt::row_runs;
 use crate::error::{MetricsError, Result};
 use crate::gaussian::filter_window;
 
@@ -218,7 +218,6 @@ pub struct WfbEvaluator {
     p_row: Vec<f64>,
     line: Vec<i32>,
     fcol: Vec<u32>,
-    d2: Vec<u32>,
     stack: Vec<(i64, i64)>,
     /// Et on the window (GT box grown by 3, clipped to the image).
     et: Vec<f64>,
@@ -227,8 +226,8 @@ pub struct WfbEvaluator {
 }
 
 /// The pixel-importance weight `B = 2 - exp(alpha * sqrt(d2))` of WFb.m for
-/// every squared distance `d2` (pixels^2) below the point where it rounds to
-/// exactly 2.0 in f64 (about 265 pixels); beyond the table `B` is 2.0. Built
+/// every squared distance `d2` (pixels^2) up to the first one where it rounds
+/// to exactly 2.0 in f64 (about 265 pixels), which stands for all larger ones. Built
 /// once per process, with the same expression as the reference, so looking
 /// it up gives the same bits as computing it.
 fn b_table() -> &'static [f64] {
@@ -237,10 +236,11 @@ fn b_table() -> &'static [f64] {
         let mut t = Vec::with_capacity(1 << 17);
         loop {
             let b = 2.0 - (WFB_ALPHA * (t.len() as f64).sqrt()).exp();
+            t.push(b);
+            // The last entry, 2.0, stands for every larger distance.
             if b == 2.0 {
                 break t;
             }
-            t.push(b);
         }
     })
 }
@@ -248,7 +248,8 @@ fn b_table() -> &'static [f64] {
 /// `B(d2)`, see [`b_table`].
 #[inline]
 fn b_weight(table: &[f64], d2: u64) -> f64 {
-    table.get(d2 as usize).copied().unwrap_or(2.0)
+    // Clamping instead of a range check keeps the lookup branch-free.
+    table[(d2.min(table.len() as u64 - 1)) as usize]
 }
 
 impl WfbEvaluator {
@@ -294,7 +295,6 @@ impl WfbEvaluator {
         self.p_row.resize(cols, 0.0);
         self.line.resize(cols, -1);
         self.fcol.resize(cols, 0);
-        self.d2.resize(cols, 0);
         self.next.clear();
         self.next.resize(cols, -1);
         self.up.resize(rows * cols, -1);
@@ -340,7 +340,7 @@ impl WfbEvaluator {
         self.et.resize((er1 + 1 - er0) * wcols, 0.0);
 
         let table = b_table();
-        let mut fp_w = [0.0; 4];
+        let mut fp_w = 0.0;
         self.next.fill(-1);
         // Bottom-up sweep.
         for r in (0..rows).rev() {
@@ -376,24 +376,40 @@ impl WfbEvaluator {
                 let take_down = *n >= 0 && (u < 0 || *n - ri < ri - u);
                 *l = if take_down { *n } else { u };
             }
-            // Step 2, pass 2: nearest GT pixel and squared distance per pixel.
-            row_pass(&self.line, r, &mut self.stack, &mut self.fcol, &mut self.d2);
-            // Steps 5-8 on the background: MIN_E_EA = E = FG there and
-            // Ew = E * B with B = 2 - exp(alpha * Dst). Four partial sums
-            // keep the additions independent.
-            let (g, p, d2) = (&self.gt_row, &self.p_row, &self.d2);
-            let mut k = 0;
-            while k + 4 <= cols {
-                for j in 0..4 {
-                    let bg = if g[k + j] { 0.0 } else { 1.0 };
-                    fp_w[j] += bg * p[k + j] * b_weight(table, d2[k + j] as u64);
+            // Step 2, pass 2, as runs of pixels sharing their nearest GT
+            // pixel; per run, steps 5-8 on the background: MIN_E_EA = E = FG
+            // there and Ew = E * B with B = 2 - exp(alpha * Dst).
+            let (g, p, fcol) = (&self.gt_row, &self.p_row, &mut self.fcol);
+            row_runs(&self.line, r, &mut self.stack, |s, s_r, run| {
+                let mut d2 = (s as i64 - run.start as i64).pow(2) + s_r;
+                // (x + 1 - s)^2 = (x - s)^2 + 2(x - s) + 1
+                let mut step = 2 * (run.start as i64 - s as i64) + 1;
+                let ew = |x: usize, d2: i64| {
+                    if g[x] {
+                        0.0
+                    } else {
+                        p[x] * b_weight(table, d2 as u64)
+                    }
+                };
+                // Two partial sums keep the additions independent.
+                let (mut a0, mut a1) = (0.0, 0.0);
+                let mut x = run.start;
+                while x + 2 <= run.end {
+                    a0 += ew(x, d2);
+                    d2 += step;
+                    a1 += ew(x + 1, d2);
+                    d2 += step + 2;
+                    step += 4;
+                    x += 2;
                 }
-                k += 4;
-            }
-            for j in k..cols {
-                let bg = if g[j] { 0.0 } else { 1.0 };
-                fp_w[0] += bg * p[j] * b_weight(table, d2[j] as u64);
-            }
+                if x < run.end {
+                    a0 += ew(x, d2);
+                }
+                fp_w += a0 + a1;
+                if in_window {
+                    fcol[run].fill(s as u32);
+                }
+            });
             // Step 3: Et = E on GT and Et(~GT) = E(IDXT(~GT)); both are E of
             // a GT pixel, 1 - FG there (a GT pixel is its own nearest).
             if in_window {
@@ -405,7 +421,6 @@ impl WfbEvaluator {
                 }
             }
         }
-        let fp_w = (fp_w[0] + fp_w[1]) + (fp_w[2] + fp_w[3]);
         // Step 4: EA = imfilter(Et, K) on the GT box (step 5 uses EA only on
         // GT). Outside the window the filter sees zeros, which is right at
         // the image border, and never reached elsewhere.
