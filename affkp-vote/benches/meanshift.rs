@@ -57,10 +57,14 @@ fn bench_meanshift(c: &mut Criterion) {
     c.bench_function("sklearn_flat_10k_bin_seeding", |b| {
         b.iter(|| binned.fit(&pts).unwrap())
     });
+    // Every point seeding (scikit-learn: about 42 s): slow, so few samples.
     let all = MeanShift::new(0.02);
-    c.bench_function("sklearn_flat_10k_all_seeds", |b| {
+    let mut slow = c.benchmark_group("slow");
+    slow.sample_size(10);
+    slow.bench_function("sklearn_flat_10k_all_seeds", |b| {
         b.iter(|| all.fit(&pts).unwrap())
     });
+    slow.finish();
 
     let kp_votes = votes(2_000, 0.3, 11);
     let densest = MeanShift {

@@ -3,11 +3,12 @@
 //!
 //! - [`MeanShift`] (Comaniciu & Meer 2002): flat or Gaussian kernel, seeds
 //!   from every point, from grid bins ([`bin_seeds`], as scikit-learn) or
-//!   given; neighbour queries on a `kiddo` k-d tree; seeds in parallel with
-//!   rayon; results independent of the thread count. Any dimension `D`.
+//!   given; neighbour queries on a `kiddo` k-d tree (a linear scan where
+//!   windows cover most of a small set, with identical decisions); seeds in
+//!   parallel with rayon; results independent of the thread count. Any
+//!   dimension `D`.
 //!   - [`MeanShift::fit`]: the same centres, order and labels as
-//!     `sklearn.cluster.MeanShift` (see [`cluster`](MeanShift::fit) for the
-//!     rules);
+//!     `sklearn.cluster.MeanShift` (its docs list the rules);
 //!   - [`MeanShift::densest_mode`]: the PVN3D-style densest mode with its
 //!     inliers, and [`MeanShift::modes`], which peels several modes off.
 //! - [`vote`]: points `[N, 3]`, class probabilities `[N, 7]` (or labels) and
