@@ -68,6 +68,26 @@ fn bench_wfb(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    // The same probabilities stored class-first (7, H, W), passed as a
+    // permuted view: each class map is contiguous.
+    let chw = probs
+        .view()
+        .permuted_axes([2, 0, 1])
+        .as_standard_layout()
+        .into_owned();
+    let mut acc = WfbAccumulator::new();
+    c.bench_function(
+        "per-class wfb 480x640 6 classes, probabilities (7,H,W)",
+        |b| {
+            b.iter(|| {
+                acc.add_probabilities(
+                    black_box(chw.view().permuted_axes([1, 2, 0])),
+                    black_box(lab.view()),
+                )
+                .unwrap()
+            })
+        },
+    );
     let mut acc = WfbAccumulator::new();
     c.bench_function("per-class wfb 480x640 6 classes, hard labels", |b| {
         b.iter(|| {
