@@ -109,7 +109,9 @@ impl MeanShift {
             return Err(VoteError::EmptyInput { what: "seeds" });
         }
         // A small set with few seeds is cheaper to scan than to search.
-        let index = if points.len() <= LINEAR_SCAN_MAX && seeds.len() * points.len() <= 1 << 20 {
+        let index = if points.len() <= LINEAR_SCAN_MAX
+            && seeds.len().saturating_mul(points.len()) <= 1 << 20
+        {
             PointIndex::linear(points)?
         } else {
             PointIndex::new(points)?

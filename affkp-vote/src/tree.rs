@@ -1,5 +1,7 @@
 //! Neighbour queries on a `kiddo` k-d tree over a fixed point set.
 
+use std::num::NonZeroUsize;
+
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use crate::error::{Result, VoteError};
@@ -10,6 +12,8 @@ use crate::error::{Result, VoteError};
 /// 2-core CI machine). scikit-learn likewise falls back to brute force for
 /// small sets.
 pub(crate) const LINEAR_SCAN_MAX: usize = 4096;
+
+const TWO: NonZeroUsize = NonZeroUsize::new(2).unwrap();
 
 /// A point set with a k-d tree (or a linear scan) for radius and
 /// nearest-neighbour queries.
@@ -152,18 +156,22 @@ impl<'a, const D: usize> PointIndex<'a, D> {
             }
             return best;
         };
-        let best = tree
+        // The two nearest: a tie needs a second look only when they are
+        // equally far.
+        let two = tree
             .query(q)
-            .nearest_one::<SquaredEuclidean<f64>>()
+            .nearest_n::<SquaredEuclidean<f64>>(TWO)
             .execute();
-        let d2 = best.distance;
-        let mut index = best.item as usize;
-        // Ties: every point at exactly the minimal distance is within d2.
-        self.for_each_within(q, d2, |i, d| {
-            if d == d2 && i < index {
-                index = i;
-            }
-        });
+        let d2 = two[0].distance;
+        let mut index = two[0].item as usize;
+        if two.len() > 1 && two[1].distance == d2 {
+            // Every point at exactly the minimal distance is within d2.
+            self.for_each_within(q, d2, |i, d| {
+                if d == d2 && i < index {
+                    index = i;
+                }
+            });
+        }
         (index, d2)
     }
 }
