@@ -47,6 +47,18 @@ pub struct GtRegion {
     pub symmetry: Symmetry,
 }
 
+impl GtRegion {
+    /// The GT region of a [`Region`] (its label and keypoints) with the
+    /// given symmetry.
+    pub fn from_region(region: &Region, symmetry: Symmetry) -> Self {
+        GtRegion {
+            affordance: region.affordance,
+            keypoints: region.keypoints,
+            symmetry,
+        }
+    }
+}
+
 /// The ground truth of one image.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GtImage {
@@ -150,7 +162,7 @@ impl ClassKeypoints {
 
     /// Number of GT regions without one.
     pub fn missed(&self) -> usize {
-        self.gt_regions - self.errors.len()
+        self.gt_regions.saturating_sub(self.errors.len())
     }
 
     /// NMSE_aff over the matched regions; `None` when none matched.
@@ -262,12 +274,17 @@ pub fn best_ordering_errors(
     gt: &Keypoints,
     symmetry: Symmetry,
 ) -> (f64, [f64; 4]) {
-    let mut best = (f64::INFINITY, [0.0; 4]);
-    for v in symmetry.variants(gt) {
+    let errors = |v: &Keypoints| -> (f64, [f64; 4]) {
         let d: [f64; 4] = std::array::from_fn(|j| (pred.0[j] - v.0[j]).norm());
-        let mean = d.iter().sum::<f64>() / 4.0;
-        if mean < best.0 {
-            best = (mean, d);
+        (d.iter().sum::<f64>() / 4.0, d)
+    };
+    // The identity first; another ordering only when strictly better (an
+    // overflowing distance stays infinite and never wins).
+    let mut best = errors(gt);
+    for v in symmetry.variants(gt).skip(1) {
+        let e = errors(&v);
+        if e.0 < best.0 {
+            best = e;
         }
     }
     best

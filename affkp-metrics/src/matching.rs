@@ -9,7 +9,9 @@ use ndarray::Array2;
 /// (only possible when there are more rows than columns).
 ///
 /// Among equally cheap assignments the result is deterministic (it depends
-/// only on `cost`).
+/// only on `cost`). Costs above 1e150, infinite or NaN are treated as 1e150
+/// (so sums cannot overflow); such pairs are assigned only when nothing
+/// cheaper is left.
 ///
 /// ```
 /// use affkp_metrics::optimal_assignment;
@@ -27,10 +29,14 @@ pub fn optimal_assignment(cost: &Array2<f64>) -> Vec<Option<usize>> {
     if rows == 0 || cols == 0 {
         return vec![None; rows];
     }
+    let at = |i: usize, j: usize| {
+        let c = cost[[i, j]];
+        if c <= MAX_COST { c } else { MAX_COST }
+    };
     if rows <= cols {
-        hungarian(rows, cols, |i, j| cost[[i, j]])
+        hungarian(rows, cols, at)
     } else {
-        let by_col = hungarian(cols, rows, |i, j| cost[[j, i]]);
+        let by_col = hungarian(cols, rows, |i, j| at(j, i));
         let mut out = vec![None; rows];
         for (c, r) in by_col.into_iter().enumerate() {
             if let Some(r) = r {
@@ -40,6 +46,9 @@ pub fn optimal_assignment(cost: &Array2<f64>) -> Vec<Option<usize>> {
         out
     }
 }
+
+/// The largest cost the assignment works with.
+const MAX_COST: f64 = 1e150;
 
 /// Hungarian method for `n <= m`: every row gets a distinct column.
 fn hungarian(n: usize, m: usize, a: impl Fn(usize, usize) -> f64) -> Vec<Option<usize>> {
@@ -57,7 +66,10 @@ fn hungarian(n: usize, m: usize, a: impl Fn(usize, usize) -> f64) -> Vec<Option<
             used[j0] = true;
             let i0 = p[j0];
             let mut delta = f64::INFINITY;
-            let mut j1 = 0;
+            // Costs are finite, so some unused column always improves on
+            // infinity; start from the first one regardless, so the search
+            // advances whatever the values.
+            let mut j1 = (1..=m).find(|&j| !used[j]).unwrap_or(0);
             for j in 1..=m {
                 if used[j] {
                     continue;
@@ -151,6 +163,15 @@ mod tests {
             let total: f64 = pairs.iter().map(|&(i, c)| cost[[i, c]]).sum();
             prop_assert!((total - brute_force(&cost)).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn huge_and_non_finite_costs_still_assign() {
+        let cost = ndarray::array![[f64::INFINITY, 1.0], [f64::NAN, 1e300], [2.0, 3.0]];
+        let a = optimal_assignment(&cost);
+        assert_eq!(a.iter().flatten().count(), 2);
+        assert_eq!(a[2], Some(0)); // 2 + 1 is the only finite pairing
+        assert_eq!(a[0], Some(1));
     }
 
     #[test]

@@ -283,3 +283,30 @@ fn pck_curve_is_monotone_and_ends_at_the_detection_rate() {
     assert_eq!(grasp[100], 0.5); // one of two GT regions is missed
     assert!(curve.iter().all(|row| row[1].is_none()));
 }
+
+#[test]
+fn enormous_coordinates_do_not_hang_or_panic() {
+    // Finite keypoints whose distances overflow to infinity.
+    let a = quad(0.0, 1.0);
+    let far = Keypoints::from_arrays([[1e300, -1e300, 1e300]; 4]);
+    let (g, p) = one_image(
+        vec![gt(G, a, 3), gt(G, shifted(&a, 3.0), 0)],
+        vec![pred(G, far), pred(G, a)],
+    );
+    let ev = evaluate_keypoints(&g, &p).unwrap();
+    let c = ev.class(G).unwrap();
+    assert_eq!(c.matched(), 2);
+    assert_eq!(c.errors[0], [0.0; 4]); // the exact prediction went to the first GT
+    assert_eq!(
+        c.pck(0.3, PckRule::Mean),
+        Some(0.5),
+        "{:?} d_aff {:?}",
+        c.errors,
+        c.d_aff
+    );
+    let r = GtRegion::from_region(&pred(G, a), Symmetry::Swap12);
+    assert_eq!(
+        (r.affordance, r.keypoints, r.symmetry),
+        (G, a, Symmetry::Swap12)
+    );
+}
