@@ -136,7 +136,8 @@ impl Augment {
     }
 }
 
-/// A standard normal from 64 random bits (Box-Muller on two 32-bit halves).
+/// A standard normal from 64 random bits (Box and Muller, Ann. Math. Stat.
+/// 1958, on two 32-bit halves).
 fn normal(bits: u64) -> f64 {
     let u1 = ((bits >> 32) as f64 + 1.0) / 4_294_967_297.0;
     let u2 = (bits & 0xffff_ffff) as f64 / 4_294_967_296.0;

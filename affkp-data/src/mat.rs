@@ -254,6 +254,17 @@ pub fn parse_mat(bytes: &[u8], path: &Path) -> Result<Vec<MatArray>> {
             ));
         }
     };
+    let version = if big {
+        u16::from_be_bytes([bytes[124], bytes[125]])
+    } else {
+        u16::from_le_bytes([bytes[124], bytes[125]])
+    };
+    if version == 0x0200 {
+        return Err(DataError::mat(
+            path,
+            "a version 7.3 (HDF5) MAT-file; save it with -v7 to read it here",
+        ));
+    }
     let mut out = Vec::new();
     let mut inflated: Vec<Vec<u8>> = Vec::new();
     let mut r = Reader {
@@ -490,6 +501,14 @@ mod tests {
         let mut flipped = good.clone();
         flipped[140] ^= 0xff;
         assert!(parse_mat(&flipped, Path::new(P)).is_err());
+        let mut v73 = good.clone();
+        v73[124..126].copy_from_slice(&0x0200u16.to_le_bytes());
+        assert!(
+            parse_mat(&v73, Path::new(P))
+                .unwrap_err()
+                .to_string()
+                .contains("7.3")
+        );
         let mut foreign = good.clone();
         foreign[126..128].copy_from_slice(b"XX");
         assert!(

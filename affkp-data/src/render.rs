@@ -302,7 +302,8 @@ pub(crate) fn render(scene: &Scene, noise: &DepthNoise, seed: u64) -> Sample {
                 z_clean[i] = best;
                 cos_theta[i] = (-normal.dot(&d) / dn).clamp(0.0, 1.0);
             }
-            // Lambert plus a little Blinn-Phong; gamma 2 (sqrt) encoding.
+            // Lambert plus a little Blinn-Phong (Blinn, SIGGRAPH 1977, "Models of
+            // light reflection for computer synthesized pictures"); gamma 2.
             let view = -d / dn;
             let diffuse = normal.dot(&light).max(0.0);
             let half = (light + view).normalize();

@@ -33,6 +33,9 @@ pub struct SceneConfig {
     pub elevation_deg: [f64; 2],
     /// Tools are centred within this radius of the looked-at point, metres.
     pub placement_radius_m: f64,
+    /// Probability that a flat tool whose footprint meets others' is laid
+    /// across them instead of being placed elsewhere.
+    pub stack_probability: f64,
     /// The depth sensor's noise model.
     pub noise: DepthNoise,
 }
@@ -46,7 +49,8 @@ impl Default for SceneConfig {
             categories: ToolCategory::ALL.to_vec(),
             distance_m: [0.55, 0.85],
             elevation_deg: [50.0, 80.0],
-            placement_radius_m: 0.16,
+            placement_radius_m: 0.14,
+            stack_probability: 0.35,
             noise: DepthNoise::default(),
         }
     }
@@ -107,6 +111,12 @@ impl SceneConfig {
                 self.elevation_deg
             ));
         }
+        if !(0.0..=1.0).contains(&self.stack_probability) {
+            return bad(format!(
+                "stack_probability {} (must lie in [0, 1])",
+                self.stack_probability
+            ));
+        }
         if !(self.placement_radius_m.is_finite() && self.placement_radius_m >= 0.0) {
             return bad(format!("placement_radius_m {}", self.placement_radius_m));
         }
@@ -141,7 +151,8 @@ pub struct Scene {
 }
 
 /// A camera at `eye` looking at `target` with the world z axis up, in
-/// OpenCV's convention (x right, y down, z forward).
+/// OpenCV's convention (x right, y down, z forward): z = forward,
+/// x = z cross up, y = z cross x (the usual look-at construction).
 fn look_at(eye: &Point3<f64>, target: &Point3<f64>) -> Isometry3<f64> {
     let f = (target - eye).normalize();
     let x = f
@@ -158,7 +169,9 @@ fn look_at(eye: &Point3<f64>, target: &Point3<f64>) -> Isometry3<f64> {
 }
 
 /// Whether two footprints (corners in the world xy plane, counter-clockwise)
-/// overlap, by the separating-axis test.
+/// overlap, by the separating-axis test (Gottschalk, Lin and Manocha,
+/// SIGGRAPH 1996, "OBBTree": convex polygons are disjoint iff some edge
+/// normal separates their projections).
 fn overlap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> bool {
     for poly in [a, b] {
         for i in 0..4 {
@@ -212,7 +225,8 @@ impl Scene {
         let camera_from_world = look_at(&eye, &target);
         let n_tools = rng.random_range(config.min_tools..=config.max_tools);
         let mut tools: Vec<PlacedTool> = Vec::new();
-        let mut footprints: Vec<[[f64; 2]; 4]> = Vec::new();
+        // Footprint, top height (world z) and whether the tool lies on another.
+        let mut footprints: Vec<([[f64; 2]; 4], f64, bool)> = Vec::new();
         let margin = 0.005;
         for _ in 0..n_tools {
             for _attempt in 0..60 {
@@ -225,7 +239,7 @@ impl Scene {
                 // Centre the footprint on the drawn point.
                 let c = Vector3::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, 0.0);
                 let rot = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
-                let world_from_tool = Isometry3::from_parts(
+                let mut world_from_tool = Isometry3::from_parts(
                     Translation3::from(
                         target.coords + Vector3::new(r * phi.cos(), r * phi.sin(), 0.0) - rot * c,
                     ),
@@ -236,9 +250,26 @@ impl Scene {
                     let p = world_from_tool * Point3::new(x, y, 0.0);
                     [p.x, p.y]
                 });
-                if footprints.iter().any(|f| overlap(f, &corners)) {
-                    continue;
+                // A flat tool may lie across tools that lie on the table
+                // (resting on their bounding boxes), for clutter and
+                // occlusion; otherwise footprints must not overlap.
+                let under: Vec<&([[f64; 2]; 4], f64, bool)> = footprints
+                    .iter()
+                    .filter(|f| overlap(&f.0, &corners))
+                    .collect();
+                let mut stacked = false;
+                if !under.is_empty() {
+                    let may_stack = !category.is_upright()
+                        && under.iter().all(|f| !f.2)
+                        && rng.random_bool(config.stack_probability);
+                    if !may_stack {
+                        continue;
+                    }
+                    let top = under.iter().map(|f| f.1).fold(0.0, f64::max);
+                    world_from_tool.translation.vector.z += top - lo.z.min(0.0);
+                    stacked = true;
                 }
+                let top_z = world_from_tool.translation.vector.z + hi.z;
                 let camera_from_tool = camera_from_world * world_from_tool;
                 let in_view = (0..8).all(|k| {
                     let p = Point3::new(
@@ -256,7 +287,7 @@ impl Scene {
                 if !in_view {
                     continue;
                 }
-                footprints.push(corners);
+                footprints.push((corners, top_z, stacked));
                 tools.push(PlacedTool {
                     tool,
                     camera_from_tool,

@@ -48,7 +48,7 @@ fn every_labelled_pixel_belongs_to_a_region_with_that_count() {
 fn keypoints_lie_on_the_visible_surface() {
     let mut c = config(320, 240);
     c.noise = DepthNoise::none();
-    let (mut on, mut total) = (0, 0);
+    let (mut on, mut total, mut unexplained) = (0, 0, 0);
     for seed in 0..25 {
         let s = generate(&c, seed).unwrap();
         for r in &s.regions {
@@ -71,13 +71,26 @@ fn keypoints_lie_on_the_visible_surface() {
                                 .is_some_and(|mm| (mm as f64 / 1000.0 - p.z).abs() < 0.012)
                     })
                 });
+                // Otherwise another, nearer tool hides it.
+                let hidden = s
+                    .instance
+                    .get(u, v)
+                    .is_some_and(|k| k != 0 && k != r.instance)
+                    && s.depth
+                        .get(u, v)
+                        .is_some_and(|mm| (mm as f64) / 1000.0 < p.z);
                 on += usize::from(hit);
+                unexplained += usize::from(!hit && !hidden);
             }
         }
     }
-    // Only keypoints hidden by another tool may fail.
+    // Keypoints are seen on their tool unless a nearer tool hides them.
+    assert_eq!(
+        unexplained, 0,
+        "keypoints neither visible nor hidden (of {total})"
+    );
     assert!(
-        on as f64 >= 0.97 * total as f64,
+        on as f64 >= 0.9 * total as f64,
         "{on} of {total} keypoints visible"
     );
 }
@@ -97,7 +110,14 @@ fn keypoints_have_their_design_meaning() {
                 Affordance::Grasp => {
                     // Contact points across a handle, kp1 -> kp2 along it.
                     assert!(d(&k3, &k4) < 0.045, "{tool} grasp width {}", d(&k3, &k4));
-                    assert!(d(&k1, &k2) > 0.025, "{tool} handle length {}", d(&k1, &k2));
+                    // A mug's handle is seen end-on from above, where its
+                    // surface keypoints draw together.
+                    let min_len = if tool == "mug" { 0.005 } else { 0.025 };
+                    assert!(
+                        d(&k1, &k2) > min_len,
+                        "{tool} handle length {}",
+                        d(&k1, &k2)
+                    );
                 }
                 Affordance::Cut => {
                     // Spine -> edge across the blade, kp3 -> kp4 along it.
@@ -214,4 +234,34 @@ fn depth_noise_matches_the_model() {
     let zeros =
         dropped.depth.as_array().iter().filter(|&&z| z == 0).count() as f64 / (320.0 * 240.0);
     assert!((0.0005..0.006).contains(&zeros), "{zeros}");
+}
+
+#[test]
+fn tools_occlude_each_other() {
+    let mut c = config(160, 120);
+    c.min_tools = 3;
+    c.max_tools = 4;
+    c.noise = DepthNoise::none();
+    let mut occluded = 0;
+    for seed in 0..40 {
+        let scene = Scene::random(&c, seed).unwrap();
+        let full = scene.render(&c.noise, 0);
+        for (k, tool) in scene.tools.iter().enumerate() {
+            let alone = Scene {
+                tools: vec![tool.clone()],
+                ..scene.clone()
+            }
+            .render(&c.noise, 0);
+            let count = |s: &affkp_data::Sample, id: u8| {
+                s.instance.as_array().iter().filter(|&&i| i == id).count()
+            };
+            let (seen, unoccluded) = (count(&full, k as u8 + 1), count(&alone, 1));
+            assert!(seen <= unoccluded, "others can only hide a tool");
+            occluded += usize::from(seen < unoccluded);
+        }
+    }
+    assert!(
+        occluded >= 10,
+        "tools hide each other: {occluded} of them partly hidden"
+    );
 }
