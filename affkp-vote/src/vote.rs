@@ -231,10 +231,14 @@ pub fn vote_with_report(
     if offsets.shape() != [n, 4, 3] {
         return Err(shape("offsets", offsets.shape(), format!("[{n}, 4, 3]")));
     }
-    if let Some(((i, _, _), &value)) = offsets.indexed_iter().find(|(_, v)| !v.is_finite()) {
+    let bad_offset = offsets
+        .outer_iter()
+        .enumerate()
+        .find_map(|(i, row)| row.iter().find(|v| !v.is_finite()).map(|&v| (i, v)));
+    if let Some((index, value)) = bad_offset {
         return Err(VoteError::NonFinite {
             what: "offsets",
-            index: i,
+            index,
             value,
         });
     }
