@@ -7,10 +7,11 @@
 //! The computation is fused into two sweeps over the image so that no
 //! full-size intermediate (E, Et, distances) is stored:
 //!
-//! - top-down: the GT mask row by row, the nearest GT row above each pixel
-//!   in its column, |GT| and the GT bounding box;
-//! - bottom-up: the nearest GT row below, so the column-nearest GT row (pass
-//!   1 of the feature transform), then pass 2 for the row, and with the
+//! - top-down: the GT mask row by row, the GT rows of every column, |GT|
+//!   and the GT bounding box;
+//! - bottom-up: per column the nearest GT rows above and below, so the
+//!   column-nearest GT row (pass 1 of the feature transform), then pass 2
+//!   for the row, and with the
 //!   nearest GT pixel and squared distance of every pixel of the row: the
 //!   background sum `FPw = sum E * B` and `Et` within 3 pixels of the GT box
 //!   (the only place the Gaussian reads it).
@@ -209,9 +210,13 @@ impl GtSource for LabelGt<'_> {
 /// Computes [`wfb`] for many maps, reusing its scratch buffers.
 #[derive(Clone, Debug, Default)]
 pub struct WfbEvaluator {
-    /// Nearest GT row above (or at) each pixel in its column, -1 for none.
+    /// The GT rows of each column, ascending.
+    col_rows: Vec<Vec<u32>>,
+    /// During the bottom-up sweep, per column: the nearest GT row at or above
+    /// the current row (-1 for none), its index in `col_rows`, and the
+    /// nearest GT row at or below (-1 for none).
     up: Vec<i32>,
-    /// Nearest GT row below (or at) per column, during the bottom-up sweep.
+    cursor: Vec<i32>,
     next: Vec<i32>,
     /// Per-row scratch: GT row, map row, column-nearest GT rows, pass-2 output.
     gt_row: Vec<bool>,
@@ -297,32 +302,31 @@ impl WfbEvaluator {
         self.fcol.resize(cols, 0);
         self.next.clear();
         self.next.resize(cols, -1);
-        self.up.resize(rows * cols, -1);
+        if self.col_rows.len() < cols {
+            self.col_rows.resize_with(cols, Vec::new);
+        }
+        for v in &mut self.col_rows[..cols] {
+            v.clear();
+        }
 
-        // Top-down sweep: pass 1 of the feature transform, upper half; |GT|
-        // and its bounding box.
+        // Scan: the GT rows of every column (pass 1 of the feature transform
+        // needs, per pixel, the nearest GT row above and below in its
+        // column), |GT| and its bounding box.
         let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
         let mut n_gt = 0usize;
-        {
-            let last = &mut self.next;
-            for r in 0..rows {
-                gt.read_row(r, &mut self.gt_row);
-                let ri = r as i32;
-                let out = &mut self.up[r * cols..(r + 1) * cols];
-                let mut k = 0;
-                for ((&g, l), o) in self.gt_row.iter().zip(last.iter_mut()).zip(out.iter_mut()) {
-                    *l = if g { ri } else { *l };
-                    *o = *l;
-                    k += g as usize;
-                }
-                if k > 0 {
-                    n_gt += k;
-                    r0 = r0.min(r);
-                    r1 = r;
-                    c0 = c0.min(self.gt_row.iter().position(|&g| g).unwrap_or(cols));
-                    c1 = c1.max(self.gt_row.iter().rposition(|&g| g).unwrap_or(0));
-                }
+        for r in 0..rows {
+            gt.read_row(r, &mut self.gt_row);
+            if !self.gt_row.contains(&true) {
+                continue;
             }
+            for (c, _) in self.gt_row.iter().enumerate().filter(|(_, g)| **g) {
+                self.col_rows[c].push(r as u32);
+                n_gt += 1;
+                c0 = c0.min(c);
+                c1 = c1.max(c);
+            }
+            r0 = r0.min(r);
+            r1 = r;
         }
         if n_gt == 0 {
             // Still validate the map, so bad input is an error either way.
@@ -341,12 +345,30 @@ impl WfbEvaluator {
 
         let table = b_table();
         let mut fp_w = 0.0;
-        self.next.fill(-1);
+        self.next.clear();
+        self.next.resize(cols, -1);
+        self.up.clear();
+        self.cursor.clear();
+        for rows_c in &self.col_rows[..cols] {
+            self.cursor.push(rows_c.len() as i32 - 1);
+            self.up.push(rows_c.last().map_or(-1, |&r| r as i32));
+        }
         // Bottom-up sweep.
         for r in (0..rows).rev() {
             gt.read_row(r, &mut self.gt_row);
             pred.read_row(r, &mut self.p_row)?;
             let ri = r as i32;
+            // The nearest GT row at or above moves up once the sweep passes it.
+            for (c, (u, k)) in self.up.iter_mut().zip(self.cursor.iter_mut()).enumerate() {
+                if *u > ri {
+                    *k -= 1;
+                    *u = if *k >= 0 {
+                        self.col_rows[c][*k as usize] as i32
+                    } else {
+                        -1
+                    };
+                }
+            }
             // A row needs distances only where Ew can be nonzero (background
             // pixels with FG > 0) or where Et is read (the window); hard masks
             // and sparse maps skip most rows.
@@ -364,7 +386,7 @@ impl WfbEvaluator {
             }
             // Step 2, pass 1 (lower half): the feature below wins only when
             // strictly nearer (scipy's walk advances on strict improvement).
-            let up = &self.up[r * cols..(r + 1) * cols];
+            let up = &self.up;
             for (((&g, n), &u), l) in self
                 .gt_row
                 .iter()
