@@ -12,7 +12,8 @@ use affkp_core::Affordance;
 use ndarray::{ArrayView2, ArrayView3, Axis};
 
 use crate::error::{MetricsError, Result};
-use crate::wfb::{HardPred, LabelGt, MapValue, ViewPred, WfbEvaluator};
+use crate::sources::{HardPred, LabelGt, MapValue, ViewPred};
+use crate::wfb::WfbEvaluator;
 
 /// Scores of one image per label id (index 0, background, is never scored);
 /// `None` where the class is absent from the image's ground truth.

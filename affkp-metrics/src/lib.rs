@@ -94,6 +94,7 @@ mod matching;
 #[cfg(feature = "plot")]
 mod plot;
 mod report;
+mod sources;
 mod wfb;
 
 pub use classwise::{ImageScores, WfbAccumulator};
@@ -108,4 +109,5 @@ pub use matching::optimal_assignment;
 #[cfg(feature = "plot")]
 pub use plot::{render_pck_curves, write_pck_curves_png};
 pub use report::{ClassCounts, ClassTable, RegionCounts, Report};
-pub use wfb::{MapValue, WFB_ALPHA, WfbEvaluator, wfb};
+pub use sources::MapValue;
+pub use wfb::{WFB_ALPHA, WfbEvaluator, wfb};
