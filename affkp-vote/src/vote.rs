@@ -1,5 +1,5 @@
 //! From per-point labels and keypoint offsets to affordance regions with
-//! four keypoints each (paper, Sec. III-C "keypoint voting"; PVN3D's
+//! four keypoints each (paper, Sec. III, "3D Keypoints Offsets Decoder" and Fig. 2; PVN3D's
 //! instance clustering followed by per-keypoint mean shift, with FFB6D's
 //! mode peeling for several instances).
 //!
@@ -87,10 +87,11 @@ impl VoteConfig {
     /// The instance-separating mean shift: the scikit-learn-compatible flat
     /// clustering with bin seeding, points beyond one bandwidth from every
     /// instance centre left out. Only bins with at least `min_points / 8`
-    /// centres seed: the voted centres of an instance worth keeping (at least
-    /// `min_points` of them within one bandwidth of its centre) fill at most
-    /// 8 bins of that size around it, so one of those holds an eighth of
-    /// them; sparse outlier bins then cost nothing.
+    /// centres seed, so that sparse outlier bins cost nothing: an instance
+    /// of `min_points` voted centres inside a cube one bandwidth wide (2
+    /// bins per axis) always has such a bin; an instance spread wider than
+    /// that may go unseeded (voted centres of one instance are tight by
+    /// design).
     pub fn instance_mean_shift(&self) -> MeanShift {
         MeanShift {
             bandwidth_m: self.instance_bandwidth_m,
@@ -282,7 +283,12 @@ pub fn vote_with_report(
         .map(
             |(label, lv)| -> Result<Vec<(Affordance, &LabelVotes, Vec<usize>)>> {
                 let affordance = Affordance::ALL[label];
-                let clustering = instance_ms.fit(&lv.centers)?;
+                // No bin dense enough to seed: no instance worth keeping.
+                let seeds = instance_ms.seeds(&lv.centers);
+                if seeds.is_empty() {
+                    return Ok(Vec::new());
+                }
+                let clustering = instance_ms.fit_with_seeds(&lv.centers, &seeds)?;
                 let mut groups = vec![Vec::new(); clustering.centers.len()];
                 for (k, l) in clustering.labels.iter().enumerate() {
                     if let Some(l) = l {

@@ -247,6 +247,25 @@ fn small_instances_are_dropped_and_background_gives_nothing() {
 }
 
 #[test]
+fn a_sparse_label_gives_no_region_and_no_error() {
+    // 30 pound points voting for centres 20 cm apart: no bin of the instance
+    // grid holds min_points / 8 of them, so nothing seeds.
+    let n = 30;
+    let points = Array2::from_shape_fn((n, 3), |(i, a)| if a == 0 { 0.2 * i as f64 } else { 1.0 });
+    let offsets = Array3::zeros((n, 4, 3));
+    let labels = vec![5u8; n];
+    let report = vote_with_report(
+        points.view(),
+        PointClasses::Labels(&labels),
+        offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    assert!(report.regions.is_empty());
+    assert_eq!(report.unassigned_points, 30);
+}
+
+#[test]
 fn nan_points_are_skipped_and_counted() {
     let planted = [Planted {
         label: 6,
