@@ -1,7 +1,8 @@
 //! From per-point labels and keypoint offsets to affordance regions with
-//! four keypoints each (paper, Sec. III, "3D Keypoints Offsets Decoder" and Fig. 2; PVN3D's
-//! instance clustering followed by per-keypoint mean shift, with FFB6D's
-//! mode peeling for several instances).
+//! four keypoints each (paper, Sec. III, "3D Keypoints Offsets Decoder":
+//! clustering separates the regions of one label, then the points of a
+//! region vote; PVN3D's instance clustering followed by per-keypoint mean
+//! shift).
 //!
 //! Sign convention (the affkp-model convention): `offsets[i][j] = kp_j -
 //! x_i` in metres, camera frame, so point `i` votes `vkp_i^j = x_i +
