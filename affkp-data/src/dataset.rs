@@ -226,6 +226,35 @@ impl Dataset {
         crate::sample::parse_keypoints_json(&text, &p)
     }
 
+    /// The sample indices in a seeded random order for `epoch` (every index
+    /// once).
+    pub fn epoch_order(&self, epoch: u64) -> Vec<usize> {
+        use rand::SeedableRng;
+        use rand::seq::SliceRandom;
+        let mut order: Vec<usize> = (0..self.ids.len()).collect();
+        order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(mix(epoch, 0xe90c)));
+        order
+    }
+
+    /// The training examples of `indices`, built in parallel on rayon's pool;
+    /// example `k` uses seed `mix(seed, indices[k])`, so a batch does not
+    /// depend on the number of threads.
+    ///
+    /// # Errors
+    /// The first error of [`Dataset::example`] in index order.
+    pub fn batch(
+        &self,
+        indices: &[usize],
+        config: &ExampleConfig,
+        seed: u64,
+    ) -> Result<Vec<TrainingExample>> {
+        use rayon::prelude::*;
+        indices
+            .par_iter()
+            .map(|&i| self.example(i, config, mix(seed, i as u64)))
+            .collect()
+    }
+
     /// The training example of sample `index`; `seed` drives augmentation
     /// and point sampling (use e.g. `mix(epoch, index)`).
     ///

@@ -107,7 +107,9 @@ pub use scene::{PlacedTool, Scene, SceneConfig, generate};
 pub use shape::{Convex, Hit, Solid};
 pub use synth::{SynthConfig, SynthSummary, sample_id, synthesize};
 pub use tool::{KeypointRule, Part, RegionSpec, Tool, ToolCategory};
-pub use umd::{SplitSide, UmdDataset, UmdFrame, parse_umd_split, read_umd_frame};
+pub use umd::{
+    SplitSide, UmdDataset, UmdFrame, parse_umd_split, read_umd_frame, read_umd_frame_with_keypoints,
+};
 pub use umdgt::{
     InvalidKeypoint, Keypoints2d, Lifted, lift_keypoints, parse_affkp_split, parse_keypoint_txt,
     parse_sym_flags,

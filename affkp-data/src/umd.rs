@@ -11,6 +11,7 @@ use affkp_core::{CameraIntrinsics, DepthImage, LabelImage, RgbImage};
 use crate::error::{DataError, Result};
 use crate::mat::read_umd_label;
 use crate::sample::Sample;
+use crate::umdgt::{InvalidKeypoint, lift_keypoints, parse_keypoint_txt, parse_sym_flags};
 
 /// One frame of a UMD tool folder.
 #[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -167,6 +168,43 @@ impl UmdDataset {
     pub fn read_frame(&self, frame: &UmdFrame, camera: &CameraIntrinsics) -> Result<Sample> {
         read_umd_frame(frame, camera)
     }
+}
+
+/// Reads a UMD frame with AffKp's 2-D keypoints (`keypoint_txt`, and the
+/// optional `*_func_sym_flag.txt`) lifted to 3-D by [`lift_keypoints`] with
+/// the frame's depth (nearest valid depth within `search_px`). Each lifted
+/// region's `points` is its label's pixel count; regions with a keypoint
+/// without depth are left out and returned as the second value.
+///
+/// # Errors
+/// As [`read_umd_frame`], and the parse and lifting errors naming the
+/// keypoint file.
+pub fn read_umd_frame_with_keypoints(
+    frame: &UmdFrame,
+    camera: &CameraIntrinsics,
+    keypoint_txt: &Path,
+    sym_flags: Option<&Path>,
+    search_px: usize,
+) -> Result<(Sample, Vec<InvalidKeypoint>)> {
+    let mut sample = read_umd_frame(frame, camera)?;
+    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| DataError::io(p, e));
+    let kp2d = parse_keypoint_txt(&read(keypoint_txt)?, keypoint_txt)?;
+    let sym = match sym_flags {
+        Some(p) => parse_sym_flags(&read(p)?, p)?,
+        None => Vec::new(),
+    };
+    let lifted = lift_keypoints(&kp2d, &sample.depth, camera, &sym, search_px, keypoint_txt)?;
+    sample.regions = lifted.regions;
+    for r in &mut sample.regions {
+        r.points = sample
+            .label
+            .as_array()
+            .iter()
+            .filter(|&&l| l == r.affordance.id())
+            .count();
+        r.tool = Some(frame.category().to_owned());
+    }
+    Ok((sample, lifted.invalid))
 }
 
 /// Reads one UMD frame; see [`UmdDataset::read_frame`].

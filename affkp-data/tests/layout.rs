@@ -5,8 +5,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use affkp_core::{CoreError, LabelImage};
 use affkp_data::{
-    DataError, Dataset, Sample, SceneConfig, Split, SynthConfig, generate, mix, sample_id,
-    synthesize,
+    DataError, Dataset, ExampleConfig, Sample, SceneConfig, Split, SynthConfig, generate, mix,
+    sample_id, synthesize,
 };
 
 fn small_set(dir: &std::path::Path, scenes: usize) -> SynthConfig {
@@ -198,4 +198,28 @@ fn bad_configurations_are_rejected() {
         synthesize(dir.path(), &config, &|| {}),
         Err(DataError::InvalidConfig(_))
     ));
+}
+
+#[test]
+fn epochs_and_batches() {
+    let dir = tempfile::tempdir().unwrap();
+    small_set(dir.path(), 6);
+    let ds = Dataset::open(dir.path(), Split::All).unwrap();
+    let order = ds.epoch_order(3);
+    let mut sorted = order.clone();
+    sorted.sort();
+    assert_eq!(sorted, (0..6).collect::<Vec<_>>());
+    assert_eq!(order, ds.epoch_order(3));
+    assert!(
+        (0..10).any(|e| ds.epoch_order(e) != order),
+        "epochs reshuffle"
+    );
+    let mut config = ExampleConfig::default();
+    config.cloud.num_points = Some(100);
+    config.cloud.min_valid = 50;
+    let batch = ds.batch(&order[..3], &config, 9).unwrap();
+    for (k, ex) in batch.iter().enumerate() {
+        let i = order[k];
+        assert_eq!(*ex, ds.example(i, &config, mix(9, i as u64)).unwrap());
+    }
 }

@@ -160,3 +160,43 @@ fn affkp_keypoints_lift_onto_the_depth() {
     );
     assert!(e.to_string().contains("keypoint.txt"));
 }
+
+#[test]
+fn frame_with_keypoints_has_lifted_regions() {
+    let dir = tempfile::tempdir().unwrap();
+    write_frame(dir.path(), "mug_04", "00000002", true);
+    let umd = UmdDataset::open(dir.path()).unwrap();
+    let frame = &umd.frames()[0];
+    let kp = dir.path().join("mug_04_00000002_keypoint.txt");
+    std::fs::write(
+        &kp,
+        "contain\n2 2\n6 2\n4 0\n4 4\n4 2\nwgrasp\n1 1\n1 1\n1 1\n1 1\n1 1\n",
+    )
+    .unwrap();
+    let sym = dir.path().join("mug_04_00000002_func_sym_flag.txt");
+    std::fs::write(&sym, "contain 3\n").unwrap();
+    let (s, invalid) =
+        affkp_data::read_umd_frame_with_keypoints(frame, &camera(), &kp, Some(&sym), 0).unwrap();
+    assert!(invalid.is_empty());
+    assert_eq!(s.regions.len(), 2);
+    let contain = &s.regions[0];
+    assert_eq!(
+        (contain.affordance, contain.symmetry),
+        (Affordance::Contain, Symmetry::Both)
+    );
+    // UMD id 4 (contain) sits where (u + v) % 8 == 4: count by hand.
+    let expected = (0..H)
+        .flat_map(|v| (0..W).map(move |u| (u + v) % 8))
+        .filter(|&id| id == 4)
+        .count();
+    assert_eq!(contain.points, expected);
+    assert_eq!(contain.tool.as_deref(), Some("mug"));
+    // kp1 at pixel (2, 2): depth 602 mm.
+    assert!((contain.keypoints.0[0].z - 0.602).abs() < 1e-12);
+    std::fs::write(&kp, "contain\n2 2\n").unwrap();
+    let e = affkp_data::read_umd_frame_with_keypoints(frame, &camera(), &kp, None, 0).unwrap_err();
+    assert!(
+        matches!(e, DataError::Parse { line: 1, .. }) && e.to_string().contains("keypoint.txt"),
+        "{e}"
+    );
+}
