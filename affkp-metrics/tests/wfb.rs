@@ -308,3 +308,26 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn gt_covering_the_whole_image_and_one_column_match_the_literal_reference() {
+    // No background at all: FPw = 0 and EA < E only near the border.
+    let full = Array2::from_elem((9, 13), true);
+    let fg = Array2::from_shape_fn((9, 13), |(r, c)| ((r * 5 + c * 3) % 11) as f64 / 10.0);
+    let got = wfb(fg.view(), full.view()).unwrap().unwrap();
+    assert!((got - reference_wfb(&fg, &full).unwrap()).abs() < 1e-12);
+    // A single GT column: every background pixel's nearest GT pixel is in it.
+    let col = Array2::from_shape_fn((15, 11), |(_, c)| c == 4);
+    let got = wfb(
+        fg.slice(s![..9, ..11]).to_owned().view(),
+        col.slice(s![..9, ..]).view(),
+    )
+    .unwrap()
+    .unwrap();
+    let want = reference_wfb(
+        &fg.slice(s![..9, ..11]).to_owned(),
+        &col.slice(s![..9, ..]).to_owned(),
+    )
+    .unwrap();
+    assert!((got - want).abs() < 1e-12);
+}
