@@ -96,6 +96,27 @@ fn bins_round_half_to_even() {
 }
 
 #[test]
+fn given_seeds_like_sklearn_seeds_argument() {
+    // Seed 0 sees only 1.0 (distance exactly 1), moves there, then sees
+    // {1, 1.5, 2}: centre 1.5, strength 3. Seed 8 -> {8, 8.5} -> 8.25. Seed
+    // 30 sees nothing and is dropped. 20.0 is nearest to 8.25 but 11.75 away.
+    let pts = [[1.0], [2.0], [1.5], [8.0], [8.5], [20.0]];
+    let seeds = [[0.0], [8.0], [30.0]];
+    let c = MeanShift::new(1.0).fit_with_seeds(&pts, &seeds).unwrap();
+    assert_eq!(c.centers, vec![[1.5], [8.25]]);
+    assert_eq!(c.strengths, vec![3, 2]);
+    let l: Vec<Option<usize>> = [0, 0, 0, 1, 1, 1].into_iter().map(Some).collect();
+    assert_eq!(c.labels, l);
+    let ms = MeanShift {
+        cluster_all: false,
+        ..MeanShift::new(1.0)
+    };
+    let c = ms.fit_with_seeds(&pts, &seeds).unwrap();
+    assert_eq!(c.labels[5], None);
+    assert_eq!(c.sizes(), vec![3, 2]);
+}
+
+#[test]
 fn no_point_near_any_seed_is_an_error() {
     let ms = MeanShift::new(0.1);
     let err = ms.fit_with_seeds(&[[0.0, 0.0]], &[[5.0, 5.0]]).unwrap_err();
