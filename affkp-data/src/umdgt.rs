@@ -262,7 +262,8 @@ pub fn lift_keypoints(
 /// (Euclidean distance, ties to the first in row order).
 fn nearest_depth(depth: &DepthImage, u: usize, v: usize, radius: usize) -> Option<u16> {
     let mut best: Option<(usize, u16)> = None;
-    let r = radius as isize;
+    // A radius beyond the image adds nothing (and must not overflow).
+    let r = radius.min(depth.width().max(depth.height())) as isize;
     for dv in -r..=r {
         for du in -r..=r {
             let (uu, vv) = (u as isize + du, v as isize + dv);
@@ -383,6 +384,16 @@ mod tests {
         assert_eq!(k.0[1], Point3::new(0.25, 0.0, 0.5));
         assert_eq!(k.0[3], Point3::new(-0.375, -0.25, 0.5));
         assert_eq!(near.regions[0].symmetry, Symmetry::Swap34);
+        let far = lift_keypoints(
+            std::slice::from_ref(&r),
+            &depth,
+            &cam,
+            &[],
+            usize::MAX,
+            Path::new(P),
+        )
+        .unwrap();
+        assert_eq!(far.regions.len(), 1, "any radius is safe");
         let mut out = r.clone();
         out.pixels[4] = [8.0, 1.0];
         match lift_keypoints(&[out], &depth, &cam, &[], 0, Path::new(P)) {
