@@ -3,8 +3,6 @@
 //! Arrays are `ndarray` in row-major `(height, width[, channel])` order, so
 //! `image[[v, u]]` is the pixel at column `u`, row `v`.
 
-use std::path::Path;
-
 use ndarray::{Array2, Array3};
 
 use crate::camera::CameraIntrinsics;
@@ -282,6 +280,7 @@ impl LabelImage {
 #[cfg(feature = "image")]
 mod io {
     use super::*;
+    use std::path::Path;
     use image::{ImageBuffer, Luma, Rgb};
 
     fn open(path: &Path) -> Result<image::DynamicImage> {
