@@ -150,6 +150,23 @@ impl UmdDataset {
         &self.frames
     }
 
+    /// Reads a split file of the data set, e.g. `category_split.txt` or
+    /// `novel_split.txt`, from the folder it was opened at (or its parent
+    /// when that is `tools/`).
+    ///
+    /// # Errors
+    /// [`DataError::Io`] when the file is missing; [`DataError::Parse`].
+    pub fn read_split(&self, file_name: &str) -> Result<Vec<(SplitSide, String)>> {
+        let mut p = self.root.join(file_name);
+        if !p.is_file()
+            && let Some(parent) = self.root.parent()
+        {
+            p = parent.join(file_name);
+        }
+        let text = std::fs::read_to_string(&p).map_err(|e| DataError::io(&p, e))?;
+        parse_umd_split(&text, &p)
+    }
+
     /// The frames of the tools on `side` of a split file's entries.
     pub fn split(&self, entries: &[(SplitSide, String)], side: SplitSide) -> Vec<&UmdFrame> {
         self.frames

@@ -58,7 +58,20 @@ fn reads_frames_splits_and_labels() {
         ["cup_03/00000001", "knife_01/00000001", "knife_01/00000002"]
     );
     assert_eq!(umd.frames()[0].category(), "cup");
-    let split = parse_umd_split("1 knife_01\n2 cup_03\n", Path::new("category_split.txt")).unwrap();
+    std::fs::write(
+        dir.path().join("category_split.txt"),
+        "1 knife_01\n2 cup_03\n",
+    )
+    .unwrap();
+    let split = umd.read_split("category_split.txt").unwrap();
+    assert_eq!(
+        split,
+        parse_umd_split("1 knife_01\n2 cup_03\n", Path::new("x")).unwrap()
+    );
+    assert!(matches!(
+        umd.read_split("novel_split.txt"),
+        Err(DataError::Io { .. })
+    ));
     assert_eq!(umd.split(&split, SplitSide::Train).len(), 2);
     assert_eq!(umd.split(&split, SplitSide::Test)[0].tool, "cup_03");
 
