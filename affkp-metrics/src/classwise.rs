@@ -40,6 +40,8 @@ pub type ImageScores = [Option<f64>; Affordance::COUNT];
 pub struct WfbAccumulator {
     evaluator: WfbEvaluator,
     scores: [Vec<f64>; Affordance::COUNT],
+    /// Class maps of a channel-last tensor, de-interleaved (class-major).
+    planes: Vec<f64>,
 }
 
 fn check_labels(what: &'static str, labels: ArrayView2<u8>) -> Result<()> {
@@ -100,21 +102,44 @@ impl WfbAccumulator {
         }
         self.check(rows, cols, gt)?;
         let present = present_classes(gt);
+        let classes: Vec<Affordance> = Affordance::FOREGROUND
+            .into_iter()
+            .filter(|a| present[a.index()])
+            .collect();
         let mut image = [None; Affordance::COUNT];
-        for a in Affordance::FOREGROUND {
-            let id = a.id();
-            if !present[a.index()] {
-                continue;
+        let n = rows * cols;
+        if let Some(flat) = probs.as_slice() {
+            // Channel-last and contiguous: reading one class's map strides
+            // over the whole tensor, so split the present classes into
+            // contiguous planes in one pass first.
+            self.planes.resize(classes.len() * n, 0.0);
+            for (i, px) in flat.chunks_exact(Affordance::COUNT).enumerate() {
+                for (j, a) in classes.iter().enumerate() {
+                    self.planes[j * n + i] = px[a.index()].to_unit();
+                }
             }
-            let map = ViewPred(probs.index_axis(Axis(2), a.index()));
-            image[a.index()] = self.evaluator.score_sources(
-                gt.dim(),
-                &map,
-                &LabelGt {
+            for (j, a) in classes.iter().enumerate() {
+                let plane = ArrayView2::from_shape((rows, cols), &self.planes[j * n..(j + 1) * n])
+                    .expect("plane has rows * cols values");
+                let gt_class = LabelGt {
                     labels: gt,
-                    class: id,
-                },
-            )?;
+                    class: a.id(),
+                };
+                image[a.index()] =
+                    self.evaluator
+                        .score_sources(gt.dim(), &ViewPred(plane), &gt_class)?;
+            }
+            self.push(&image);
+            return Ok(image);
+        }
+        for a in classes {
+            let id = a.id();
+            let map = ViewPred(probs.index_axis(Axis(2), a.index()));
+            let gt_class = LabelGt {
+                labels: gt,
+                class: id,
+            };
+            image[a.index()] = self.evaluator.score_sources(gt.dim(), &map, &gt_class)?;
         }
         self.push(&image);
         Ok(image)
