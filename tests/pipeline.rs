@@ -1,0 +1,196 @@
+//! The crates together: a synthetic scene (affkp-data) through the cloud
+//! (affkp-core), voting (affkp-vote), metrics (affkp-metrics), frames
+//! (affkp-frames) and a Franka task (affkp-franka).
+//!
+//! No trained network exists yet, so the network's output is stood in for by
+//! the ground truth: each point's true label and its true offsets plus
+//! seeded Gaussian noise of 3 mm. What is checked is that the crates fit and
+//! that each stage keeps what the previous one found.
+
+use affkp::data::{ExampleConfig, Scene, SceneConfig, ToolCategory, training_example};
+use affkp::frames::frame_from;
+use affkp::franka::{Joints, PlanConfig, Q_READY, Robot, Task, parse_frames, plan_task};
+use affkp::metrics::{GtImage, GtRegion, PckRule, PredImage, evaluate_keypoints};
+use affkp::nalgebra::{Isometry3, Translation3, Vector3};
+use affkp::ndarray::{Array2, Array3};
+use affkp::vote::{PointClasses, VoteConfig, vote};
+use affkp::{Affordance, Region};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// A normal deviate (Box-Muller).
+fn gaussian(rng: &mut StdRng, sigma: f64) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.random();
+    sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Visible pixels of a region that is sure to be sampled densely enough.
+const WELL_SEEN_PX: usize = 1000;
+
+struct Run {
+    scene: Scene,
+    gt: Vec<affkp::data::GtRegion>,
+    regions: Vec<Region>,
+}
+
+fn run(categories: &[ToolCategory], tools: usize, seed: u64) -> Run {
+    let config = SceneConfig {
+        categories: categories.to_vec(),
+        min_tools: tools,
+        max_tools: tools,
+        ..SceneConfig::default()
+    };
+    let scene = Scene::random(&config, seed).unwrap();
+    let sample = scene.render(&config.noise, seed);
+    let ex = training_example(&sample, &ExampleConfig::default(), seed).unwrap();
+    let n = ex.points.nrows();
+    let points: Array2<f64> = ex.points.mapv(f64::from);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let offsets: Array3<f64> = Array3::from_shape_fn((n, 4, 3), |(i, j, k)| {
+        let o = f64::from(ex.offsets[[i, j, k]]);
+        if ex.region[i] >= 0 {
+            o + gaussian(&mut rng, 0.003)
+        } else {
+            o
+        }
+    });
+    let labels: Vec<u8> = ex.labels.to_vec();
+    let regions = vote(
+        points.view(),
+        PointClasses::Labels(&labels),
+        offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    Run {
+        scene,
+        gt: ex.sample.regions.clone(),
+        regions,
+    }
+}
+
+#[test]
+fn voting_recovers_the_keypoints_of_well_seen_regions() {
+    let cats = [
+        ToolCategory::Knife,
+        ToolCategory::Mug,
+        ToolCategory::Bowl,
+        ToolCategory::Hammer,
+        ToolCategory::Spoon,
+    ];
+    let mut gt_images = Vec::new();
+    let mut pred_images = Vec::new();
+    let mut well_seen = 0;
+    for seed in 0..3 {
+        let r = run(&cats, 3, seed);
+        for g in &r.gt {
+            // A region seen by at least 1,000 pixels (about 40 of the 12,288
+            // sampled points) must be found, each keypoint within 1 cm of the
+            // truth.
+            if g.points < WELL_SEEN_PX {
+                continue;
+            }
+            well_seen += 1;
+            let best = r
+                .regions
+                .iter()
+                .filter(|p| p.affordance == g.affordance)
+                .map(|p| p.keypoints.mean_distance(&g.keypoints))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                best < 0.01,
+                "seed {seed}: {} region off by {best} m",
+                g.affordance
+            );
+        }
+        gt_images.push(GtImage {
+            name: format!("scene{seed}"),
+            regions: r
+                .gt
+                .iter()
+                .filter(|g| g.points >= WELL_SEEN_PX)
+                .map(|g| GtRegion {
+                    affordance: g.affordance,
+                    keypoints: g.keypoints,
+                    symmetry: g.symmetry,
+                })
+                .collect(),
+        });
+        pred_images.push(PredImage {
+            name: format!("scene{seed}"),
+            regions: r.regions.clone(),
+        });
+    }
+    assert!(well_seen >= 5, "only {well_seen} well-seen regions");
+    let eval = evaluate_keypoints(&gt_images, &pred_images).unwrap();
+    for a in Affordance::FOREGROUND {
+        if let Some(c) = eval.class(a) {
+            if c.matched() + c.missed() > 0 {
+                assert_eq!(c.missed(), 0, "{a}: a well-seen region was missed");
+                assert_eq!(c.pck(0.3, PckRule::Mean), Some(1.0), "{a}");
+            }
+        }
+    }
+}
+
+#[test]
+fn voted_regions_become_frames_and_a_wrap_grasp_plan() {
+    let robot = Robot::panda();
+    // The robot base stands 0.5 m behind the table point the camera looks at.
+    let world_from_base =
+        Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
+    let mut planned = 0;
+    for seed in 0..4 {
+        let r = run(&[ToolCategory::Cup, ToolCategory::Mug], 1, seed);
+        let base_from_camera = world_from_base.inverse() * r.scene.camera_from_world.inverse();
+        let mut frames = Vec::new();
+        for region in &r.regions {
+            let f = frame_from(region.affordance, &region.keypoints).unwrap();
+            // Orthonormal and right-handed.
+            let m = f.pose.rotation.to_rotation_matrix().into_inner();
+            assert!((m.transpose() * m - affkp::nalgebra::Matrix3::identity()).norm() < 1e-9);
+            assert!((m.determinant() - 1.0).abs() < 1e-9);
+            // The voted region's frame is close to the truth's.
+            let g =
+                r.gt.iter()
+                    .filter(|g| g.affordance == region.affordance)
+                    .min_by(|a, b| {
+                        a.keypoints
+                            .mean_distance(&region.keypoints)
+                            .total_cmp(&b.keypoints.mean_distance(&region.keypoints))
+                    })
+                    .unwrap();
+            if let Ok(truth) = frame_from(g.affordance, &g.keypoints) {
+                let d: Vector3<f64> = f.origin() - truth.origin();
+                assert!(d.norm() < 0.01, "frame origin off by {} m", d.norm());
+            }
+            frames.push(f.transformed(&base_from_camera));
+        }
+        let json = serde_json::to_string(&frames).unwrap();
+        let task_frames = parse_frames(&json).unwrap();
+        if !task_frames.iter().any(|f| f.affordance == "wrap-grasp") {
+            continue;
+        }
+        let start: Joints = Q_READY;
+        match plan_task(
+            &robot,
+            Task::Wrap,
+            &task_frames,
+            &start,
+            &PlanConfig::default(),
+        ) {
+            Ok(plan) => {
+                planned += 1;
+                for s in plan.trajectory.samples() {
+                    assert!(robot.limits().contains(&s.q), "sample outside the limits");
+                }
+            }
+            Err(e) => {
+                // A cup that is out of reach says which waypoint failed.
+                assert!(e.to_string().contains("waypoint"), "{e}");
+            }
+        }
+    }
+    assert!(planned >= 1, "no wrap-grasp could be planned in 4 scenes");
+}
