@@ -125,11 +125,11 @@ fn voting_recovers_the_keypoints_of_well_seen_regions() {
     assert!(well_seen >= 5, "only {well_seen} well-seen regions");
     let eval = evaluate_keypoints(&gt_images, &pred_images).unwrap();
     for a in Affordance::FOREGROUND {
-        if let Some(c) = eval.class(a) {
-            if c.matched() + c.missed() > 0 {
-                assert_eq!(c.missed(), 0, "{a}: a well-seen region was missed");
-                assert_eq!(c.pck(0.3, PckRule::Mean), Some(1.0), "{a}");
-            }
+        if let Some(c) = eval.class(a)
+            && c.matched() + c.missed() > 0
+        {
+            assert_eq!(c.missed(), 0, "{a}: a well-seen region was missed");
+            assert_eq!(c.pck(0.3, PckRule::Mean), Some(1.0), "{a}");
         }
     }
 }
