@@ -1,11 +1,25 @@
 //! `affkp cloud` on files written here.
 
-use std::process::Command;
+use std::path::Path;
+use std::process::{Command, Output};
 
 use affkp_core::{CameraIntrinsics, DepthImage, PointCloud, RgbImage};
 
-fn affkp() -> Command {
+/// Runs `affkp cloud` on `rgb.png`, `depth.png` and `camera.json` in `dir`,
+/// writing `cloud.ply` there, with extra arguments.
+fn cloud(dir: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_affkp"))
+        .args(["cloud", "--rgb"])
+        .arg(dir.join("rgb.png"))
+        .arg("--depth")
+        .arg(dir.join("depth.png"))
+        .arg("--camera")
+        .arg(dir.join("camera.json"))
+        .arg("--out")
+        .arg(dir.join("cloud.ply"))
+        .args(extra)
+        .output()
+        .unwrap()
 }
 
 #[test]
@@ -25,18 +39,7 @@ fn writes_a_ply_with_normals_and_colours() {
         .unwrap()
         .write(p("rgb.png"))
         .unwrap();
-    let out = affkp()
-        .args(["cloud", "--rgb"])
-        .arg(p("rgb.png"))
-        .arg("--depth")
-        .arg(p("depth.png"))
-        .arg("--camera")
-        .arg(p("camera.json"))
-        .arg("--out")
-        .arg(p("cloud.ply"))
-        .args(["--points", "500", "--seed", "3"])
-        .output()
-        .unwrap();
+    let out = cloud(dir.path(), &["--points", "500", "--seed", "3"]);
     assert!(
         out.status.success(),
         "{}",
@@ -55,20 +58,11 @@ fn bad_inputs_exit_non_zero_with_a_message() {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n);
     std::fs::write(p("camera.json"), "{\"fx\": 1}").unwrap();
-    let out = affkp()
-        .args(["cloud", "--rgb"])
-        .arg(p("missing.png"))
-        .arg("--depth")
-        .arg(p("missing.png"))
-        .arg("--camera")
-        .arg(p("camera.json"))
-        .arg("--out")
-        .arg(p("cloud.ply"))
-        .output()
-        .unwrap();
+    let out = cloud(dir.path(), &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("camera.json"), "{err}");
+    assert!(!dir.path().join("cloud.ply").exists());
 
     // A depth image of the wrong size names both sizes.
     CameraIntrinsics::umd_kinect()
@@ -82,17 +76,7 @@ fn bad_inputs_exit_non_zero_with_a_message() {
         .unwrap()
         .write(p("rgb.png"))
         .unwrap();
-    let out = affkp()
-        .args(["cloud", "--rgb"])
-        .arg(p("rgb.png"))
-        .arg("--depth")
-        .arg(p("depth.png"))
-        .arg("--camera")
-        .arg(p("camera.json"))
-        .arg("--out")
-        .arg(p("cloud.ply"))
-        .output()
-        .unwrap();
+    let out = cloud(dir.path(), &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(

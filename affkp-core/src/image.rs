@@ -52,82 +52,83 @@ fn check_camera_size(
     Ok(())
 }
 
-impl DepthImage {
-    /// Wraps a `(height, width)` array of millimetres.
-    pub fn from_array(data: Array2<u16>) -> Self {
-        DepthImage {
-            data: standard(data),
-        }
-    }
-
-    /// The pixels in row-major order.
-    pub fn as_slice(&self) -> &[u16] {
-        self.data
-            .as_slice()
-            .expect("DepthImage keeps a standard-layout array")
-    }
-
-    /// Builds an image from a row-major buffer.
-    ///
-    /// # Errors
-    /// [`CoreError::LengthMismatch`] when `data.len() != width * height`.
-    pub fn from_vec(width: usize, height: usize, data: Vec<u16>) -> Result<Self> {
-        let expected = width.saturating_mul(height);
-        if data.len() != expected {
-            return Err(CoreError::LengthMismatch {
-                what: "depth buffer",
-                actual: data.len(),
-                expected,
-            });
-        }
-        let data = Array2::from_shape_vec((height, width), data).map_err(|_| {
-            CoreError::LengthMismatch {
-                what: "depth buffer",
-                actual: 0,
-                expected,
+/// The accessors shared by the single-channel images.
+macro_rules! single_channel_image {
+    ($ty:ident, $elem:ty, $what:literal, $unit:literal) => {
+        impl $ty {
+            #[doc = concat!("Wraps a `(height, width)` array of ", $unit, ".")]
+            pub fn from_array(data: Array2<$elem>) -> Self {
+                $ty {
+                    data: standard(data),
+                }
             }
-        })?;
-        Ok(DepthImage { data })
-    }
 
-    /// Width in pixels.
-    pub fn width(&self) -> usize {
-        self.data.ncols()
-    }
+            /// Builds an image from a row-major buffer.
+            ///
+            /// # Errors
+            /// [`CoreError::LengthMismatch`] when `data.len() != width * height`.
+            pub fn from_vec(width: usize, height: usize, data: Vec<$elem>) -> Result<Self> {
+                let expected = width.saturating_mul(height);
+                let actual = data.len();
+                Array2::from_shape_vec((height, width), data)
+                    .map(|data| $ty { data })
+                    .map_err(|_| CoreError::LengthMismatch {
+                        what: concat!($what, " buffer"),
+                        actual,
+                        expected,
+                    })
+            }
 
-    /// Height in pixels.
-    pub fn height(&self) -> usize {
-        self.data.nrows()
-    }
+            /// Width in pixels.
+            pub fn width(&self) -> usize {
+                self.data.ncols()
+            }
 
-    /// Size as `(width, height)`.
-    pub fn size(&self) -> (usize, usize) {
-        (self.width(), self.height())
-    }
+            /// Height in pixels.
+            pub fn height(&self) -> usize {
+                self.data.nrows()
+            }
 
-    /// Depth at column `u`, row `v` in millimetres; `None` outside the image.
-    pub fn get(&self, u: usize, v: usize) -> Option<u16> {
-        self.data.get([v, u]).copied()
-    }
+            /// Size as `(width, height)`.
+            pub fn size(&self) -> (usize, usize) {
+                (self.width(), self.height())
+            }
 
-    /// The underlying `(height, width)` array.
-    pub fn as_array(&self) -> &Array2<u16> {
-        &self.data
-    }
+            #[doc = concat!("The ", $unit, " at column `u`, row `v`; `None` outside the image.")]
+            pub fn get(&self, u: usize, v: usize) -> Option<$elem> {
+                self.data.get([v, u]).copied()
+            }
 
-    /// The underlying array, by value.
-    pub fn into_array(self) -> Array2<u16> {
-        self.data
-    }
+            /// The pixels in row-major order.
+            pub fn as_slice(&self) -> &[$elem] {
+                self.data
+                    .as_slice()
+                    .expect("single-channel images keep a standard-layout array")
+            }
 
-    /// Checks that the image has the camera's size.
-    ///
-    /// # Errors
-    /// [`CoreError::SizeMismatch`] naming both sizes.
-    pub fn check_camera(&self, camera: &CameraIntrinsics) -> Result<()> {
-        check_camera_size("depth image", self.size(), camera)
-    }
+            /// The underlying `(height, width)` array.
+            pub fn as_array(&self) -> &Array2<$elem> {
+                &self.data
+            }
+
+            /// The underlying array, by value.
+            pub fn into_array(self) -> Array2<$elem> {
+                self.data
+            }
+
+            /// Checks that the image has the camera's size.
+            ///
+            /// # Errors
+            /// [`CoreError::SizeMismatch`] naming both sizes.
+            pub fn check_camera(&self, camera: &CameraIntrinsics) -> Result<()> {
+                check_camera_size(concat!($what, " image"), self.size(), camera)
+            }
+        }
+    };
 }
+
+single_channel_image!(DepthImage, u16, "depth", "millimetres");
+single_channel_image!(LabelImage, u8, "label", "ids");
 
 impl RgbImage {
     /// Wraps a `(height, width, 3)` array.
@@ -224,43 +225,6 @@ impl RgbImage {
 }
 
 impl LabelImage {
-    /// Wraps a `(height, width)` array of ids.
-    pub fn from_array(data: Array2<u8>) -> Self {
-        LabelImage {
-            data: standard(data),
-        }
-    }
-
-    /// Width in pixels.
-    pub fn width(&self) -> usize {
-        self.data.ncols()
-    }
-
-    /// Height in pixels.
-    pub fn height(&self) -> usize {
-        self.data.nrows()
-    }
-
-    /// Size as `(width, height)`.
-    pub fn size(&self) -> (usize, usize) {
-        (self.width(), self.height())
-    }
-
-    /// Id at column `u`, row `v`; `None` outside the image.
-    pub fn get(&self, u: usize, v: usize) -> Option<u8> {
-        self.data.get([v, u]).copied()
-    }
-
-    /// The underlying `(height, width)` array.
-    pub fn as_array(&self) -> &Array2<u8> {
-        &self.data
-    }
-
-    /// The underlying array, by value.
-    pub fn into_array(self) -> Array2<u8> {
-        self.data
-    }
-
     /// Checks that every pixel holds an affordance id 0..=6.
     ///
     /// # Errors
@@ -280,8 +244,8 @@ impl LabelImage {
 #[cfg(feature = "image")]
 mod io {
     use super::*;
-    use std::path::Path;
     use image::{ImageBuffer, Luma, Rgb};
+    use std::path::Path;
 
     fn open(path: &Path) -> Result<image::DynamicImage> {
         let reader = image::ImageReader::open(path)

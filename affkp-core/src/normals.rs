@@ -205,7 +205,11 @@ impl<'a> NormalEstimator<'a> {
         let mut n = 0;
         for nv in v.saturating_sub(1)..(v + 2).min(self.height) {
             for nu in u.saturating_sub(1)..(u + 2).min(self.width) {
-                let p = if (nu, nv) == (u, v) { centre } else { raw(nu, nv) };
+                let p = if (nu, nv) == (u, v) {
+                    centre
+                } else {
+                    raw(nu, nv)
+                };
                 if p != [0.0; 3] {
                     for c in 0..3 {
                         comps[c][n] = p[c];
