@@ -8,7 +8,8 @@
 //! ([`ToolCategory`]: knife, saw, spoon, ladle, scoop, trowel, turner,
 //! shovel, mug, cup, bowl, hammer, mallet, tenderizer, tomato) built from
 //! analytic solids with part-level labels, places them on a table plane
-//! without collisions, and ray-casts a camera (the UMD Kinect by default) to
+//! (lying flat, vessels standing or tipped over, some flat tools laid across
+//! others for clutter and occlusion) at random yaw, and ray-casts a camera (the UMD Kinect by default) to
 //! an RGB image (per-part colours, Lambert shading, a wood-grain table), a
 //! depth image with Kinect noise ([`DepthNoise`]), and label and instance
 //! images. Each visible region gets four keypoints in the camera frame

@@ -411,16 +411,24 @@ fn ground_truth(
             if points == 0 {
                 continue;
             }
-            let kps = spec.keypoints.map(|rule| {
-                let p = rule.resolve(&placed.camera_from_tool);
-                if p.z <= 0.0 {
-                    return p;
+            let raw = spec
+                .keypoints
+                .map(|rule| rule.resolve(&placed.camera_from_tool));
+            let centre = Keypoints::new(raw).center();
+            let snap = |q: &Point3<f64>| {
+                if q.z <= 0.0 {
+                    return None;
                 }
-                let d = p.coords / p.z;
-                match cast_tool(tool, &d, f64::INFINITY) {
-                    Some(hit) => Point3::from(d * hit.t),
-                    None => p,
-                }
+                let d = q.coords / q.z;
+                cast_tool(tool, &d, f64::INFINITY).map(|hit| Point3::from(d * hit.t))
+            };
+            // A point on a silhouette (or where the tool meets the table) may
+            // have a line of sight that just misses the tool: then step
+            // toward the quadruplet's centre until one meets it.
+            let kps = raw.map(|p| {
+                (0..8)
+                    .find_map(|k| snap(&(p + (centre - p) * (k as f64 / 8.0))))
+                    .unwrap_or(p)
             });
             regions.push(GtRegion {
                 affordance: spec.affordance,

@@ -36,6 +36,8 @@ pub struct SceneConfig {
     /// Probability that a flat tool whose footprint meets others' is laid
     /// across them instead of being placed elsewhere.
     pub stack_probability: f64,
+    /// Probability that a mug or cup lies on its side instead of standing.
+    pub tip_probability: f64,
     /// The depth sensor's noise model.
     pub noise: DepthNoise,
 }
@@ -51,6 +53,7 @@ impl Default for SceneConfig {
             elevation_deg: [50.0, 80.0],
             placement_radius_m: 0.14,
             stack_probability: 0.35,
+            tip_probability: 0.2,
             noise: DepthNoise::default(),
         }
     }
@@ -109,6 +112,12 @@ impl SceneConfig {
             return bad(format!(
                 "elevation_deg {:?} (must lie in 20..=90)",
                 self.elevation_deg
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.tip_probability) {
+            return bad(format!(
+                "tip_probability {} (must lie in [0, 1])",
+                self.tip_probability
             ));
         }
         if !(0.0..=1.0).contains(&self.stack_probability) {
@@ -231,7 +240,11 @@ impl Scene {
         for _ in 0..n_tools {
             for _attempt in 0..60 {
                 let category = config.categories[rng.random_range(0..config.categories.len())];
-                let tool = Tool::random(category, &mut rng);
+                let mut tool = Tool::random(category, &mut rng);
+                let cup = matches!(category, ToolCategory::Mug | ToolCategory::Cup);
+                if cup && rng.random_bool(config.tip_probability) {
+                    tool = tool.tipped_over(if rng.random_bool(0.5) { 1.0 } else { -1.0 });
+                }
                 let yaw = rng.random_range(0.0..2.0 * PI);
                 let r = config.placement_radius_m * rng.random_range(0.0f64..1.0).sqrt();
                 let phi = rng.random_range(0.0..2.0 * PI);

@@ -278,6 +278,68 @@ impl Tool {
         [lo, hi]
     }
 
+    /// The tool moved by `t` (parts and keypoint rules alike).
+    pub fn transformed(&self, t: &Isometry3<f64>) -> Tool {
+        let rule = |r: &KeypointRule| match *r {
+            KeypointRule::At(p) => KeypointRule::At(t * p),
+            KeypointRule::Across {
+                center,
+                axis,
+                radius,
+                side,
+            } => KeypointRule::Across {
+                center: t * center,
+                axis: t * axis,
+                radius,
+                side,
+            },
+            KeypointRule::Facing {
+                center,
+                axis,
+                radius,
+                side,
+            } => KeypointRule::Facing {
+                center: t * center,
+                axis: t * axis,
+                radius,
+                side,
+            },
+        };
+        Tool {
+            category: self.category,
+            parts: self
+                .parts
+                .iter()
+                .map(|p| Part {
+                    outer: p.outer.transformed(t),
+                    inner: p.inner.map(|s| s.transformed(t)),
+                    ..p.clone()
+                })
+                .collect(),
+            regions: self
+                .regions
+                .iter()
+                .map(|r| RegionSpec {
+                    keypoints: r.keypoints.each_ref().map(rule),
+                    ..r.clone()
+                })
+                .collect(),
+        }
+    }
+
+    /// The tool tipped over onto its side: turned by a quarter turn about
+    /// its x axis (`toward` = +1 or -1 picks the direction) and lifted back
+    /// onto the table (its bounding box's lowest point at `z = 0`).
+    pub fn tipped_over(&self, toward: f64) -> Tool {
+        let turn = nalgebra::UnitQuaternion::from_axis_angle(
+            &Vector3::x_axis(),
+            toward.signum() * std::f64::consts::FRAC_PI_2,
+        );
+        let turned = self.transformed(&Isometry3::from_parts(Default::default(), turn));
+        let lift = -turned.bounds()[0].z;
+        turned.transformed(&Isometry3::translation(0.0, 0.0, lift))
+    }
+
     /// Builds a random tool of `category`; sizes and colours come from `rng`.
     pub fn random(category: ToolCategory, rng: &mut impl Rng) -> Tool {
         let (parts, regions) = crate::catalog::build(category, rng);
@@ -334,6 +396,31 @@ mod tests {
                 assert!(lo.z > -0.01, "{cat} sinks into the table: {lo}");
             }
         }
+    }
+
+    #[test]
+    fn tipping_over_keeps_the_tool_on_the_table() {
+        let mut rng = StdRng::seed_from_u64(5);
+        let cup = Tool::random(ToolCategory::Mug, &mut rng);
+        let lying = cup.tipped_over(1.0);
+        let ([lo, hi], [lo0, hi0]) = (lying.bounds(), cup.bounds());
+        assert!(lo.z.abs() < 1e-12, "rests on the table");
+        // The height became the depth: z extent now equals the old y extent.
+        assert!(((hi.z - lo.z) - (hi0.y - lo0.y)).abs() < 1e-9);
+        assert!(((hi.y - lo.y) - (hi0.z - lo0.z)).abs() < 1e-9);
+        // Keypoint rules move with the parts: the rim centre (old z = h)
+        // now lies at old -y... i.e. on the side, at the body's mid height.
+        let KeypointRule::Facing { center, axis, .. } = lying.regions[0].keypoints[2] else {
+            panic!()
+        };
+        assert!(
+            axis.z.abs() < 1e-12 && (axis.norm() - 1.0).abs() < 1e-12,
+            "the axis is horizontal"
+        );
+        assert!(
+            (center.z - (hi.z - lo.z) / 2.0).abs() < 0.02,
+            "rim centre at the body's middle height"
+        );
     }
 
     #[test]

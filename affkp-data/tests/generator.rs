@@ -79,8 +79,27 @@ fn keypoints_lie_on_the_visible_surface() {
                     && s.depth
                         .get(u, v)
                         .is_some_and(|mm| (mm as f64) / 1000.0 < p.z);
+                // Or it sits where its tool meets the table, at a silhouette:
+                // the table at its depth, its tool (or a nearer tool hiding
+                // it) beside it.
+                let beside = |ok: &dyn Fn(u8, f64) -> bool| {
+                    (-1i64..=1).any(|dv| {
+                        (-1i64..=1).any(|du| {
+                            let (uu, vv) = ((u as i64 + du) as usize, (v as i64 + dv) as usize);
+                            match (s.instance.get(uu, vv), s.depth.get(uu, vv)) {
+                                (Some(k), Some(mm)) => ok(k, mm as f64 / 1000.0),
+                                _ => false,
+                            }
+                        })
+                    })
+                };
+                let touching = s
+                    .depth
+                    .get(u, v)
+                    .is_some_and(|mm| (mm as f64 / 1000.0 - p.z).abs() < 0.012)
+                    && beside(&|k, z| k == r.instance || (k != 0 && z < p.z));
                 on += usize::from(hit);
-                unexplained += usize::from(!hit && !hidden);
+                unexplained += usize::from(!hit && !hidden && !touching);
             }
         }
     }
