@@ -70,6 +70,10 @@ pub fn wfb<T: MapValue>(pred: ArrayView2<T>, gt: ArrayView2<bool>) -> Result<Opt
 pub struct WfbEvaluator {
     /// The GT rows of each column, ascending.
     col_rows: Vec<Vec<u32>>,
+    /// The GT columns of every row, row-major; row `r`'s are
+    /// `gt_cols[row_start[r]..row_start[r + 1]]`.
+    gt_cols: Vec<u32>,
+    row_start: Vec<usize>,
     /// During the bottom-up sweep, per column: the nearest GT row at or above
     /// the current row (-1 for none), its index in `col_rows`, and the
     /// nearest GT row at or below (-1 for none).
@@ -171,21 +175,25 @@ impl WfbEvaluator {
         // needs, per pixel, the nearest GT row above and below in its
         // column), |GT| and its bounding box.
         let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
-        let mut n_gt = 0usize;
+        self.gt_cols.clear();
+        self.row_start.clear();
         for r in 0..rows {
+            self.row_start.push(self.gt_cols.len());
             gt.read_row(r, &mut self.gt_row);
             if !self.gt_row.contains(&true) {
                 continue;
             }
             for (c, _) in self.gt_row.iter().enumerate().filter(|(_, g)| **g) {
                 self.col_rows[c].push(r as u32);
-                n_gt += 1;
+                self.gt_cols.push(c as u32);
                 c0 = c0.min(c);
                 c1 = c1.max(c);
             }
             r0 = r0.min(r);
             r1 = r;
         }
+        self.row_start.push(self.gt_cols.len());
+        let n_gt = self.gt_cols.len();
         if n_gt == 0 {
             // Still validate the map, so bad input is an error either way.
             for r in 0..rows {
@@ -216,12 +224,15 @@ impl WfbEvaluator {
             gt.read_row(r, &mut self.gt_row);
             pred.read_row(r, &mut self.p_row)?;
             let ri = r as i32;
-            // The nearest GT row at or above moves up once the sweep passes it.
-            for (c, (u, k)) in self.up.iter_mut().zip(self.cursor.iter_mut()).enumerate() {
-                if *u > ri {
-                    *k -= 1;
-                    *u = if *k >= 0 {
-                        self.col_rows[c][*k as usize] as i32
+            // The nearest GT row at or above moves up once the sweep has
+            // passed it: only in the columns of row r + 1's GT pixels.
+            if r + 1 < rows {
+                for &c in &self.gt_cols[self.row_start[r + 1]..self.row_start[r + 2]] {
+                    let c = c as usize;
+                    let k = self.cursor[c] - 1;
+                    self.cursor[c] = k;
+                    self.up[c] = if k >= 0 {
+                        self.col_rows[c][k as usize] as i32
                     } else {
                         -1
                     };
@@ -231,12 +242,13 @@ impl WfbEvaluator {
             // pixels with FG > 0) or where Et is read (the window); hard masks
             // and sparse maps skip most rows.
             let in_window = (er0..=er1).contains(&r);
-            let bg_error = self
-                .gt_row
-                .iter()
-                .zip(&self.p_row)
-                .any(|(&g, &p)| !g && p != 0.0);
-            if !in_window && !bg_error {
+            let needed = in_window
+                || self
+                    .gt_row
+                    .iter()
+                    .zip(&self.p_row)
+                    .fold(false, |acc, (&g, &p)| acc | (!g & (p != 0.0)));
+            if !needed {
                 for (&g, n) in self.gt_row.iter().zip(self.next.iter_mut()) {
                     *n = if g { ri } else { *n };
                 }
