@@ -93,10 +93,10 @@ pub struct WfbEvaluator {
 }
 
 /// The pixel-importance weight `B = 2 - exp(alpha * sqrt(d2))` of WFb.m for
-/// every squared distance `d2` (pixels^2) up to the first one where it rounds
-/// to exactly 2.0 in f64 (about 265 pixels), which stands for all larger ones. Built
-/// once per process, with the same expression as the reference, so looking
-/// it up gives the same bits as computing it.
+/// every squared distance `d2` (pixels^2) up to the first one where it
+/// rounds to exactly 2.0 in f64 (about 265 pixels), which stands for all
+/// larger ones. Built once per process with the reference's expression, so
+/// a lookup gives the same bits as computing it.
 fn b_table() -> &'static [f64] {
     static TABLE: OnceLock<Vec<f64>> = OnceLock::new();
     TABLE.get_or_init(|| {
