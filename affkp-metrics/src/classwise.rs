@@ -85,6 +85,11 @@ impl WfbAccumulator {
     /// tensor can be passed as `probs.permuted_axes([1, 2, 0])`) against the
     /// label image `gt` (ids 0..=6). Returns this image's scores.
     ///
+    /// A contiguous channel-last tensor is first split into one contiguous
+    /// f64 plane per class present in `gt` (a buffer the accumulator keeps);
+    /// other layouts are read in place. The class-first layout is the
+    /// fastest.
+    ///
     /// # Errors
     /// [`MetricsError::ClassCount`] when the last axis is not 7,
     /// [`MetricsError::ShapeMismatch`] / [`MetricsError::EmptyMap`] for bad
