@@ -1,245 +1,328 @@
-//! The affkp pipeline on its embedded default scene.
+//! The affkp pipeline, end to end, on its embedded default scene.
 //!
 //! ```text
-//! cargo run --release --example pipeline [-- OUT_DIR]
+//! cargo run --release --example pipeline [-- [--seed S] [--out DIR]]
 //! ```
 //!
-//! Renders a depth scene of simple shapes (a sphere, a box and an upright
-//! cylinder on a table, seen by the UMD Kinect from 40 degrees above), writes it as `depth.png`,
-//! `rgb.png` and `camera.json`, samples a 12,288-point cloud with normals
-//! from the files just written, writes `cloud.ply`, and prints a summary
-//! that compares the estimated normals with the analytic ones.
+//! 1. **Scene** (affkp-data): a reproducible table-top scene of UMD-like
+//!    tools (by default a knife, a mug and a bowl), ray-cast to an RGB
+//!    image, a Kinect-noise depth image and ground truth; written as
+//!    `rgb.png`, `depth.png`, `label.png`, `camera.json` and a picture of the
+//!    labels with numbered keypoints, `labels.png`.
+//! 2. **Cloud** (affkp-core): 12,288 points with normals sampled from the
+//!    files just written, as PVN3D does; written as `cloud.ply`.
+//! 3. **Network**: no trained FAKP-Net ships yet (affkp-model), so its
+//!    output is stood in for by the ground truth: each point's true label and
+//!    its true offsets to the four keypoints plus 3 mm of seeded noise.
+//! 4. **Voting** (affkp-vote): instances and four keypoints per region by
+//!    mean shift; written as `regions.json`.
+//! 5. **Metrics** (affkp-metrics): NMSE and PCK3D@0.3 against the truth.
+//! 6. **Frames** (affkp-frames): an SE(3) frame per region, moved into the
+//!    robot base (the Panda stands 0.5 m behind the table point the camera
+//!    looks at); written as `frames.json`.
+//! 7. **Robot** (affkp-franka): the paper's tasks that the scene allows
+//!    (wrap-grasp the mug, cut with the knife, ...) as joint trajectories
+//!    within the Panda's limits; written as `plan_<task>.json`.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use affkp::nalgebra::{Matrix3, Point3, Vector3};
-use affkp::{CameraIntrinsics, CloudConfig, DepthImage, PlyFormat, PointCloud, RgbImage};
+use affkp::data::{GtRegion, Scene, SceneConfig, ToolCategory, draw_sample, training_example};
+use affkp::frames::{
+    AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
+};
+use affkp::franka::{PlanConfig, Q_READY, Robot, Task, TaskFrame, parse_frames, plan_task};
+use affkp::metrics::{GtImage, PckRule, PredImage, Report, evaluate_keypoints};
+use affkp::nalgebra::{Isometry3, Point3, Translation3};
+use affkp::ndarray::{Array2, Array3};
+use affkp::vote::{PointClasses, VoteConfig, vote};
+use affkp::{CameraIntrinsics, CloudConfig, DepthImage, PlyFormat, PointCloud, Region, RgbImage};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
 
-/// A shape of the scene in the table frame (z up, table top at z = 0).
-enum Shape {
-    /// The table top.
-    Table,
-    Sphere {
-        center: Vector3<f64>,
-        radius: f64,
-    },
-    /// Axis-aligned box.
-    Cuboid {
-        min: Vector3<f64>,
-        max: Vector3<f64>,
-    },
-    /// Upright cylinder standing on the table.
-    Cylinder {
-        x: f64,
-        y: f64,
-        radius: f64,
-        height: f64,
-    },
+/// The embedded default: a scene with a knife, a mug and a bowl.
+const DEFAULT_SEED: u64 = 7;
+
+struct Options {
+    seed: u64,
+    out: PathBuf,
 }
 
-impl Shape {
-    /// The nearest hit of the ray `o + t d` with `t > 0`: `t` and the outward normal.
-    fn hit(&self, o: &Vector3<f64>, d: &Vector3<f64>) -> Option<(f64, Vector3<f64>)> {
-        let hit = match self {
-            Shape::Table => (d.z.abs() > 1e-12).then(|| (-o.z / d.z, Vector3::z())),
-            Shape::Sphere { center, radius } => {
-                let oc = o - center;
-                let (a, b, c) = (d.dot(d), oc.dot(d), oc.dot(&oc) - radius * radius);
-                let disc = b * b - a * c;
-                (disc >= 0.0).then(|| {
-                    let t = (-b - disc.sqrt()) / a;
-                    (t, (o + d * t - center) / *radius)
-                })
+fn options() -> Result<Options, String> {
+    let mut o = Options {
+        seed: DEFAULT_SEED,
+        out: PathBuf::from("out/pipeline"),
+    };
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().ok_or(format!("{a} needs a value"));
+        match a.as_str() {
+            "--seed" => o.seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
+            "--out" => o.out = PathBuf::from(value()?),
+            "-h" | "--help" => {
+                return Err("usage: pipeline [--seed S] [--out DIR]".into());
             }
-            Shape::Cuboid { min, max } => {
-                let (mut t0, mut t1, mut normal) =
-                    (f64::NEG_INFINITY, f64::INFINITY, Vector3::zeros());
-                for k in 0..3 {
-                    let (a, b) = ((min[k] - o[k]) / d[k], (max[k] - o[k]) / d[k]);
-                    let (near, far) = if a < b { (a, b) } else { (b, a) };
-                    if near > t0 {
-                        t0 = near;
-                        normal = Vector3::zeros();
-                        normal[k] = -d[k].signum();
-                    }
-                    t1 = t1.min(far);
-                }
-                (t0 <= t1).then_some((t0, normal))
-            }
-            Shape::Cylinder {
-                x,
-                y,
-                radius,
-                height,
-            } => {
-                let (ox, oy) = (o.x - x, o.y - y);
-                let a = d.x * d.x + d.y * d.y;
-                let b = ox * d.x + oy * d.y;
-                let disc = b * b - a * (ox * ox + oy * oy - radius * radius);
-                if disc < 0.0 {
-                    return None;
-                }
-                let t = (-b - disc.sqrt()) / a;
-                let p = o + d * t;
-                if (0.0..=*height).contains(&p.z) {
-                    Some((t, Vector3::new(p.x - x, p.y - y, 0.0) / *radius))
-                } else {
-                    // the top cap
-                    let t = (height - o.z) / d.z;
-                    let p = o + d * t;
-                    ((p.x - x).hypot(p.y - y) <= *radius).then_some((t, Vector3::z()))
-                }
-            }
-        };
-        hit.filter(|(t, _)| *t > 0.0)
-    }
-}
-
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = PathBuf::from(
-        std::env::args()
-            .nth(1)
-            .unwrap_or_else(|| "out/pipeline".into()),
-    );
-    std::fs::create_dir_all(&out)?;
-    let camera = CameraIntrinsics::umd_kinect();
-
-    // The camera 0.95 m from the table centre, looking down at it from 40
-    // degrees above: OpenCV axes (x right, y down, z forward) in the table frame.
-    let eye = Vector3::new(
-        0.0,
-        -0.95 * 40f64.to_radians().cos(),
-        0.95 * 40f64.to_radians().sin(),
-    );
-    let forward = (-eye).normalize();
-    let right = forward.cross(&Vector3::z()).normalize();
-    let down = forward.cross(&right);
-    let table_r_camera = Matrix3::from_columns(&[right, down, forward]);
-
-    let shapes: [(Shape, [u8; 3]); 4] = [
-        (Shape::Table, [150, 120, 90]),
-        (
-            Shape::Sphere {
-                center: Vector3::new(-0.14, -0.06, 0.04),
-                radius: 0.04,
-            },
-            [200, 30, 30],
-        ),
-        (
-            Shape::Cuboid {
-                min: Vector3::new(0.06, -0.08, 0.0),
-                max: Vector3::new(0.16, 0.02, 0.08),
-            },
-            [40, 90, 200],
-        ),
-        (
-            Shape::Cylinder {
-                x: -0.02,
-                y: 0.12,
-                radius: 0.045,
-                height: 0.11,
-            },
-            [230, 230, 230],
-        ),
-    ];
-
-    let t_render = Instant::now();
-    let (w, h) = camera.size();
-    let mut depth = vec![0u16; w * h];
-    let mut rgb = vec![0u8; w * h * 3];
-    let mut truth = vec![Vector3::zeros(); w * h];
-    for v in 0..h {
-        for u in 0..w {
-            // The camera ray with unit depth, so the hit's t is its depth in metres.
-            let r = Vector3::new(
-                (u as f64 - camera.cx) / camera.fx,
-                (v as f64 - camera.cy) / camera.fy,
-                1.0,
-            );
-            let d = table_r_camera * r;
-            let nearest = shapes
-                .iter()
-                .filter_map(|(s, c)| s.hit(&eye, &d).map(|(t, n)| (t, n, c)))
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            if let Some((t, n, c)) = nearest.filter(|(t, _, _)| *t < 2.0) {
-                let i = v * w + u;
-                depth[i] = (t * 1000.0).round() as u16;
-                let n = table_r_camera.transpose() * n; // normal in the camera frame
-                truth[i] = n;
-                let shade = 0.35 + 0.65 * (-n.dot(&r.normalize())).max(0.0);
-                for k in 0..3 {
-                    rgb[3 * i + k] = (f64::from(c[k]) * shade) as u8;
-                }
+            other => {
+                return Err(format!(
+                    "unknown argument {other:?}; usage: pipeline [--seed S] [--out DIR]"
+                ));
             }
         }
     }
-    let render_ms = t_render.elapsed().as_secs_f64() * 1e3;
-    DepthImage::from_vec(w, h, depth)?.write_png(out.join("depth.png"))?;
-    RgbImage::from_vec(w, h, rgb)?.write(out.join("rgb.png"))?;
-    camera.write_json_file(out.join("camera.json"))?;
+    Ok(o)
+}
 
-    // From here on, only the files: what a user with a real RGB-D frame does.
+/// A normal deviate (Box-Muller).
+fn gaussian(rng: &mut StdRng, sigma: f64) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.random();
+    sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
+    let opt = options()?;
+    let out = &opt.out;
+    std::fs::create_dir_all(out)?;
+    println!(
+        "affkp pipeline, scene seed {}, writing to {}",
+        opt.seed,
+        out.display()
+    );
+
+    // 1. Scene.
+    let config = SceneConfig {
+        categories: vec![ToolCategory::Knife, ToolCategory::Mug, ToolCategory::Bowl],
+        min_tools: 3,
+        max_tools: 3,
+        ..SceneConfig::default()
+    };
+    let t = Instant::now();
+    let scene = Scene::random(&config, opt.seed)?;
+    let sample = scene.render(&config.noise, opt.seed);
+    let render_ms = ms(t);
+    sample.rgb.write(out.join("rgb.png"))?;
+    sample.depth.write_png(out.join("depth.png"))?;
+    sample.label.write_png(out.join("label.png"))?;
+    sample.camera.write_json_file(out.join("camera.json"))?;
+    draw_sample(&sample).write(out.join("labels.png"))?;
+    let tools: Vec<&str> = scene.tools.iter().map(|t| t.tool.category.name()).collect();
+    println!(
+        "1 scene     {} ({} ground-truth regions), rendered in {render_ms:.1} ms",
+        tools.join(", "),
+        sample.regions.len()
+    );
+
+    // 2. Cloud, from the files alone (what a user with a real frame does).
     let camera = CameraIntrinsics::from_json_file(out.join("camera.json"))?;
     let depth = DepthImage::read_png(out.join("depth.png"))?;
     let rgb = RgbImage::read(out.join("rgb.png"))?;
-    let t_cloud = Instant::now();
+    let t = Instant::now();
     let cloud = PointCloud::from_depth(&depth, Some(&rgb), &camera, &CloudConfig::default())?;
-    let cloud_ms = t_cloud.elapsed().as_secs_f64() * 1e3;
+    let cloud_ms = ms(t);
     cloud.write_ply(out.join("cloud.ply"), PlyFormat::BinaryLittleEndian)?;
-
-    let normals = cloud.normals().unwrap_or_default();
-    let mut errs: Vec<f64> = cloud
-        .pixels()
+    let with_normal = cloud
+        .normals()
         .unwrap_or_default()
         .iter()
-        .zip(normals)
-        .filter(|(_, n)| n.norm() > 0.5)
-        .map(|(p, n)| {
-            let t = truth[p[1] as usize * w + p[0] as usize];
-            n.dot(&t).clamp(-1.0, 1.0).acos().to_degrees()
-        })
-        .collect();
-    errs.sort_by(f64::total_cmp);
-    let valid = depth
-        .as_slice()
-        .iter()
-        .filter(|&&d| d > 0 && d <= 2000)
+        .filter(|n| n.norm() > 0.5)
         .count();
-    let centroid = cloud
-        .points()
-        .iter()
-        .fold(Vector3::zeros(), |a, p| a + p.coords)
-        / cloud.len() as f64;
-    println!("affkp pipeline (embedded default scene: table, sphere, box, cylinder)");
     println!(
-        "  camera          {}x{}, fx {} fy {}",
-        camera.width, camera.height, camera.fx, camera.fy
-    );
-    println!("  rendered        {valid} valid depth pixels in {render_ms:.1} ms");
-    println!(
-        "  cloud           {} points with normals in {cloud_ms:.2} ms",
+        "2 cloud     {} points ({with_normal} with a normal) in {cloud_ms:.2} ms -> cloud.ply",
         cloud.len()
     );
+
+    // 3. The stand-in network: labels and offsets of the same sampling
+    // (affkp-data builds it with affkp-core's sampler and the same seed rule).
+    let ex = training_example(&sample, &Default::default(), opt.seed)?;
+    let n = ex.points.nrows();
+    let points: Array2<f64> = ex.points.mapv(f64::from);
+    let mut rng = StdRng::seed_from_u64(opt.seed);
+    let offsets = Array3::from_shape_fn((n, 4, 3), |(i, j, k)| {
+        let o = f64::from(ex.offsets[[i, j, k]]);
+        if ex.region[i] >= 0 {
+            o + gaussian(&mut rng, 0.003)
+        } else {
+            o
+        }
+    });
+    let labels = ex.labels.to_vec();
     println!(
-        "  table frame     camera at {:.3?} m, looking at the table centre",
-        Point3::from(eye)
+        "3 network   ground truth + 3 mm offset noise stands in for FAKP-Net (affkp-model to come)"
     );
-    println!("  centroid        {:.3?} m", Point3::from(centroid));
-    if !errs.is_empty() {
-        let q = |f: f64| errs[((errs.len() - 1) as f64 * f) as usize];
+
+    // 4. Voting.
+    let t = Instant::now();
+    let regions = vote(
+        points.view(),
+        PointClasses::Labels(&labels),
+        offsets.view(),
+        &VoteConfig::default(),
+    )?;
+    let vote_ms = ms(t);
+    std::fs::write(
+        out.join("regions.json"),
+        serde_json::to_string_pretty(&regions)? + "\n",
+    )?;
+    println!(
+        "4 voting    {} regions in {vote_ms:.2} ms -> regions.json",
+        regions.len()
+    );
+    for r in &regions {
+        let err = nearest_truth(&sample.regions, r).map(|(_, e)| e);
         println!(
-            "  normal error    median {:.2} deg, 90th percentile {:.2} deg ({} of {} points have a normal)",
-            q(0.5),
-            q(0.9),
-            errs.len(),
-            cloud.len()
+            "              {:<10} {:>4} points, score {:.2}, keypoints {} from the truth",
+            r.affordance.name(),
+            r.points,
+            r.score,
+            err.map_or("-".into(), |e| format!("{:.1} mm", e * 1e3)),
         );
     }
+
+    // 5. Metrics.
+    let gt = vec![GtImage {
+        name: "scene".into(),
+        regions: sample
+            .regions
+            .iter()
+            .map(|g| affkp::metrics::GtRegion {
+                affordance: g.affordance,
+                keypoints: g.keypoints,
+                symmetry: g.symmetry,
+            })
+            .collect(),
+    }];
+    let pred = vec![PredImage {
+        name: "scene".into(),
+        regions: regions.clone(),
+    }];
+    let eval = evaluate_keypoints(&gt, &pred)?;
+    let report = Report::new().with_keypoints(&eval, 0.3, PckRule::Mean);
     println!(
-        "  wrote           {}",
-        out.join("{depth.png, rgb.png, camera.json, cloud.ply}")
-            .display()
+        "5 metrics   {} regions matched, {} missed (too few points or hidden)",
+        eval.matched(),
+        eval.missed()
     );
+    // The keypoint table (Table II's layout); wFb needs a segmentation the
+    // stand-in network does not make.
+    let markdown = report.to_markdown();
+    for line in markdown.lines().skip_while(|l| !l.starts_with("| Affordance | grasp")) {
+        println!("              {line}");
+    }
+
+    // 6. Frames, into the robot base.
+    let world_from_base =
+        Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
+    let base_from_camera = world_from_base.inverse() * scene.camera_from_world.inverse();
+    let camera_in_base = base_from_camera * Point3::origin();
+    let mut frames: Vec<AffordanceFrame> = Vec::new();
+    for r in &regions {
+        // Symmetric keypoint pairs: the ordering whose approach faces the camera.
+        match preferred_frame(
+            r.affordance,
+            &r.keypoints,
+            natural_symmetry(r.affordance),
+            &Preference::default(),
+            &FrameTolerance::default(),
+        ) {
+            Ok(f) => frames.push(f.transformed(&base_from_camera)),
+            Err(e) => println!("              no frame for a {} region: {e}", r.affordance),
+        }
+    }
+    std::fs::write(
+        out.join("frames.json"),
+        serde_json::to_string_pretty(&frames)? + "\n",
+    )?;
+    println!(
+        "6 frames    {} frames in the robot base (camera at {:.2?} m) -> frames.json",
+        frames.len(),
+        camera_in_base.coords.as_slice()
+    );
+    for f in &frames {
+        let o = f.origin();
+        println!(
+            "              {:<10} origin [{:.3}, {:.3}, {:.3}] m{}",
+            f.affordance.name(),
+            o.x,
+            o.y,
+            o.z,
+            f.width_m
+                .map_or(String::new(), |w| format!(", width {:.1} mm", w * 1e3))
+        );
+    }
+
+    // 7. Robot tasks.
+    let robot = Robot::panda();
+    let task_frames = parse_frames(&serde_json::to_string(&frames)?)?;
+    for (task, frames) in tasks(&task_frames) {
+        let t = Instant::now();
+        match plan_task(&robot, task, &frames, &Q_READY, &PlanConfig::default()) {
+            Ok(plan) => {
+                let samples = plan.trajectory.samples();
+                let inside = samples.iter().all(|s| robot.limits().contains(&s.q));
+                let file = format!("plan_{}.json", task.name());
+                let json = serde_json::json!({
+                    "task": task.name(),
+                    "waypoints": plan.waypoints.iter().zip(plan.trajectory.waypoint_times()).map(|(w, t)| serde_json::json!({
+                        "name": w.waypoint.name, "time": t, "q": w.q,
+                    })).collect::<Vec<_>>(),
+                    "trajectory": samples.iter().map(|s| serde_json::json!({"time": s.t, "q": s.q, "dq": s.dq})).collect::<Vec<_>>(),
+                });
+                std::fs::write(out.join(&file), serde_json::to_string(&json)? + "\n")?;
+                println!(
+                    "7 robot     {:<7} {} waypoints, {:.2} s of motion, {} samples {} the limits, planned in {:.1} ms -> {file}",
+                    task.name(),
+                    plan.waypoints.len(),
+                    plan.trajectory.duration(),
+                    samples.len(),
+                    if inside { "within" } else { "OUTSIDE" },
+                    ms(t)
+                );
+            }
+            Err(e) => println!("7 robot     {:<7} not planned: {e}", task.name()),
+        }
+    }
     Ok(())
+}
+
+/// The ground-truth region of the same affordance nearest to `r`, and the
+/// mean keypoint distance to it.
+fn nearest_truth<'a>(truth: &'a [GtRegion], r: &Region) -> Option<(&'a GtRegion, f64)> {
+    truth
+        .iter()
+        .filter(|g| g.affordance == r.affordance)
+        .map(|g| (g, g.keypoints.mean_distance(&r.keypoints)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The tasks the frames allow, each with the frames it needs: wrap-grasp
+/// every wrap-grasp part, and cut with each blade held by its nearest handle.
+fn tasks(frames: &[TaskFrame]) -> Vec<(Task, Vec<TaskFrame>)> {
+    fn by<'a>(frames: &'a [TaskFrame], name: &'a str) -> impl Iterator<Item = &'a TaskFrame> {
+        frames.iter().filter(move |f| f.affordance == name)
+    }
+    let mut tasks = Vec::new();
+    for w in by(frames, "wrap-grasp") {
+        tasks.push((Task::Wrap, vec![w.clone()]));
+    }
+    for c in by(frames, "cut") {
+        let handle = by(frames, "grasp").min_by(|a, b| {
+            let d = |f: &TaskFrame| (f.pose.translation.vector - c.pose.translation.vector).norm();
+            d(a).total_cmp(&d(b))
+        });
+        if let Some(h) = handle {
+            tasks.push((Task::Cut, vec![h.clone(), c.clone()]));
+        }
+    }
+    tasks
 }
