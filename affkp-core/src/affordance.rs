@@ -145,8 +145,8 @@ impl FromStr for Affordance {
     type Err = CoreError;
 
     /// Parses a name as [`Affordance::name`] writes it. Also accepts the
-    /// paper's and AffKp's spellings `w-grasp`, `wrap_grasp` and `wrapgrasp`,
-    /// case-insensitively.
+    /// paper's and AffKp's spellings `w-grasp`, `wgrasp`, `wrap_grasp` and
+    /// `wrapgrasp`, case-insensitively.
     fn from_str(s: &str) -> Result<Self> {
         let lower = s.trim().to_ascii_lowercase();
         Ok(match lower.as_str() {
@@ -156,7 +156,7 @@ impl FromStr for Affordance {
             "scoop" => Affordance::Scoop,
             "contain" => Affordance::Contain,
             "pound" => Affordance::Pound,
-            "wrap-grasp" | "w-grasp" | "wrap_grasp" | "wrapgrasp" => Affordance::WrapGrasp,
+            "wrap-grasp" | "w-grasp" | "wgrasp" | "wrap_grasp" | "wrapgrasp" => Affordance::WrapGrasp,
             _ => return Err(CoreError::UnknownAffordanceName(s.to_owned())),
         })
     }
@@ -225,7 +225,7 @@ mod tests {
 
     #[test]
     fn alternative_spellings() {
-        for s in ["w-grasp", "Wrap_Grasp", " wrapgrasp "] {
+        for s in ["w-grasp", "wgrasp", "Wrap_Grasp", " wrapgrasp "] {
             assert_eq!(s.parse::<Affordance>().unwrap(), Affordance::WrapGrasp);
         }
     }
