@@ -216,7 +216,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     // The keypoint table (Table II's layout); wFb needs a segmentation the
     // stand-in network does not make.
     let markdown = report.to_markdown();
-    for line in markdown.lines().skip_while(|l| !l.starts_with("| Affordance | grasp")) {
+    for line in markdown
+        .lines()
+        .skip_while(|l| !l.starts_with("| Affordance | grasp"))
+    {
         println!("              {line}");
     }
 

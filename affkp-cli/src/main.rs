@@ -10,11 +10,11 @@ use clap::{Parser, Subcommand};
 
 mod cloud;
 mod fk;
-mod ik;
-mod plan;
 mod frames;
+mod ik;
 mod kp_metrics;
 mod meanshift;
+mod plan;
 mod show;
 mod synth;
 mod vote;

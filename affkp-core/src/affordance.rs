@@ -156,7 +156,9 @@ impl FromStr for Affordance {
             "scoop" => Affordance::Scoop,
             "contain" => Affordance::Contain,
             "pound" => Affordance::Pound,
-            "wrap-grasp" | "w-grasp" | "wgrasp" | "wrap_grasp" | "wrapgrasp" => Affordance::WrapGrasp,
+            "wrap-grasp" | "w-grasp" | "wgrasp" | "wrap_grasp" | "wrapgrasp" => {
+                Affordance::WrapGrasp
+            }
             _ => return Err(CoreError::UnknownAffordanceName(s.to_owned())),
         })
     }
