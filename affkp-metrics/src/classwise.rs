@@ -8,8 +8,14 @@
 //! `evaluate_Fwb_non_rank.m` shares one array between classes and leaks one
 //! class's scores into another's mean).
 
+//!
+//! The classes of an image are scored in parallel (rayon), each with its own
+//! [`WfbEvaluator`]; a class's score is computed by one thread alone, so the
+//! results are the same bits whatever the number of threads.
+
 use affkp_core::Affordance;
-use ndarray::{ArrayView2, ArrayView3, Axis};
+use ndarray::{ArrayView2, ArrayView3, Axis, Zip};
+use rayon::prelude::*;
 
 use crate::error::{MetricsError, Result};
 use crate::sources::{HardPred, LabelGt, MapValue, ViewPred};
@@ -38,40 +44,99 @@ pub type ImageScores = [Option<f64>; Affordance::COUNT];
 /// ```
 #[derive(Clone, Debug, Default)]
 pub struct WfbAccumulator {
-    evaluator: WfbEvaluator,
+    /// One evaluator (scratch buffers) per class scored in parallel.
+    evaluators: Vec<WfbEvaluator>,
     scores: [Vec<f64>; Affordance::COUNT],
-    /// Class maps of a channel-last tensor, de-interleaved (class-major).
-    planes: Vec<f64>,
+    /// Hard form: per label id, per row, whether the prediction has that
+    /// label on a pixel whose GT is another label (id-major).
+    rows_off_gt: Vec<bool>,
 }
 
-fn check_labels(what: &'static str, labels: ArrayView2<u8>) -> Result<()> {
-    let bad = |&l: &u8| l as usize >= Affordance::COUNT;
-    let any_bad = match labels.as_slice() {
-        Some(s) => s.iter().fold(false, |acc, l| acc | bad(l)),
-        None => labels.iter().any(bad),
-    };
-    if !any_bad {
-        return Ok(());
+/// Which label ids occur in `labels`, checking in the same pass that all are
+/// valid (ids 0..=6).
+fn scan_labels(what: &'static str, labels: ArrayView2<u8>) -> Result<[bool; Affordance::COUNT]> {
+    let mut seen = [false; 256];
+    match labels.as_slice() {
+        Some(s) => s.iter().for_each(|&l| seen[l as usize] = true),
+        None => labels.iter().for_each(|&l| seen[l as usize] = true),
     }
-    for ((row, col), &label) in labels.indexed_iter() {
-        if bad(&label) {
-            return Err(MetricsError::BadLabel {
-                what,
-                label,
-                row,
-                col,
-            });
+    if seen[Affordance::COUNT..].contains(&true) {
+        let ((row, col), &label) = labels
+            .indexed_iter()
+            .find(|(_, l)| **l as usize >= Affordance::COUNT)
+            .expect("a bad label was seen");
+        return Err(MetricsError::BadLabel {
+            what,
+            label,
+            row,
+            col,
+        });
+    }
+    Ok(std::array::from_fn(|k| seen[k]))
+}
+
+/// Scores the classes `classes` (all present in `gt`) of the tensor
+/// `probs` with one evaluator each, sweeping the image's rows once for all
+/// of them, so that each row of the tensor is read from memory once.
+/// Returns the scores in the order of `classes`, or the error of the first
+/// class (in that order) whose map has a bad value.
+fn score_group<T: MapValue>(
+    evaluators: &mut [WfbEvaluator],
+    classes: &[Affordance],
+    probs: ArrayView3<T>,
+    gt: ArrayView2<u8>,
+) -> Result<Vec<Option<f64>>> {
+    let (rows, cols, _) = probs.dim();
+    let maps: Vec<ViewPred<T>> = classes
+        .iter()
+        .map(|a| ViewPred(probs.index_axis(Axis(2), a.index())))
+        .collect();
+    let mut active = Vec::with_capacity(classes.len());
+    for (ev, a) in evaluators.iter_mut().zip(classes) {
+        let gt_class = LabelGt {
+            labels: gt,
+            class: a.id(),
+        };
+        active.push(ev.begin((rows, cols), &gt_class)?);
+    }
+    let mut ok = true;
+    'rows: for r in 0..rows {
+        for ((ev, map), &on) in evaluators.iter_mut().zip(&maps).zip(&active) {
+            if on && !ev.sweep_row(r, map) {
+                ok = false;
+                break 'rows;
+            }
         }
     }
-    Ok(())
+    if !ok {
+        // Error path: the first bad value of the first bad class.
+        let ev = &mut evaluators[0];
+        let err = maps
+            .iter()
+            .find_map(|map| ev.first_bad_value(rows, map))
+            .expect("the sweep met a bad value");
+        return Err(err);
+    }
+    Ok(evaluators
+        .iter_mut()
+        .zip(&maps)
+        .zip(&active)
+        .map(|((ev, map), &on)| on.then(|| ev.finish(map)))
+        .collect())
 }
 
-fn present_classes(gt: ArrayView2<u8>) -> [bool; Affordance::COUNT] {
-    let mut present = [false; Affordance::COUNT];
-    for &l in gt {
-        present[l as usize] = true;
+/// The scores of one image from the per-class results (in the order of
+/// `classes`); the first error in class order, so that the error does not
+/// depend on which thread finished first.
+fn collect_scores(
+    classes: &[Affordance],
+    results: Vec<Result<Option<f64>>>,
+) -> Result<ImageScores> {
+    let mut image = [None; Affordance::COUNT];
+    for (a, s) in classes.iter().zip(results) {
+        image[a.index()] = s?;
     }
-    present
+    Ok(image)
 }
 
 impl WfbAccumulator {
@@ -80,21 +145,36 @@ impl WfbAccumulator {
         Self::default()
     }
 
+    /// The present foreground classes of `gt`, with an evaluator for each.
+    fn classes(&mut self, present: &[bool; Affordance::COUNT]) -> Vec<Affordance> {
+        let classes: Vec<Affordance> = Affordance::FOREGROUND
+            .into_iter()
+            .filter(|a| present[a.index()])
+            .collect();
+        if self.evaluators.len() < classes.len() {
+            self.evaluators
+                .resize_with(classes.len(), WfbEvaluator::new);
+        }
+        classes
+    }
+
     /// Scores one image from per-class probability maps `probs` of shape
     /// (rows, cols, 7) in label order (background first; a (7, rows, cols)
     /// tensor can be passed as `probs.permuted_axes([1, 2, 0])`) against the
     /// label image `gt` (ids 0..=6). Returns this image's scores.
     ///
-    /// A contiguous channel-last tensor is first split into one contiguous
-    /// f64 plane per class present in `gt` (a buffer the accumulator keeps);
-    /// other layouts are read in place. The class-first layout is the
-    /// fastest.
+    /// The classes present in `gt` are scored in parallel, in one group per
+    /// rayon thread; a group sweeps the image's rows once for all its
+    /// classes, so every layout is read in place and each row of the tensor
+    /// is fetched from memory once per group.
     ///
     /// # Errors
     /// [`MetricsError::ClassCount`] when the last axis is not 7,
     /// [`MetricsError::ShapeMismatch`] / [`MetricsError::EmptyMap`] for bad
     /// shapes, [`MetricsError::BadLabel`] for a label above 6,
-    /// [`MetricsError::ValueOutOfRange`] for a probability outside [0, 1].
+    /// [`MetricsError::ValueOutOfRange`] for a probability outside [0, 1]
+    /// (the first in row-major order of the first present class that has
+    /// one; maps of absent classes are not read).
     /// On error nothing is accumulated.
     pub fn add_probabilities<T: MapValue>(
         &mut self,
@@ -105,46 +185,27 @@ impl WfbAccumulator {
         if k != Affordance::COUNT {
             return Err(MetricsError::ClassCount { actual: k });
         }
-        self.check(rows, cols, gt)?;
-        let present = present_classes(gt);
-        let classes: Vec<Affordance> = Affordance::FOREGROUND
-            .into_iter()
-            .filter(|a| present[a.index()])
+        let present = self.check(rows, cols, gt)?;
+        let classes = self.classes(&present);
+        // One group of classes per thread; each group sweeps the rows once
+        // for all its classes. A class's score does not depend on the
+        // grouping, so neither does the result.
+        let per_group = classes
+            .len()
+            .div_ceil(rayon::current_num_threads().max(1))
+            .max(1);
+        let results: Vec<Result<Vec<Option<f64>>>> = self.evaluators[..classes.len()]
+            .par_chunks_mut(per_group)
+            .zip(classes.par_chunks(per_group))
+            .map(|(evs, group)| score_group(evs, group, probs, gt))
             .collect();
         let mut image = [None; Affordance::COUNT];
-        let n = rows * cols;
-        if let Some(flat) = probs.as_slice() {
-            // Channel-last and contiguous: reading one class's map strides
-            // over the whole tensor, so split the present classes into
-            // contiguous planes in one pass first.
-            self.planes.resize(classes.len() * n, 0.0);
-            for (i, px) in flat.chunks_exact(Affordance::COUNT).enumerate() {
-                for (j, a) in classes.iter().enumerate() {
-                    self.planes[j * n + i] = px[a.index()].to_unit();
-                }
-            }
-            for (j, a) in classes.iter().enumerate() {
-                let plane = ArrayView2::from_shape((rows, cols), &self.planes[j * n..(j + 1) * n])
-                    .expect("plane has rows * cols values");
-                let gt_class = LabelGt {
-                    labels: gt,
-                    class: a.id(),
-                };
-                image[a.index()] =
-                    self.evaluator
-                        .score_sources(gt.dim(), &ViewPred(plane), &gt_class)?;
-            }
-            self.push(&image);
-            return Ok(image);
+        let mut scores = Vec::with_capacity(classes.len());
+        for group in results {
+            scores.extend(group?);
         }
-        for a in classes {
-            let id = a.id();
-            let map = ViewPred(probs.index_axis(Axis(2), a.index()));
-            let gt_class = LabelGt {
-                labels: gt,
-                class: id,
-            };
-            image[a.index()] = self.evaluator.score_sources(gt.dim(), &map, &gt_class)?;
+        for (a, s) in classes.iter().zip(scores) {
+            image[a.index()] = s;
         }
         self.push(&image);
         Ok(image)
@@ -154,38 +215,63 @@ impl WfbAccumulator {
     /// (e.g. the per-pixel argmax), whose map for class `k` is
     /// `pred == k`, against `gt`. Returns this image's scores.
     ///
+    /// The classes present in `gt` are scored in parallel, after one pass
+    /// over both images that finds, for every class, the rows where it is
+    /// predicted off its GT (the only rows, besides those around the GT,
+    /// whose distances WFb needs).
+    ///
     /// # Errors
     /// [`MetricsError::ShapeMismatch`] / [`MetricsError::EmptyMap`] for bad
     /// shapes, [`MetricsError::BadLabel`] for a label above 6 in either image.
     pub fn add_labels(&mut self, pred: ArrayView2<u8>, gt: ArrayView2<u8>) -> Result<ImageScores> {
         let (rows, cols) = pred.dim();
-        self.check(rows, cols, gt)?;
-        check_labels("prediction", pred)?;
-        let present = present_classes(gt);
-        let mut image = [None; Affordance::COUNT];
-        for a in Affordance::FOREGROUND {
-            let id = a.id();
-            if !present[a.index()] {
-                continue;
+        let present = self.check(rows, cols, gt)?;
+        scan_labels("prediction", pred)?;
+        // rows_off_gt[k * rows + r]: pred == k != gt somewhere in row r.
+        self.rows_off_gt.clear();
+        self.rows_off_gt.resize(Affordance::COUNT * rows, false);
+        for (r, (p_row, g_row)) in pred.rows().into_iter().zip(gt.rows()).enumerate() {
+            // Labels are < 7 (checked), so `& 7` only proves the index in
+            // bounds.
+            let mut off = [false; 8];
+            Zip::from(p_row)
+                .and(g_row)
+                .for_each(|&p, &g| off[(p & 7) as usize] |= p != g);
+            for (k, &o) in off[..Affordance::COUNT].iter().enumerate() {
+                self.rows_off_gt[k * rows + r] = o;
             }
-            let map = HardPred {
-                labels: pred,
-                class: id,
-            };
-            image[a.index()] = self.evaluator.score_sources(
-                gt.dim(),
-                &map,
-                &LabelGt {
-                    labels: gt,
-                    class: id,
-                },
-            )?;
         }
+        let classes = self.classes(&present);
+        let rows_off_gt = &self.rows_off_gt;
+        let results: Vec<Result<Option<f64>>> = self.evaluators[..classes.len()]
+            .par_iter_mut()
+            .zip(&classes)
+            .map(|(ev, a)| {
+                let k = a.index();
+                let map = HardPred {
+                    labels: pred,
+                    class: a.id(),
+                    rows_off_gt: Some(&rows_off_gt[k * rows..(k + 1) * rows]),
+                };
+                let gt_class = LabelGt {
+                    labels: gt,
+                    class: a.id(),
+                };
+                ev.score_sources(gt.dim(), &map, &gt_class)
+            })
+            .collect();
+        let image = collect_scores(&classes, results)?;
         self.push(&image);
         Ok(image)
     }
 
-    fn check(&self, rows: usize, cols: usize, gt: ArrayView2<u8>) -> Result<()> {
+    /// Checks the shapes and GT labels; returns which labels `gt` has.
+    fn check(
+        &self,
+        rows: usize,
+        cols: usize,
+        gt: ArrayView2<u8>,
+    ) -> Result<[bool; Affordance::COUNT]> {
         if (rows, cols) != gt.dim() {
             return Err(MetricsError::ShapeMismatch {
                 what: "per-class wfb",
@@ -200,7 +286,7 @@ impl WfbAccumulator {
                 cols,
             });
         }
-        check_labels("ground truth", gt)
+        scan_labels("ground truth", gt)
     }
 
     fn push(&mut self, image: &ImageScores) {

@@ -178,7 +178,7 @@ pub(crate) fn row_pass(
     fcol: &mut [u32],
     d2: &mut [u32],
 ) {
-    row_runs(line, r, stack, |s, s_r, cols| {
+    row_runs(line, 0..line.len(), r, stack, |s, s_r, cols| {
         for x in cols {
             let dx = s as i64 - x as i64;
             fcol[x] = s as u32;
@@ -193,9 +193,12 @@ pub(crate) fn row_pass(
 /// column `site` with squared row offset `site_r` (the feature's row is
 /// `line[site]`, the squared distance of column `x` is
 /// `(site - x)^2 + site_r`). The ranges cover the row unless `line` is all -1.
+/// Only the columns `sites` are searched for features (`line` must be -1
+/// elsewhere).
 #[inline]
 pub(crate) fn row_runs(
     line: &[i32],
+    sites: std::ops::Range<usize>,
     r: usize,
     stack: &mut Vec<(i64, i64)>,
     mut run: impl FnMut(usize, i64, std::ops::Range<usize>),
@@ -203,11 +206,12 @@ pub(crate) fn row_runs(
     stack.clear();
     let ri = r as i64;
     // Build the lower envelope: sites (column, squared row offset).
-    for (col, &fr) in line.iter().enumerate() {
+    let first = sites.start;
+    for (col, &fr) in line[sites].iter().enumerate() {
         if fr < 0 {
             continue;
         }
-        let w = col as i64;
+        let w = (first + col) as i64;
         let dw = fr as i64 - ri;
         let w_r = dw * dw;
         while stack.len() >= 2 {

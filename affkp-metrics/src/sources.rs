@@ -7,8 +7,9 @@ use ndarray::{ArrayView2, Zip};
 use crate::error::{MetricsError, Result};
 
 /// Values of a foreground map: a probability in [0, 1] as `f64` or `f32`, or
-/// an 8-bit grey level read as `v / 255`.
-pub trait MapValue: Copy {
+/// an 8-bit grey level read as `v / 255`. (`Sync` so that the classes of a
+/// tensor can be scored in parallel.)
+pub trait MapValue: Copy + Sync {
     /// The value as a probability. NaN and values outside [0, 1] are
     /// rejected by the caller.
     fn to_unit(self) -> f64;
@@ -45,6 +46,13 @@ pub(crate) trait PredSource {
     fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()>;
     /// The probability at (`r`, `c`), in range (not validated).
     fn at(&self, r: usize, c: usize) -> f64;
+    /// `Some(true)` when row `r` is known to be 0 on every pixel outside the
+    /// GT, so the evaluator may skip reading it; `None` when unknown (the
+    /// row is read, which also validates it).
+    #[inline]
+    fn row_is_background_free(&self, _r: usize) -> Option<bool> {
+        None
+    }
 }
 
 /// A ground-truth mask as the evaluator reads it, row by row.
@@ -106,6 +114,9 @@ fn map_row<T: Copy, U>(a: &ArrayView2<T>, r: usize, out: &mut [U], f: impl Fn(T)
 pub(crate) struct HardPred<'a> {
     pub labels: ArrayView2<'a, u8>,
     pub class: u8,
+    /// Per row, whether some pixel has `labels == class` where the GT is
+    /// another class (computed for all classes in one pass); `None`: unknown.
+    pub rows_off_gt: Option<&'a [bool]>,
 }
 
 impl PredSource for HardPred<'_> {
@@ -123,6 +134,11 @@ impl PredSource for HardPred<'_> {
         } else {
             0.0
         }
+    }
+
+    #[inline]
+    fn row_is_background_free(&self, r: usize) -> Option<bool> {
+        self.rows_off_gt.map(|rows| !rows[r])
     }
 }
 

@@ -7,9 +7,9 @@
 //! The computation is fused into two sweeps over the image so that no
 //! full-size intermediate (E, Et, distances) is stored:
 //!
-//! - top-down: the GT mask row by row, the GT rows of every column, |GT|
+//! - scan: the GT mask row by row, the GT rows of every column, |GT|
 //!   and the GT bounding box;
-//! - bottom-up: per column the nearest GT rows above and below, so the
+//! - top-down: per column the nearest GT rows above and below, so the
 //!   column-nearest GT row (pass 1 of the feature transform), then pass 2
 //!   for the row; with the nearest GT pixel and squared distance of every
 //!   pixel of the row, the background sum `FPw = sum E * B` and `Et` within
@@ -20,6 +20,7 @@
 //! On GT pixels `E = 1 - FG`, on the background `E = FG`, so E is read from
 //! the map where needed.
 
+use std::ops::Range;
 use std::sync::OnceLock;
 
 use ndarray::ArrayView2;
@@ -74,49 +75,88 @@ pub struct WfbEvaluator {
     /// `gt_cols[row_start[r]..row_start[r + 1]]`.
     gt_cols: Vec<u32>,
     row_start: Vec<usize>,
-    /// During the bottom-up sweep, per column: the nearest GT row at or above
-    /// the current row (-1 for none), its index in `col_rows`, and the
-    /// nearest GT row at or below (-1 for none).
+    /// During the sweep, per column: the nearest GT row at or above the
+    /// current row (-1 for none), the index in `col_rows` of the nearest GT
+    /// row at or below, and that row (-1 for none).
     up: Vec<i32>,
     cursor: Vec<i32>,
     next: Vec<i32>,
-    /// Per-row scratch: GT row, map row, column-nearest GT rows, pass-2 output.
+    /// Per-row scratch: GT row (scan only), map row, map row with its GT
+    /// pixels zeroed (E on the background), column-nearest GT rows, pass-2
+    /// output.
     gt_row: Vec<bool>,
     p_row: Vec<f64>,
+    e_bg: Vec<f64>,
     line: Vec<i32>,
     fcol: Vec<u32>,
     stack: Vec<(i64, i64)>,
+    /// The runs of pass 2 of the current row: (site column, squared row
+    /// offset, columns).
+    runs: Vec<(usize, i64, Range<usize>)>,
     /// Et on the window (GT box grown by 3, clipped to the image).
     et: Vec<f64>,
     tmp: Vec<f64>,
     ea: Vec<f64>,
+    /// The map being scored: its GT box and Et window.
+    frame: Frame,
+    /// FPw = sum of Ew on the background, over the rows swept so far.
+    fp_w: f64,
 }
+
+/// The GT bounding box (`r0..=r1`, `c0..=c1`) and the window of Et the
+/// Gaussian reads (the box grown by 3, clipped: `er0..=er1`, `ec0..=ec1`).
+#[derive(Clone, Copy, Debug, Default)]
+struct Frame {
+    r0: usize,
+    r1: usize,
+    c0: usize,
+    c1: usize,
+    er0: usize,
+    er1: usize,
+    ec0: usize,
+    ec1: usize,
+}
+
+/// Entries of [`WeightTable`]: a power of two above the saturation point,
+/// so that masking an index proves it in bounds.
+const WEIGHT_TABLE_LEN: usize = 1 << 17;
 
 /// The pixel-importance weight `B = 2 - exp(alpha * sqrt(d2))` of WFb.m for
-/// every squared distance `d2` (pixels^2) up to the first one where it
-/// rounds to exactly 2.0 in f64 (about 265 pixels), which stands for all
+/// every squared distance `d2` (pixels^2) up to `last`, the first one where
+/// it rounds to exactly 2.0 in f64 (about 265^2), which stands for all
 /// larger ones. Built once per process with the reference's expression, so
 /// a lookup gives the same bits as computing it.
-fn b_table() -> &'static [f64] {
-    static TABLE: OnceLock<Vec<f64>> = OnceLock::new();
-    TABLE.get_or_init(|| {
-        let mut t = Vec::with_capacity(1 << 17);
-        loop {
-            let b = 2.0 - (WFB_ALPHA * (t.len() as f64).sqrt()).exp();
-            t.push(b);
-            // The last entry, 2.0, stands for every larger distance.
-            if b == 2.0 {
-                break t;
-            }
-        }
-    })
+struct WeightTable {
+    values: Box<[f64; WEIGHT_TABLE_LEN]>,
+    last: u64,
 }
 
-/// `B(d2)`, see [`b_table`].
-#[inline]
-fn b_weight(table: &[f64], d2: u64) -> f64 {
-    // Clamping instead of a range check keeps the lookup branch-free.
-    table[(d2.min(table.len() as u64 - 1)) as usize]
+impl WeightTable {
+    /// `B(d2)`. Clamping (instead of a range check) keeps the lookup
+    /// branch-free; the mask lets the compiler drop the bounds check.
+    #[inline(always)]
+    fn get(&self, d2: u64) -> f64 {
+        self.values[d2.min(self.last) as usize & (WEIGHT_TABLE_LEN - 1)]
+    }
+}
+
+fn weight_table() -> &'static WeightTable {
+    static TABLE: OnceLock<WeightTable> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut values = Box::new([2.0; WEIGHT_TABLE_LEN]);
+        for (d2, v) in values.iter_mut().enumerate() {
+            let b = 2.0 - (WFB_ALPHA * (d2 as f64).sqrt()).exp();
+            *v = b;
+            if b == 2.0 {
+                // Every later entry is 2.0 already (and never read).
+                return WeightTable {
+                    values,
+                    last: d2 as u64,
+                };
+            }
+        }
+        unreachable!("B(d) reaches 2.0 at d ~ 265, d2 ~ 70_000 < 2^17")
+    })
 }
 
 impl WfbEvaluator {
@@ -144,13 +184,93 @@ impl WfbEvaluator {
         self.score_sources(gt.dim(), &ViewPred(pred), &BoolGt(gt))
     }
 
+    /// Scan: the GT pixels row by row and column by column (pass 1 of the
+    /// feature transform needs, per pixel, the nearest GT row above and
+    /// below in its column). Returns the GT bounding box (r0, r1, c0, c1),
+    /// `None` for an empty GT.
+    fn scan_gt(
+        &mut self,
+        (rows, cols): (usize, usize),
+        gt: &impl GtSource,
+    ) -> Option<(usize, usize, usize, usize)> {
+        self.gt_row.resize(cols, false);
+        if self.col_rows.len() < cols {
+            self.col_rows.resize_with(cols, Vec::new);
+        }
+        for v in &mut self.col_rows[..cols] {
+            v.clear();
+        }
+        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
+        self.gt_cols.clear();
+        self.row_start.clear();
+        for r in 0..rows {
+            self.row_start.push(self.gt_cols.len());
+            gt.read_row(r, &mut self.gt_row);
+            if !self.gt_row.iter().fold(false, |acc, &g| acc | g) {
+                continue;
+            }
+            for (c, _) in self.gt_row.iter().enumerate().filter(|(_, g)| **g) {
+                self.col_rows[c].push(r as u32);
+                self.gt_cols.push(c as u32);
+            }
+            let row = &self.gt_cols[self.row_start[r]..];
+            c0 = c0.min(row[0] as usize);
+            c1 = c1.max(row[row.len() - 1] as usize);
+            r0 = r0.min(r);
+            r1 = r;
+        }
+        self.row_start.push(self.gt_cols.len());
+        (!self.gt_cols.is_empty()).then_some((r0, r1, c0, c1))
+    }
+
+    /// The error for an invalid map: its first bad value in row-major order,
+    /// whichever row the sweep met first; `None` for a valid map.
+    pub(crate) fn first_bad_value(
+        &mut self,
+        rows: usize,
+        pred: &impl PredSource,
+    ) -> Option<MetricsError> {
+        (0..rows).find_map(|r| pred.read_row(r, &mut self.p_row).err())
+    }
+
     /// Steps 1 to 10 of WFb.m on a map and mask of shape `(rows, cols)`.
     pub(crate) fn score_sources(
         &mut self,
-        (rows, cols): (usize, usize),
+        dim: (usize, usize),
         pred: &impl PredSource,
         gt: &impl GtSource,
     ) -> Result<Option<f64>> {
+        let has_gt = self.begin(dim, gt)?;
+        if !has_gt {
+            // Still validate the map, so bad input is an error either way.
+            return match self.first_bad_value(dim.0, pred) {
+                Some(e) => Err(e),
+                None => Ok(None),
+            };
+        }
+        for r in 0..dim.0 {
+            if !self.sweep_row(r, pred) {
+                return Err(self
+                    .first_bad_value(dim.0, pred)
+                    .expect("the sweep met a bad value"));
+            }
+        }
+        Ok(Some(self.finish(pred)))
+    }
+
+    /// Starts scoring a map of shape `(rows, cols)` against `gt`: the GT
+    /// scan and the sweep's state. Returns `false` for an empty GT (nothing
+    /// to sweep). Then [`Self::sweep_row`] for rows `0..rows` in order, then
+    /// [`Self::finish`]; several evaluators can sweep in lockstep over one
+    /// tensor's rows.
+    ///
+    /// # Errors
+    /// [`MetricsError::EmptyMap`] for a map without pixels.
+    pub(crate) fn begin(
+        &mut self,
+        (rows, cols): (usize, usize),
+        gt: &impl GtSource,
+    ) -> Result<bool> {
         if rows == 0 || cols == 0 {
             return Err(MetricsError::EmptyMap {
                 what: "ground truth",
@@ -158,198 +278,179 @@ impl WfbEvaluator {
                 cols,
             });
         }
-        self.gt_row.resize(cols, false);
         self.p_row.resize(cols, 0.0);
+        self.e_bg.resize(cols, 0.0);
         self.line.resize(cols, -1);
         self.fcol.resize(cols, 0);
-        self.next.clear();
-        self.next.resize(cols, -1);
-        if self.col_rows.len() < cols {
-            self.col_rows.resize_with(cols, Vec::new);
-        }
-        for v in &mut self.col_rows[..cols] {
-            v.clear();
-        }
-
-        // Scan: the GT rows of every column (pass 1 of the feature transform
-        // needs, per pixel, the nearest GT row above and below in its
-        // column), |GT| and its bounding box.
-        let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
-        self.gt_cols.clear();
-        self.row_start.clear();
-        for r in 0..rows {
-            self.row_start.push(self.gt_cols.len());
-            gt.read_row(r, &mut self.gt_row);
-            if !self.gt_row.contains(&true) {
-                continue;
-            }
-            for (c, _) in self.gt_row.iter().enumerate().filter(|(_, g)| **g) {
-                self.col_rows[c].push(r as u32);
-                self.gt_cols.push(c as u32);
-                c0 = c0.min(c);
-                c1 = c1.max(c);
-            }
-            r0 = r0.min(r);
-            r1 = r;
-        }
-        self.row_start.push(self.gt_cols.len());
-        let n_gt = self.gt_cols.len();
-        if n_gt == 0 {
-            // Still validate the map, so bad input is an error either way.
-            for r in 0..rows {
-                pred.read_row(r, &mut self.p_row)?;
-            }
-            return Ok(None);
-        }
-        // The window of Et that the Gaussian reads: the GT box grown by 3.
-        let er0 = r0.saturating_sub(3);
-        let er1 = (r1 + 3).min(rows - 1);
-        let ec0 = c0.saturating_sub(3);
-        let ec1 = (c1 + 3).min(cols - 1);
-        let wcols = ec1 + 1 - ec0;
-        self.et.resize((er1 + 1 - er0) * wcols, 0.0);
-
-        let table = b_table();
-        let mut fp_w = 0.0;
-        self.next.clear();
-        self.next.resize(cols, -1);
+        let Some((r0, r1, c0, c1)) = self.scan_gt((rows, cols), gt) else {
+            return Ok(false);
+        };
+        let f = Frame {
+            r0,
+            r1,
+            c0,
+            c1,
+            er0: r0.saturating_sub(3),
+            er1: (r1 + 3).min(rows - 1),
+            ec0: c0.saturating_sub(3),
+            ec1: (c1 + 3).min(cols - 1),
+        };
+        self.frame = f;
+        self.et
+            .resize((f.er1 + 1 - f.er0) * (f.ec1 + 1 - f.ec0), 0.0);
+        self.fp_w = 0.0;
+        // Columns outside c0..=c1 have no GT pixel: their column-nearest GT
+        // row stays -1 and the pass-2 sites lie within c0..=c1.
+        self.line.fill(-1);
         self.up.clear();
+        self.up.resize(cols, -1);
         self.cursor.clear();
+        self.next.clear();
         for rows_c in &self.col_rows[..cols] {
-            self.cursor.push(rows_c.len() as i32 - 1);
-            self.up.push(rows_c.last().map_or(-1, |&r| r as i32));
+            self.cursor.push(0);
+            self.next.push(rows_c.first().map_or(-1, |&r| r as i32));
         }
-        // Bottom-up sweep.
-        for r in (0..rows).rev() {
-            gt.read_row(r, &mut self.gt_row);
-            pred.read_row(r, &mut self.p_row)?;
-            let ri = r as i32;
-            // The nearest GT row at or above moves up once the sweep has
-            // passed it: only in the columns of row r + 1's GT pixels.
-            if r + 1 < rows {
-                for &c in &self.gt_cols[self.row_start[r + 1]..self.row_start[r + 2]] {
-                    let c = c as usize;
-                    let k = self.cursor[c] - 1;
-                    self.cursor[c] = k;
-                    self.up[c] = if k >= 0 {
-                        self.col_rows[c][k as usize] as i32
-                    } else {
-                        -1
-                    };
-                }
+        Ok(true)
+    }
+
+    /// Row `r` of the top-down sweep (rows in memory order): updates the
+    /// per-column state and, where the row's distances are needed, computes
+    /// them, adds the row's Ew to FPw and stores its Et. Returns `false`
+    /// when the map's row has a bad value (nothing is added then).
+    ///
+    /// The column state changes only at GT pixels, so it is updated from
+    /// the GT lists, and a row costs O(cols) only when its distances are
+    /// needed.
+    #[inline]
+    pub(crate) fn sweep_row(&mut self, r: usize, pred: &impl PredSource) -> bool {
+        let f = self.frame;
+        let ri = r as i32;
+        let gt_here = &self.gt_cols[self.row_start[r]..self.row_start[r + 1]];
+        // The nearest GT row at or below moves down once the sweep has
+        // passed it: only in the columns of row r - 1's GT pixels.
+        if r > 0 {
+            for &c in &self.gt_cols[self.row_start[r - 1]..self.row_start[r]] {
+                let c = c as usize;
+                let k = self.cursor[c] + 1;
+                self.cursor[c] = k;
+                self.next[c] = self.col_rows[c].get(k as usize).map_or(-1, |&g| g as i32);
             }
-            // A row needs distances only where Ew can be nonzero (background
-            // pixels with FG > 0) or where Et is read (the window); hard masks
-            // and sparse maps skip most rows.
-            let in_window = (er0..=er1).contains(&r);
-            let needed = in_window
-                || self
-                    .gt_row
-                    .iter()
-                    .zip(&self.p_row)
-                    .fold(false, |acc, (&g, &p)| acc | (!g & (p != 0.0)));
-            if !needed {
-                for (&g, n) in self.gt_row.iter().zip(self.next.iter_mut()) {
-                    *n = if g { ri } else { *n };
-                }
-                continue;
+        }
+        // The nearest GT row at or above becomes r in row r's GT columns.
+        for &c in gt_here {
+            self.up[c as usize] = ri;
+        }
+        // A row needs distances only where Ew can be nonzero (background
+        // pixels with FG > 0) or where Et is read (the window); hard masks
+        // and sparse maps skip most rows.
+        let in_window = (f.er0..=f.er1).contains(&r);
+        if !in_window && pred.row_is_background_free(r) == Some(true) {
+            return true;
+        }
+        if pred.read_row(r, &mut self.p_row).is_err() {
+            return false;
+        }
+        // E on the background is FG; GT pixels get 0 so that they add
+        // exactly nothing to FPw (x + 0.0 == x).
+        self.e_bg.copy_from_slice(&self.p_row);
+        for &c in gt_here {
+            self.e_bg[c as usize] = 0.0;
+        }
+        if !in_window && !self.e_bg.iter().fold(false, |acc, &e| acc | (e != 0.0)) {
+            return true;
+        }
+        // Step 2, pass 1 (lower half): the feature below wins only when
+        // strictly nearer (scipy's walk advances on strict improvement).
+        let cr = f.c0..f.c1 + 1;
+        for ((&n, &u), l) in self.next[cr.clone()]
+            .iter()
+            .zip(&self.up[cr.clone()])
+            .zip(&mut self.line[cr.clone()])
+        {
+            let take_down = n >= 0 && (u < 0 || n - ri < ri - u);
+            *l = if take_down { n } else { u };
+        }
+        // Step 2, pass 2, as runs of pixels sharing their nearest GT pixel.
+        let runs = &mut self.runs;
+        runs.clear();
+        row_runs(&self.line, cr, r, &mut self.stack, |s, s_r, run| {
+            runs.push((s, s_r, run))
+        });
+        // Per run, steps 5-8 on the background: MIN_E_EA = E = FG there and
+        // Ew = E * B with B = 2 - exp(alpha * Dst).
+        let table = weight_table();
+        let mut fp_w = self.fp_w;
+        for (s, s_r, run) in self.runs.iter().cloned() {
+            let mut d2 = (s as i64 - run.start as i64).pow(2) + s_r;
+            // (x + 1 - s)^2 = (x - s)^2 + 2(x - s) + 1
+            let mut step = 2 * (run.start as i64 - s as i64) + 1;
+            // Two partial sums keep the additions independent.
+            let (mut a0, mut a1) = (0.0, 0.0);
+            let mut pairs = self.e_bg[run.clone()].chunks_exact(2);
+            for pair in &mut pairs {
+                a0 += pair[0] * table.get(d2 as u64);
+                d2 += step;
+                a1 += pair[1] * table.get(d2 as u64);
+                d2 += step + 2;
+                step += 4;
             }
-            // Step 2, pass 1 (lower half): the feature below wins only when
-            // strictly nearer (scipy's walk advances on strict improvement).
-            let up = &self.up;
-            for (((&g, n), &u), l) in self
-                .gt_row
-                .iter()
-                .zip(self.next.iter_mut())
-                .zip(up)
-                .zip(self.line.iter_mut())
-            {
-                *n = if g { ri } else { *n };
-                let take_down = *n >= 0 && (u < 0 || *n - ri < ri - u);
-                *l = if take_down { *n } else { u };
+            if let [e] = pairs.remainder() {
+                a0 += e * table.get(d2 as u64);
             }
-            // Step 2, pass 2, as runs of pixels sharing their nearest GT
-            // pixel; per run, steps 5-8 on the background: MIN_E_EA = E = FG
-            // there and Ew = E * B with B = 2 - exp(alpha * Dst).
-            let (g, p, fcol) = (&self.gt_row, &self.p_row, &mut self.fcol);
-            row_runs(&self.line, r, &mut self.stack, |s, s_r, run| {
-                let mut d2 = (s as i64 - run.start as i64).pow(2) + s_r;
-                // (x + 1 - s)^2 = (x - s)^2 + 2(x - s) + 1
-                let mut step = 2 * (run.start as i64 - s as i64) + 1;
-                let ew = |x: usize, d2: i64| {
-                    if g[x] {
-                        0.0
-                    } else {
-                        p[x] * b_weight(table, d2 as u64)
-                    }
-                };
-                // Two partial sums keep the additions independent.
-                let (mut a0, mut a1) = (0.0, 0.0);
-                let mut x = run.start;
-                while x + 2 <= run.end {
-                    a0 += ew(x, d2);
-                    d2 += step;
-                    a1 += ew(x + 1, d2);
-                    d2 += step + 2;
-                    step += 4;
-                    x += 2;
-                }
-                if x < run.end {
-                    a0 += ew(x, d2);
-                }
-                fp_w += a0 + a1;
-                if in_window {
-                    fcol[run].fill(s as u32);
-                }
-            });
-            // Step 3: Et = E on GT and Et(~GT) = E(IDXT(~GT)); both are E of
-            // a GT pixel, 1 - FG there (a GT pixel is its own nearest).
+            fp_w += a0 + a1;
             if in_window {
-                let dst = &mut self.et[(r - er0) * wcols..(r - er0 + 1) * wcols];
-                for (c, d) in (ec0..=ec1).zip(dst.iter_mut()) {
-                    let fc = self.fcol[c] as usize;
-                    let fr = self.line[fc] as usize;
-                    *d = 1.0 - if fr == r { p[fc] } else { pred.at(fr, fc) };
-                }
+                self.fcol[run].fill(s as u32);
             }
         }
+        self.fp_w = fp_w;
+        // Step 3: Et = E on GT and Et(~GT) = E(IDXT(~GT)); both are E of a
+        // GT pixel, 1 - FG there (a GT pixel is its own nearest).
+        if in_window {
+            let wcols = f.ec1 + 1 - f.ec0;
+            let dst = &mut self.et[(r - f.er0) * wcols..(r - f.er0 + 1) * wcols];
+            let p = &self.p_row;
+            for (&fc, d) in self.fcol[f.ec0..=f.ec1].iter().zip(dst.iter_mut()) {
+                let fc = fc as usize;
+                let fr = self.line[fc] as usize;
+                *d = 1.0 - if fr == r { p[fc] } else { pred.at(fr, fc) };
+            }
+        }
+        true
+    }
+
+    /// Steps 4 to 10 once every row has been swept: the score.
+    pub(crate) fn finish(&mut self, pred: &impl PredSource) -> f64 {
+        let f = self.frame;
         // Step 4: EA = imfilter(Et, K) on the GT box (step 5 uses EA only on
         // GT). Outside the window the filter sees zeros, which is right at
         // the image border, and never reached elsewhere.
-        let eh = er1 + 1 - er0;
         filter_window(
             &self.et,
-            eh,
-            wcols,
-            (r0 - er0)..(r1 + 1 - er0),
-            (c0 - ec0)..(c1 + 1 - ec0),
+            f.er1 + 1 - f.er0,
+            f.ec1 + 1 - f.ec0,
+            (f.r0 - f.er0)..(f.r1 + 1 - f.er0),
+            (f.c0 - f.ec0)..(f.c1 + 1 - f.ec0),
             &mut self.tmp,
             &mut self.ea,
         );
-        let bw = c1 + 1 - c0;
+        let bw = f.c1 + 1 - f.c0;
         let mut sum_gt = 0.0;
-        for r in r0..=r1 {
-            gt.read_row(r, &mut self.gt_row);
-            pred.read_row(r, &mut self.p_row)?;
-            let ea = &self.ea[(r - r0) * bw..(r - r0 + 1) * bw];
-            for ((&g, &p), &ea) in self.gt_row[c0..=c1]
-                .iter()
-                .zip(&self.p_row[c0..=c1])
-                .zip(ea)
-            {
-                if g {
-                    let e = 1.0 - p;
-                    // Step 5 (strict <) and step 7 with B = 1 on GT.
-                    sum_gt += if ea < e { ea } else { e };
-                }
+        for r in f.r0..=f.r1 {
+            let ea = &self.ea[(r - f.r0) * bw..(r - f.r0 + 1) * bw];
+            for &c in &self.gt_cols[self.row_start[r]..self.row_start[r + 1]] {
+                let c = c as usize;
+                let e = 1.0 - pred.at(r, c);
+                let ea = ea[c - f.c0];
+                // Step 5 (strict <) and step 7 with B = 1 on GT.
+                sum_gt += if ea < e { ea } else { e };
             }
         }
-        let n = n_gt as f64;
+        let n = self.gt_cols.len() as f64;
         // Steps 8-10.
         let tp_w = n - sum_gt;
         let recall = 1.0 - sum_gt / n;
-        let precision = tp_w / (EPS + tp_w + fp_w);
-        Ok(Some(2.0 * recall * precision / (EPS + recall + precision)))
+        let precision = tp_w / (EPS + tp_w + self.fp_w);
+        2.0 * recall * precision / (EPS + recall + precision)
     }
 }
 
@@ -360,19 +461,21 @@ mod tests {
 
     #[test]
     fn weight_table_matches_formula() {
-        let table = b_table();
+        let table = weight_table();
         // The weight saturates at 2.0 once 0.5^(d/5) < 2^-53, i.e. d ~ 265.
         assert!(
-            (260 * 260..270 * 270).contains(&table.len()),
+            (260 * 260..270 * 270).contains(&table.last),
             "{}",
-            table.len()
+            table.last
         );
+        assert_eq!(table.get(table.last), 2.0);
+        assert!(table.get(table.last - 1) < 2.0);
         for d2 in [0u64, 1, 2, 25, 1023, 1024, 5000, 70_000, 80_000, 1 << 40] {
             let d = (d2 as f64).sqrt();
             // B = 2 - 0.5^(d/5): half-way to 2 at 5 pixels.
             let expected = 2.0 - 0.5f64.powf(d / 5.0);
-            assert!((b_weight(table, d2) - expected).abs() < 1e-14, "d2 {d2}");
-            assert_eq!(b_weight(table, d2), 2.0 - (WFB_ALPHA * d).exp());
+            assert!((table.get(d2) - expected).abs() < 1e-14, "d2 {d2}");
+            assert_eq!(table.get(d2), 2.0 - (WFB_ALPHA * d).exp());
         }
     }
 

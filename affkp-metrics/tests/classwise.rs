@@ -1,7 +1,7 @@
 //! Per-class WFb over images, checked against single-map `wfb` calls.
 
 use affkp_core::Affordance;
-use affkp_metrics::{MetricsError, WfbAccumulator, wfb};
+use affkp_metrics::{ImageScores, MetricsError, WfbAccumulator, wfb};
 use ndarray::{Array2, Array3, Axis, s};
 use proptest::prelude::*;
 
@@ -91,6 +91,97 @@ fn hard_form_scores_the_argmax_mask() {
     }
     assert!(scores[4].unwrap() < 0.9);
     assert_eq!(scores[1], None);
+}
+
+/// Scores of both forms and both tensor layouts, in a pool of `threads`.
+fn scores_with_threads(
+    threads: usize,
+    probs: &Array3<f64>,
+    pred: &Array2<u8>,
+    gt: &Array2<u8>,
+) -> [ImageScores; 3] {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut acc = WfbAccumulator::new();
+        let chw = probs.view().permuted_axes([2, 0, 1]).to_owned();
+        [
+            acc.add_probabilities(probs.view(), gt.view()).unwrap(),
+            acc.add_probabilities(chw.view().permuted_axes([1, 2, 0]), gt.view())
+                .unwrap(),
+            acc.add_labels(pred.view(), gt.view()).unwrap(),
+        ]
+    })
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    // All six classes, so that two threads split them into groups.
+    let gt = labels(36, 70, &[1, 2, 3, 4, 5, 6]);
+    let probs = probabilities(&gt, 11);
+    let mut pred = gt.clone();
+    pred.slice_mut(s![2..6, ..]).fill(3);
+    pred.slice_mut(s![20..24, 10..30]).fill(0); // misses parts of classes 1-3
+    let one = scores_with_threads(1, &probs, &pred, &gt);
+    let two = scores_with_threads(2, &probs, &pred, &gt);
+    let three = scores_with_threads(3, &probs, &pred, &gt);
+    assert_eq!(one, two);
+    assert_eq!(one, three);
+    // And each equals the single-map score, bit for bit.
+    let [soft, chw, hard] = &one;
+    for (k, ((&soft, &chw), &hard)) in soft.iter().zip(chw).zip(hard).enumerate().skip(1) {
+        let mask = class_mask(&gt, k);
+        let soft_map = probs.index_axis(Axis(2), k).to_owned();
+        let hard_map = pred.mapv(|v| (v as usize == k) as u8 as f64);
+        assert_eq!(
+            soft,
+            wfb(soft_map.view(), mask.view()).unwrap(),
+            "class {k}"
+        );
+        assert_eq!(chw, soft);
+        assert_eq!(
+            hard,
+            wfb(hard_map.view(), mask.view()).unwrap(),
+            "class {k}"
+        );
+    }
+    // The changed bands lower the hard scores of classes 1-3 only.
+    assert!(one[2][3].unwrap() < 0.95);
+    assert!(one[2][1].unwrap() < 1.0);
+    assert_eq!(one[2][6], Some(1.0));
+}
+
+#[test]
+fn a_bad_probability_is_reported_for_the_first_bad_class_whatever_the_threads() {
+    let gt = labels(30, 70, &[1, 2, 3, 4, 5, 6]);
+    let mut probs = probabilities(&gt, 3);
+    // Bad values in classes 5 (early row) and 2 (later rows): class 2 is
+    // reported, at its first bad pixel in row-major order.
+    probs[[1, 3, 5]] = 1.5;
+    probs[[20, 7, 2]] = f64::NAN;
+    probs[[12, 9, 2]] = -0.5;
+    for threads in [1, 2, 4] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut acc = WfbAccumulator::new();
+        let err = pool.install(|| acc.add_probabilities(probs.view(), gt.view()));
+        assert!(
+            matches!(
+                err,
+                Err(MetricsError::ValueOutOfRange {
+                    row: 12,
+                    col: 9,
+                    value
+                }) if value == -0.5
+            ),
+            "{threads} threads: {err:?}"
+        );
+        assert_eq!(acc.count(Affordance::Grasp), 0);
+    }
 }
 
 #[test]
