@@ -18,7 +18,7 @@ use ndarray::{ArrayView2, ArrayView3, Axis, Zip};
 use rayon::prelude::*;
 
 use crate::error::{MetricsError, Result};
-use crate::sources::{HardPred, LabelGt, MapValue, ViewPred};
+use crate::sources::{ChannelPred, HardPred, LabelGt, MapValue, PredSource, ViewPred};
 use crate::wfb::WfbEvaluator;
 
 /// Scores of one image per label id (index 0, background, is never scored);
@@ -86,11 +86,40 @@ fn score_group<T: MapValue>(
     probs: ArrayView3<T>,
     gt: ArrayView2<u8>,
 ) -> Result<Vec<Option<f64>>> {
-    let (rows, cols, _) = probs.dim();
-    let maps: Vec<ViewPred<T>> = classes
-        .iter()
-        .map(|a| ViewPred(probs.index_axis(Axis(2), a.index())))
-        .collect();
+    match probs.as_slice() {
+        // Contiguous channel-last: a class's row is read with a constant
+        // stride from the tensor's row (fetched once for the group).
+        Some(flat) => {
+            let (_, cols, channels) = probs.dim();
+            let maps: Vec<_> = classes
+                .iter()
+                .map(|a| ChannelPred {
+                    flat,
+                    cols,
+                    channels,
+                    k: a.index(),
+                })
+                .collect();
+            sweep_group(evaluators, classes, &maps, gt)
+        }
+        None => {
+            let maps: Vec<_> = classes
+                .iter()
+                .map(|a| ViewPred(probs.index_axis(Axis(2), a.index())))
+                .collect();
+            sweep_group(evaluators, classes, &maps, gt)
+        }
+    }
+}
+
+/// [`score_group`] on the class maps `maps`.
+fn sweep_group(
+    evaluators: &mut [WfbEvaluator],
+    classes: &[Affordance],
+    maps: &[impl PredSource],
+    gt: ArrayView2<u8>,
+) -> Result<Vec<Option<f64>>> {
+    let (rows, cols) = gt.dim();
     let mut active = Vec::with_capacity(classes.len());
     for (ev, a) in evaluators.iter_mut().zip(classes) {
         let gt_class = LabelGt {
@@ -101,7 +130,7 @@ fn score_group<T: MapValue>(
     }
     let mut ok = true;
     'rows: for r in 0..rows {
-        for ((ev, map), &on) in evaluators.iter_mut().zip(&maps).zip(&active) {
+        for ((ev, map), &on) in evaluators.iter_mut().zip(maps).zip(&active) {
             if on && !ev.sweep_row(r, map) {
                 ok = false;
                 break 'rows;
@@ -119,7 +148,7 @@ fn score_group<T: MapValue>(
     }
     Ok(evaluators
         .iter_mut()
-        .zip(&maps)
+        .zip(maps)
         .zip(&active)
         .map(|((ev, map), &on)| on.then(|| ev.finish(map)))
         .collect())

@@ -241,7 +241,14 @@ pub(crate) fn row_runs(
         let end = match stack.get(l + 1) {
             Some(&(t, t_r)) => {
                 let num = t * t - s * s + t_r - s_r;
-                (num.div_euclid(2 * (t - s)) + 1).clamp(x, n)
+                // Neighbouring sites (the common case inside a GT region's
+                // columns) divide by 2: an arithmetic shift is the floor.
+                let q = if t - s == 1 {
+                    num >> 1
+                } else {
+                    num.div_euclid(2 * (t - s))
+                };
+                (q + 1).clamp(x, n)
             }
             None => n,
         };

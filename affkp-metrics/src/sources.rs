@@ -99,6 +99,47 @@ impl<T: MapValue> PredSource for ViewPred<'_, T> {
     }
 }
 
+/// Channel `k` of a contiguous channel-last tensor (rows, cols, channels),
+/// read in place: a row of it is every `channels`-th value of the tensor's
+/// row.
+pub(crate) struct ChannelPred<'a, T> {
+    pub flat: &'a [T],
+    pub cols: usize,
+    pub channels: usize,
+    pub k: usize,
+}
+
+impl<T: MapValue> PredSource for ChannelPred<'_, T> {
+    #[inline]
+    fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()> {
+        let n = self.cols * self.channels;
+        let src = &self.flat[r * n..(r + 1) * n];
+        let mut ok = true;
+        for (o, px) in out.iter_mut().zip(src.chunks_exact(self.channels)) {
+            let p = px[self.k].to_unit();
+            ok &= (0.0..=1.0).contains(&p);
+            *o = p;
+        }
+        if ok {
+            return Ok(());
+        }
+        let col = out
+            .iter()
+            .position(|p| !(0.0..=1.0).contains(p))
+            .unwrap_or(0);
+        Err(MetricsError::ValueOutOfRange {
+            row: r,
+            col,
+            value: out[col],
+        })
+    }
+
+    #[inline]
+    fn at(&self, r: usize, c: usize) -> f64 {
+        self.flat[(r * self.cols + c) * self.channels + self.k].to_unit()
+    }
+}
+
 /// Applies `f` to row `r` of `a` and `out` element-wise, fast for
 /// contiguous rows.
 #[inline]

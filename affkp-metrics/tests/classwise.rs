@@ -167,20 +167,24 @@ fn a_bad_probability_is_reported_for_the_first_bad_class_whatever_the_threads() 
             .num_threads(threads)
             .build()
             .unwrap();
-        let mut acc = WfbAccumulator::new();
-        let err = pool.install(|| acc.add_probabilities(probs.view(), gt.view()));
-        assert!(
-            matches!(
-                err,
-                Err(MetricsError::ValueOutOfRange {
-                    row: 12,
-                    col: 9,
-                    value
-                }) if value == -0.5
-            ),
-            "{threads} threads: {err:?}"
-        );
-        assert_eq!(acc.count(Affordance::Grasp), 0);
+        // Both layouts: channel-last, and (7, H, W) passed permuted.
+        let chw = probs.view().permuted_axes([2, 0, 1]).to_owned();
+        for view in [probs.view(), chw.view().permuted_axes([1, 2, 0])] {
+            let mut acc = WfbAccumulator::new();
+            let err = pool.install(|| acc.add_probabilities(view, gt.view()));
+            assert!(
+                matches!(
+                    err,
+                    Err(MetricsError::ValueOutOfRange {
+                        row: 12,
+                        col: 9,
+                        value
+                    }) if value == -0.5
+                ),
+                "{threads} threads: {err:?}"
+            );
+            assert_eq!(acc.count(Affordance::Grasp), 0);
+        }
     }
 }
 
