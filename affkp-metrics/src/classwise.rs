@@ -90,13 +90,12 @@ fn score_group<T: MapValue>(
         // Contiguous channel-last: a class's row is read with a constant
         // stride from the tensor's row (fetched once for the group).
         Some(flat) => {
-            let (_, cols, channels) = probs.dim();
-            let maps: Vec<_> = classes
+            let cols = probs.dim().1;
+            let maps: Vec<ChannelPred<T, { Affordance::COUNT }>> = classes
                 .iter()
                 .map(|a| ChannelPred {
                     flat,
                     cols,
-                    channels,
                     k: a.index(),
                 })
                 .collect();

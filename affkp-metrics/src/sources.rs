@@ -99,24 +99,24 @@ impl<T: MapValue> PredSource for ViewPred<'_, T> {
     }
 }
 
-/// Channel `k` of a contiguous channel-last tensor (rows, cols, channels),
-/// read in place: a row of it is every `channels`-th value of the tensor's
-/// row.
-pub(crate) struct ChannelPred<'a, T> {
+/// Channel `k` of a contiguous channel-last tensor (rows, cols, `C`), read
+/// in place: a row of it is every `C`-th value of the tensor's row (`C` a
+/// constant, so the strided loads unroll).
+pub(crate) struct ChannelPred<'a, T, const C: usize> {
     pub flat: &'a [T],
     pub cols: usize,
-    pub channels: usize,
     pub k: usize,
 }
 
-impl<T: MapValue> PredSource for ChannelPred<'_, T> {
+impl<T: MapValue, const C: usize> PredSource for ChannelPred<'_, T, C> {
     #[inline]
     fn read_row(&self, r: usize, out: &mut [f64]) -> Result<()> {
-        let n = self.cols * self.channels;
+        let n = self.cols * C;
         let src = &self.flat[r * n..(r + 1) * n];
+        let k = self.k.min(C - 1);
         let mut ok = true;
-        for (o, px) in out.iter_mut().zip(src.chunks_exact(self.channels)) {
-            let p = px[self.k].to_unit();
+        for (o, px) in out.iter_mut().zip(src.chunks_exact(C)) {
+            let p = px[k].to_unit();
             ok &= (0.0..=1.0).contains(&p);
             *o = p;
         }
@@ -136,7 +136,7 @@ impl<T: MapValue> PredSource for ChannelPred<'_, T> {
 
     #[inline]
     fn at(&self, r: usize, c: usize) -> f64 {
-        self.flat[(r * self.cols + c) * self.channels + self.k].to_unit()
+        self.flat[(r * self.cols + c) * C + self.k].to_unit()
     }
 }
 

@@ -356,7 +356,7 @@ impl WfbEvaluator {
         for &c in gt_here {
             self.e_bg[c as usize] = 0.0;
         }
-        if !in_window && !self.e_bg.iter().fold(false, |acc, &e| acc | (e != 0.0)) {
+        if !in_window && self.e_bg.iter().all(|&e| e == 0.0) {
             return true;
         }
         // Step 2, pass 1 (lower half): the feature below wins only when
