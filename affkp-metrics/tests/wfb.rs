@@ -331,3 +331,28 @@ fn gt_covering_the_whole_image_and_one_column_match_the_literal_reference() {
     .unwrap();
     assert!((got - want).abs() < 1e-12);
 }
+
+#[test]
+fn distances_beyond_the_weight_saturation_match_the_literal_reference() {
+    // B = 2 - exp(alpha * d) rounds to 2.0 from d ~ 265 on; a wide image
+    // with GT only at its left end has background pixels on both sides of
+    // that point, in rows with and without GT.
+    let (h, w) = (12, 620);
+    let gt = Array2::from_shape_fn((h, w), |(r, c)| {
+        (3..7).contains(&r) && (2..5).contains(&c) || (r, c) == (9, 0)
+    });
+    let mut state = 0x2545_F491_4F6C_DD1Du64;
+    let fg = Array2::from_shape_fn((h, w), |(r, c)| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        let v = (state >> 11) as f64 / (1u64 << 53) as f64;
+        // Exact zeros in some rows, so that the evaluator skips them.
+        if r == 1 && c > 100 { 0.0 } else { v }
+    });
+    let got = wfb(fg.view(), gt.view()).unwrap().unwrap();
+    let want = reference_wfb(&fg, &gt).unwrap();
+    assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    // The far background dominates FPw here, so the score is low.
+    assert!(got < 0.05, "{got}");
+}
