@@ -1,6 +1,9 @@
 //! Speed of WFb on a Kinect-sized (480x640) map, and of per-class
 //! evaluation of one image with 6 classes. Targets (issue 3): WFb <= 1.5 ms
-//! on one core; per-class evaluation <= 6 ms.
+//! on one core (single-map WFb is single-threaded); per-class evaluation
+//! <= 6 ms (rayon's global pool: 2 threads on CI). The "1 thread" cases
+//! run the per-class evaluation in a one-thread pool, for the single-core
+//! cost.
 
 use affkp_metrics::{WfbAccumulator, WfbEvaluator, wfb};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -95,6 +98,34 @@ fn bench_wfb(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut acc = WfbAccumulator::new();
+    c.bench_function(
+        "per-class wfb 480x640 6 classes, probabilities, 1 thread",
+        |b| {
+            b.iter(|| {
+                one.install(|| {
+                    acc.add_probabilities(black_box(probs.view()), black_box(lab.view()))
+                        .unwrap()
+                })
+            })
+        },
+    );
+    let mut acc = WfbAccumulator::new();
+    c.bench_function(
+        "per-class wfb 480x640 6 classes, hard labels, 1 thread",
+        |b| {
+            b.iter(|| {
+                one.install(|| {
+                    acc.add_labels(black_box(pred_labels.view()), black_box(lab.view()))
+                        .unwrap()
+                })
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench_wfb);

@@ -14,7 +14,7 @@
 //! results are the same bits whatever the number of threads.
 
 use affkp_core::Affordance;
-use ndarray::{ArrayView2, ArrayView3, Axis, Zip};
+use ndarray::{ArrayView2, ArrayView3, Axis};
 use rayon::prelude::*;
 
 use crate::error::{MetricsError, Result};
@@ -259,14 +259,18 @@ impl WfbAccumulator {
         self.rows_off_gt.clear();
         self.rows_off_gt.resize(Affordance::COUNT * rows, false);
         for (r, (p_row, g_row)) in pred.rows().into_iter().zip(gt.rows()).enumerate() {
-            // Labels are < 7 (checked), so `& 7` only proves the index in
-            // bounds.
-            let mut off = [false; 8];
-            Zip::from(p_row)
-                .and(g_row)
-                .for_each(|&p, &g| off[(p & 7) as usize] |= p != g);
-            for (k, &o) in off[..Affordance::COUNT].iter().enumerate() {
-                self.rows_off_gt[k * rows + r] = o;
+            // Bit k set: label k predicted off its GT in this row (labels
+            // are < 7, checked). A register OR per pixel, no memory chain.
+            let bit = |p: u8, g: u8| ((p != g) as u32) << (p & 7);
+            let off = match (p_row.as_slice(), g_row.as_slice()) {
+                (Some(p), Some(g)) => p.iter().zip(g).fold(0, |acc, (&p, &g)| acc | bit(p, g)),
+                _ => p_row
+                    .iter()
+                    .zip(g_row.iter())
+                    .fold(0, |acc, (&p, &g)| acc | bit(p, g)),
+            };
+            for k in 0..Affordance::COUNT {
+                self.rows_off_gt[k * rows + r] = off >> k & 1 == 1;
             }
         }
         let classes = self.classes(&present);

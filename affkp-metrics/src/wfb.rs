@@ -209,9 +209,17 @@ impl WfbEvaluator {
             if !self.gt_row.iter().fold(false, |acc, &g| acc | g) {
                 continue;
             }
-            for (c, _) in self.gt_row.iter().enumerate().filter(|(_, g)| **g) {
-                self.col_rows[c].push(r as u32);
-                self.gt_cols.push(c as u32);
+            // Blocks without GT are passed over with one vector test each.
+            const BLOCK: usize = 32;
+            for (b, block) in self.gt_row.chunks(BLOCK).enumerate() {
+                if !block.iter().fold(false, |acc, &g| acc | g) {
+                    continue;
+                }
+                for (j, _) in block.iter().enumerate().filter(|(_, g)| **g) {
+                    let c = b * BLOCK + j;
+                    self.col_rows[c].push(r as u32);
+                    self.gt_cols.push(c as u32);
+                }
             }
             let row = &self.gt_cols[self.row_start[r]..];
             c0 = c0.min(row[0] as usize);
