@@ -355,12 +355,21 @@ impl WfbEvaluator {
         if !in_window && pred.row_is_background_free(r) == Some(true) {
             return true;
         }
-        if pred.read_row(r, &mut self.p_row).is_err() {
+        // Step 3 below needs the row's FG on GT pixels only in the window;
+        // elsewhere the row is read straight into E.
+        let dst = if in_window {
+            &mut self.p_row
+        } else {
+            &mut self.e_bg
+        };
+        if pred.read_row(r, dst).is_err() {
             return false;
+        }
+        if in_window {
+            self.e_bg.copy_from_slice(&self.p_row);
         }
         // E on the background is FG; GT pixels get 0 so that they add
         // exactly nothing to FPw (x + 0.0 == x).
-        self.e_bg.copy_from_slice(&self.p_row);
         for &c in gt_here {
             self.e_bg[c as usize] = 0.0;
         }
