@@ -9,13 +9,18 @@
 //!
 //! - scan: the GT mask row by row, the GT rows of every column, |GT|
 //!   and the GT bounding box;
-//! - top-down: per column the nearest GT rows above and below, so the
-//!   column-nearest GT row (pass 1 of the feature transform), then pass 2
-//!   for the row; with the nearest GT pixel and squared distance of every
-//!   pixel of the row, the background sum `FPw = sum E * B` and `Et` within
-//!   3 pixels of the GT box (the only place the Gaussian reads it).
+//! - top-down, in memory order: per column the nearest GT rows above and
+//!   below (updated only at GT pixels), so the column-nearest GT row (pass 1
+//!   of the feature transform, over the GT's columns), then pass 2 for the
+//!   row; with the nearest GT pixel and squared distance of every pixel of
+//!   the row, the background sum `FPw = sum E * B` and `Et` within 3 pixels
+//!   of the GT box (the only place the Gaussian reads it). Rows away from
+//!   the GT box whose background is all 0 cost O(GT pixels in the row).
 //!
-//! Memory is O(width + |GT| + GT box), whatever the image size.
+//! Memory is O(width + |GT| + GT box), whatever the image size. The sweep
+//! is one call per row ([`WfbEvaluator`]'s crate-internal `sweep_row`), so
+//! the per-class evaluation sweeps several classes of one tensor in
+//! lockstep, reading each row once.
 //!
 //! On GT pixels `E = 1 - FG`, on the background `E = FG`, so E is read from
 //! the map where needed.
@@ -69,8 +74,10 @@ pub fn wfb<T: MapValue>(pred: ArrayView2<T>, gt: ArrayView2<bool>) -> Result<Opt
 /// Computes [`wfb`] for many maps, reusing its scratch buffers.
 #[derive(Clone, Debug, Default)]
 pub struct WfbEvaluator {
-    /// The GT rows of each column, ascending.
-    col_rows: Vec<Vec<u32>>,
+    /// The GT rows of every column, column-major, ascending; column `c`'s
+    /// are `col_rows[col_start[c]..col_start[c + 1]]`.
+    col_rows: Vec<u32>,
+    col_start: Vec<usize>,
     /// The GT columns of every row, row-major; row `r`'s are
     /// `gt_cols[row_start[r]..row_start[r + 1]]`.
     gt_cols: Vec<u32>,
@@ -79,7 +86,7 @@ pub struct WfbEvaluator {
     /// current row (-1 for none), the index in `col_rows` of the nearest GT
     /// row at or below, and that row (-1 for none).
     up: Vec<i32>,
-    cursor: Vec<i32>,
+    cursor: Vec<usize>,
     next: Vec<i32>,
     /// Per-row scratch: GT row (scan only), map row, map row with its GT
     /// pixels zeroed (E on the background), column-nearest GT rows, pass-2
@@ -194,12 +201,6 @@ impl WfbEvaluator {
         gt: &impl GtSource,
     ) -> Option<(usize, usize, usize, usize)> {
         self.gt_row.resize(cols, false);
-        if self.col_rows.len() < cols {
-            self.col_rows.resize_with(cols, Vec::new);
-        }
-        for v in &mut self.col_rows[..cols] {
-            v.clear();
-        }
         let (mut r0, mut r1, mut c0, mut c1) = (usize::MAX, 0, usize::MAX, 0);
         self.gt_cols.clear();
         self.row_start.clear();
@@ -216,9 +217,7 @@ impl WfbEvaluator {
                     continue;
                 }
                 for (j, _) in block.iter().enumerate().filter(|(_, g)| **g) {
-                    let c = b * BLOCK + j;
-                    self.col_rows[c].push(r as u32);
-                    self.gt_cols.push(c as u32);
+                    self.gt_cols.push((b * BLOCK + j) as u32);
                 }
             }
             let row = &self.gt_cols[self.row_start[r]..];
@@ -228,7 +227,30 @@ impl WfbEvaluator {
             r1 = r;
         }
         self.row_start.push(self.gt_cols.len());
-        (!self.gt_cols.is_empty()).then_some((r0, r1, c0, c1))
+        if self.gt_cols.is_empty() {
+            return None;
+        }
+        // The column-major lists, by counting sort of the row-major ones
+        // (rows ascending within a column, as they are visited in order).
+        self.col_start.clear();
+        self.col_start.resize(cols + 1, 0);
+        for &c in &self.gt_cols {
+            self.col_start[c as usize + 1] += 1;
+        }
+        for c in 0..cols {
+            self.col_start[c + 1] += self.col_start[c];
+        }
+        self.col_rows.resize(self.gt_cols.len(), 0);
+        self.cursor.clear();
+        self.cursor.extend_from_slice(&self.col_start[..cols]);
+        for r in r0..=r1 {
+            for &c in &self.gt_cols[self.row_start[r]..self.row_start[r + 1]] {
+                let k = &mut self.cursor[c as usize];
+                self.col_rows[*k] = r as u32;
+                *k += 1;
+            }
+        }
+        Some((r0, r1, c0, c1))
     }
 
     /// The error for an invalid map: its first bad value in row-major order,
@@ -313,10 +335,12 @@ impl WfbEvaluator {
         self.up.clear();
         self.up.resize(cols, -1);
         self.cursor.clear();
+        self.cursor.extend_from_slice(&self.col_start[..cols]);
         self.next.clear();
-        for rows_c in &self.col_rows[..cols] {
-            self.cursor.push(0);
-            self.next.push(rows_c.first().map_or(-1, |&r| r as i32));
+        for c in 0..cols {
+            let (k, end) = (self.col_start[c], self.col_start[c + 1]);
+            self.next
+                .push(if k < end { self.col_rows[k] as i32 } else { -1 });
         }
         Ok(true)
     }
@@ -341,7 +365,11 @@ impl WfbEvaluator {
                 let c = c as usize;
                 let k = self.cursor[c] + 1;
                 self.cursor[c] = k;
-                self.next[c] = self.col_rows[c].get(k as usize).map_or(-1, |&g| g as i32);
+                self.next[c] = if k < self.col_start[c + 1] {
+                    self.col_rows[k] as i32
+                } else {
+                    -1
+                };
             }
         }
         // The nearest GT row at or above becomes r in row r's GT columns.
