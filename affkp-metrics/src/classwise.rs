@@ -7,7 +7,6 @@
 //! Every class keeps its own list of scores (the widely copied
 //! `evaluate_Fwb_non_rank.m` shares one array between classes and leaks one
 //! class's scores into another's mean).
-
 //!
 //! The classes of an image are scored in parallel (rayon), each with its own
 //! [`WfbEvaluator`]; a class's score is computed by one thread alone, so the
