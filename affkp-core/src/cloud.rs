@@ -148,30 +148,56 @@ impl PointCloud {
         let (w, _) = depth.size();
         let d = depth.as_slice();
         let max = config.max_depth_mm;
-        let valid: Vec<u32> = d
-            .iter()
-            .enumerate()
-            .filter(|&(_, &z)| z != 0 && z <= max)
-            .map(|(i, _)| i as u32)
-            .collect();
-        if valid.len() < config.min_valid {
+        let is_valid = |z: u16| z != 0 && z <= max;
+        // A branch-free count first: sampling then needs only the valid
+        // pixels of the drawn ranks, not a list of every valid pixel.
+        let n_valid = d.iter().filter(|&&z| is_valid(z)).count();
+        if n_valid < config.min_valid {
             return Err(CoreError::TooFewValidPixels {
-                valid: valid.len(),
+                valid: n_valid,
                 required: config.min_valid,
             });
         }
-        if valid.is_empty() {
+        if n_valid == 0 {
             return Err(CoreError::EmptyCloud);
         }
+        let all_valid = || -> Vec<u32> {
+            d.iter()
+                .enumerate()
+                .filter(|&(_, &z)| is_valid(z))
+                .map(|(i, _)| i as u32)
+                .collect()
+        };
         let chosen: Vec<u32> = match config.num_points {
-            None => valid,
-            Some(n) if n < valid.len() => {
+            None => all_valid(),
+            Some(n) if n < n_valid => {
                 let mut rng = StdRng::seed_from_u64(config.seed);
-                let mut idx = rand::seq::index::sample(&mut rng, valid.len(), n).into_vec();
-                idx.sort_unstable();
-                idx.into_iter().map(|i| valid[i]).collect()
+                let mut ranks = rand::seq::index::sample(&mut rng, n_valid, n).into_vec();
+                ranks.sort_unstable();
+                // Walk the image once, emitting the valid pixel of each drawn
+                // rank (ranks count valid pixels in raster order).
+                let mut chosen = Vec::with_capacity(n);
+                let mut next = ranks.iter().copied().peekable();
+                let mut rank = 0;
+                for (i, &z) in d.iter().enumerate() {
+                    if !is_valid(z) {
+                        continue;
+                    }
+                    if next.peek() == Some(&rank) {
+                        chosen.push(i as u32);
+                        next.next();
+                        if next.peek().is_none() {
+                            break;
+                        }
+                    }
+                    rank += 1;
+                }
+                chosen
             }
-            Some(n) => (0..n).map(|i| valid[i % valid.len()]).collect(),
+            Some(n) => {
+                let valid = all_valid();
+                (0..n).map(|i| valid[i % valid.len()]).collect()
+            }
         };
 
         let pixels: Vec<[u32; 2]> = chosen
