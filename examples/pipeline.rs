@@ -83,6 +83,20 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
+/// Runs `f` five times and returns its last result with the median time in
+/// milliseconds (the first call also pays for page faults and cold caches).
+fn timed<T>(mut f: impl FnMut() -> T) -> (T, f64) {
+    let mut times = Vec::with_capacity(5);
+    let mut out = None;
+    for _ in 0..5 {
+        let t = Instant::now();
+        out = Some(f());
+        times.push(ms(t));
+    }
+    times.sort_by(f64::total_cmp);
+    (out.expect("five runs"), times[2])
+}
+
 fn main() {
     if let Err(e) = run() {
         eprintln!("error: {e}");
@@ -127,9 +141,9 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let camera = CameraIntrinsics::from_json_file(out.join("camera.json"))?;
     let depth = DepthImage::read_png(out.join("depth.png"))?;
     let rgb = RgbImage::read(out.join("rgb.png"))?;
-    let t = Instant::now();
-    let cloud = PointCloud::from_depth(&depth, Some(&rgb), &camera, &CloudConfig::default())?;
-    let cloud_ms = ms(t);
+    let (cloud, cloud_ms) =
+        timed(|| PointCloud::from_depth(&depth, Some(&rgb), &camera, &CloudConfig::default()));
+    let cloud = cloud?;
     cloud.write_ply(out.join("cloud.ply"), PlyFormat::BinaryLittleEndian)?;
     let with_normal = cloud
         .normals()
@@ -138,7 +152,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|n| n.norm() > 0.5)
         .count();
     println!(
-        "2 cloud     {} points ({with_normal} with a normal) in {cloud_ms:.2} ms -> cloud.ply",
+        "2 cloud     {} points ({with_normal} with a normal) in {cloud_ms:.2} ms (median of 5) -> cloud.ply",
         cloud.len()
     );
 
@@ -162,20 +176,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // 4. Voting.
-    let t = Instant::now();
-    let regions = vote(
-        points.view(),
-        PointClasses::Labels(&labels),
-        offsets.view(),
-        &VoteConfig::default(),
-    )?;
-    let vote_ms = ms(t);
+    let (regions, vote_ms) = timed(|| {
+        vote(
+            points.view(),
+            PointClasses::Labels(&labels),
+            offsets.view(),
+            &VoteConfig::default(),
+        )
+    });
+    let regions = regions?;
     std::fs::write(
         out.join("regions.json"),
         serde_json::to_string_pretty(&regions)? + "\n",
     )?;
     println!(
-        "4 voting    {} regions in {vote_ms:.2} ms -> regions.json",
+        "4 voting    {} regions in {vote_ms:.2} ms (median of 5) -> regions.json",
         regions.len()
     );
     for r in &regions {

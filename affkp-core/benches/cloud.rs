@@ -4,11 +4,20 @@ use affkp_core::{CameraIntrinsics, CloudConfig, DepthImage, NormalConfig, PointC
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
-/// A table plane with a sphere and a box on it, ~0.8-1.2 m away, with a
-/// border of missing depth: roughly what a UMD frame looks like.
+/// A table plane with a sphere on it, ~0.8-1.2 m away, with a border of
+/// missing depth and Kinect-like noise (depth-dependent jitter of a few
+/// millimetres and 1 % dropouts, from a fixed LCG): noise makes the
+/// neighbour tests of the normal estimator unpredictable, as on real frames.
 fn scene(cam: &CameraIntrinsics) -> DepthImage {
     let (w, h) = cam.size();
     let mut d = vec![0u16; w * h];
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
     for v in 0..h {
         for u in 0..w {
             let r = nalgebra::Vector3::new(
@@ -26,8 +35,12 @@ fn scene(cam: &CameraIntrinsics) -> DepthImage {
             if disc >= 0.0 {
                 z = z.min((-b - disc.sqrt()) / (2.0 * a));
             }
-            if u > 20 && v > 10 && z > 0.0 && z < 3.0 {
-                d[v * w + u] = (z * 1000.0) as u16;
+            // sigma(z) = 1.5 mm + 2.5 mm/m^2 (z - 0.4 m)^2 (Nguyen et al. 2012),
+            // as a sum of uniforms
+            let sigma = 1.5e-3 + 2.5e-3 * (z - 0.4).powi(2);
+            let jitter = (uniform() + uniform() + uniform() - 1.5) * 2.0 * sigma;
+            if u > 20 && v > 10 && z > 0.0 && z < 3.0 && uniform() > 0.01 {
+                d[v * w + u] = ((z + jitter) * 1000.0).round() as u16;
             }
         }
     }

@@ -69,10 +69,11 @@ pub(crate) struct NormalEstimator<'a> {
     max_depth_mm: u16,
     k: usize,
     thr: i32,
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    inv_k: f32,
     correct: bool,
     median: bool,
     /// Linear index offsets of the 8 neighbours, and their (du, dv) / k signs.
@@ -124,10 +125,11 @@ impl<'a> NormalEstimator<'a> {
             max_depth_mm,
             k,
             thr: i32::from(cfg.diff_threshold_mm),
-            fx: camera.fx,
-            fy: camera.fy,
-            cx: camera.cx,
-            cy: camera.cy,
+            fx: camera.fx as f32,
+            fy: camera.fy as f32,
+            cx: camera.cx as f32,
+            cy: camera.cy as f32,
+            inv_k: 1.0 / k as f32,
             correct: cfg.perspective_correction,
             median: cfg.median,
             offsets,
@@ -158,23 +160,26 @@ impl<'a> NormalEstimator<'a> {
             }
             let nd = self.depth[(i as isize + self.offsets[j]) as usize];
             let delta = i32::from(nd) - i32::from(c);
-            if nd != 0 && nd <= self.max_depth_mm && delta.abs() < self.thr {
-                mask |= 1 << j;
-                b0 += su * delta;
-                b1 += sv * delta;
-            }
+            // Branch-free: noisy depth makes these tests unpredictable.
+            let ok = i32::from(nd != 0)
+                & i32::from(nd <= self.max_depth_mm)
+                & i32::from(delta.abs() < self.thr);
+            mask |= (ok as usize) << j;
+            b0 += su * delta * ok;
+            b1 += sv * delta * ok;
         }
         let (a00, a01, a11, det) = self.systems[mask];
         if det == 0 {
             return [0.0; 3];
         }
         // Cramer's rule on the normal equations with offsets in units of k:
-        // det * k * (z_u, z_v) = (a11 b0 - a01 b1, a00 b1 - a01 b0).
-        let kf = k as f64;
-        let ddx = f64::from(a11 * b0 - a01 * b1) / kf;
-        let ddy = f64::from(a00 * b1 - a01 * b0) / kf;
-        let z = f64::from(det) * f64::from(c);
-        let (du, dv) = (u as f64 - self.cx, v as f64 - self.cy);
+        // det * k * (z_u, z_v) = (a11 b0 - a01 b1, a00 b1 - a01 b0). Single
+        // precision is enough for a normal stored as f32, and its square
+        // root and division are twice as fast as double's.
+        let ddx = (a11 * b0 - a01 * b1) as f32 * self.inv_k;
+        let ddy = (a00 * b1 - a01 * b0) as f32 * self.inv_k;
+        let z = det as f32 * f32::from(c);
+        let (du, dv) = (u as f32 - self.cx, v as f32 - self.cy);
         let nx = self.fx * ddx;
         let ny = self.fy * ddy;
         let mut nz = -z;
@@ -186,7 +191,7 @@ impl<'a> NormalEstimator<'a> {
             sign = -1.0;
         }
         let s = sign / (nx * nx + ny * ny + nz * nz).sqrt();
-        [(nx * s) as f32, (ny * s) as f32, (nz * s) as f32]
+        [nx * s, ny * s, nz * s]
     }
 
     /// The normal at `(u, v)` as configured: the per-component median of the
@@ -228,9 +233,13 @@ impl<'a> NormalEstimator<'a> {
     }
 }
 
-/// Median by insertion sort (at most 9 values); the mean of the two middle
-/// values for an even count.
+/// Median of up to 9 values: a branch-free selection network for the usual
+/// full window of 9, insertion sort otherwise (the mean of the two middle
+/// values for an even count).
 fn median(values: &mut [f32]) -> f32 {
+    if let Ok(v) = <&[f32; 9]>::try_from(&*values) {
+        return median9(v);
+    }
     for i in 1..values.len() {
         let x = values[i];
         let mut j = i;
@@ -246,6 +255,53 @@ fn median(values: &mut [f32]) -> f32 {
     } else {
         0.5 * (values[n / 2 - 1] + values[n / 2])
     }
+}
+
+/// The median of 9 by the classic 19-exchange selection network (Paeth;
+/// also in Devillard's "Fast median search"), on locals so that it stays in
+/// registers, with selects (`minss` / `maxss`) instead of branches.
+#[allow(unused_assignments)] // the network leaves some extremes unread
+fn median9(p: &[f32; 9]) -> f32 {
+    let [
+        mut p0,
+        mut p1,
+        mut p2,
+        mut p3,
+        mut p4,
+        mut p5,
+        mut p6,
+        mut p7,
+        mut p8,
+    ] = *p;
+    macro_rules! sort2 {
+        ($a:ident, $b:ident) => {{
+            let (x, y) = ($a, $b);
+            $a = if x < y { x } else { y };
+            $b = if x < y { y } else { x };
+        }};
+    }
+    sort2!(p1, p2);
+    sort2!(p4, p5);
+    sort2!(p7, p8);
+    sort2!(p0, p1);
+    sort2!(p3, p4);
+    sort2!(p6, p7);
+    sort2!(p1, p2);
+    sort2!(p4, p5);
+    sort2!(p7, p8);
+    sort2!(p0, p3);
+    sort2!(p5, p8);
+    sort2!(p4, p7);
+    sort2!(p3, p6);
+    sort2!(p1, p4);
+    sort2!(p2, p5);
+    sort2!(p4, p7);
+    sort2!(p4, p2);
+    sort2!(p6, p4);
+    sort2!(p4, p2);
+    // p0, p8 end as the extremes, not needed by the median.
+    let _ = (p0, p8);
+    p4
 }
 
 /// The normal of every pixel of a depth image, as a `(height, width, 3)`
@@ -289,4 +345,31 @@ pub fn normal_map(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The selection network agrees with sorting (brute force).
+        #[test]
+        fn median_of_nine_matches_sorting(v in proptest::array::uniform9(-1.0f32..1.0)) {
+            let mut sorted = v;
+            sorted.sort_by(f32::total_cmp);
+            let mut w = v;
+            prop_assert_eq!(median(&mut w), sorted[4]);
+        }
+
+        #[test]
+        fn median_of_fewer_matches_sorting(v in proptest::collection::vec(-1.0f32..1.0, 1..9)) {
+            let mut sorted = v.clone();
+            sorted.sort_by(f32::total_cmp);
+            let n = sorted.len();
+            let expected = if n % 2 == 1 { sorted[n / 2] } else { 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]) };
+            let mut w = v;
+            prop_assert_eq!(median(&mut w), expected);
+        }
+    }
 }
