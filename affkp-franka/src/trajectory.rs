@@ -269,16 +269,27 @@ impl Trajectory {
     }
 
     /// Time scaling (>= 1) that brings a segment within the position-dependent
-    /// velocity bounds, checked at 400 points plus a 1 % margin.
+    /// velocity bounds, checked at 400 evenly spaced points and at 2 x 200
+    /// points that crowd quadratically toward both ends (where the speed of
+    /// a trapezoid goes like the square root of the distance and the bound
+    /// only linearly, so their ratio peaks close to the end), plus a 1 %
+    /// margin. Uniform time scaling divides the speed at every point of the
+    /// path by the same factor, so one pass suffices.
     fn velocity_law_scale(
         seg: &Segment,
         limits: &JointLimits,
         scale: f64,
     ) -> std::result::Result<f64, String> {
         const N: usize = 400;
+        const M: usize = 200;
+        let even = (1..N).map(|n| n as f64 / N as f64);
+        let ends = (1..M).flat_map(|n| {
+            let x = (n as f64 / M as f64).powi(2) * 0.05;
+            [x, 1.0 - x]
+        });
         let mut k: f64 = 1.0;
-        for n in 1..N {
-            let (q, dq, _) = seg.state(seg.duration * n as f64 / N as f64);
+        for f in even.chain(ends) {
+            let (q, dq, _) = seg.state(seg.duration * f);
             let (lo, up) = limits.velocity_bounds(&q);
             for i in 0..7 {
                 let bound = scale * if dq[i] > 0.0 { up[i] } else { -lo[i] };
