@@ -1,4 +1,4 @@
-//! Core types of [affkp](https://example.invalid/affkp): affordance labels,
+//! Core types of affkp: affordance labels,
 //! keypoint quadruplets, regions, camera intrinsics, RGB-D images and point
 //! clouds with normals, with PNG / JPEG / PLY / JSON input and output.
 //!
