@@ -8,6 +8,29 @@ use super::{BODY_COLOURS, Builder, at};
 use crate::shape::{Convex, Solid};
 use crate::tool::{KeypointRule, Part, RegionSpec};
 
+/// The contain region of a round opening whose rim (radius `rr`, centre
+/// `rim`, axis `z`) has no preferred diameter: kp1/kp2 across the line of
+/// sight, kp3 on the far rim, kp4 on the near rim; both pairs may swap.
+fn round_rim_contain(rim: Point3<f64>, z: Vector3<f64>, rr: f64) -> RegionSpec {
+    let across = |side| KeypointRule::Across {
+        center: rim,
+        axis: z,
+        radius: rr / 0.95,
+        side,
+    };
+    let facing = |side| KeypointRule::Facing {
+        center: rim,
+        axis: z,
+        radius: rr,
+        side,
+    };
+    RegionSpec {
+        affordance: Affordance::Contain,
+        symmetry: Symmetry::Both,
+        keypoints: [across(1.0), across(-1.0), facing(-1.0), facing(1.0)],
+    }
+}
+
 impl<R: Rng> Builder<'_, R> {
     pub(super) fn cup(&mut self, handle: bool) {
         let (r, h, wall) = if handle {
@@ -43,36 +66,7 @@ impl<R: Rng> Builder<'_, R> {
         // kp1/kp2 run across the line of sight, kp3 far and kp4 near.
         let rim = Point3::new(0.0, 0.0, h);
         let rr = r - wall / 2.0;
-        self.regions.push(RegionSpec {
-            affordance: Affordance::Contain,
-            symmetry: Symmetry::Both,
-            keypoints: [
-                KeypointRule::Across {
-                    center: rim,
-                    axis: z,
-                    radius: rr / 0.95,
-                    side: 1.0,
-                },
-                KeypointRule::Across {
-                    center: rim,
-                    axis: z,
-                    radius: rr / 0.95,
-                    side: -1.0,
-                },
-                KeypointRule::Facing {
-                    center: rim,
-                    axis: z,
-                    radius: rr,
-                    side: -1.0,
-                },
-                KeypointRule::Facing {
-                    center: rim,
-                    axis: z,
-                    radius: rr,
-                    side: 1.0,
-                },
-            ],
-        });
+        self.regions.push(round_rim_contain(rim, z, rr));
         // DESIGN.md, wrap-grasp: kp1, kp2 across the body at the grasp
         // height, kp3 on the top edge and kp4 on the base, facing the camera.
         let grasp = Point3::new(0.0, 0.0, h / 2.0);
@@ -178,36 +172,7 @@ impl<R: Rng> Builder<'_, R> {
         let inner_rho = ((big_r - t).powi(2) - dz * dz).max(0.0).sqrt();
         let rr = (rho + inner_rho) / 2.0;
         let z = Vector3::z();
-        self.regions.push(RegionSpec {
-            affordance: Affordance::Contain,
-            symmetry: Symmetry::Both,
-            keypoints: [
-                KeypointRule::Across {
-                    center: rim,
-                    axis: z,
-                    radius: rr / 0.95,
-                    side: 1.0,
-                },
-                KeypointRule::Across {
-                    center: rim,
-                    axis: z,
-                    radius: rr / 0.95,
-                    side: -1.0,
-                },
-                KeypointRule::Facing {
-                    center: rim,
-                    axis: z,
-                    radius: rr,
-                    side: -1.0,
-                },
-                KeypointRule::Facing {
-                    center: rim,
-                    axis: z,
-                    radius: rr,
-                    side: 1.0,
-                },
-            ],
-        });
+        self.regions.push(round_rim_contain(rim, z, rr));
     }
 
     pub(super) fn tomato(&mut self) {
