@@ -80,22 +80,30 @@ impl<T: MapValue> PredSource for ViewPred<'_, T> {
             None => Zip::from(&mut *out).and(row).for_each(|o, &v| put(o, v)),
         }
         if ok {
-            return Ok(());
+            Ok(())
+        } else {
+            Err(out_of_range(r, out))
         }
-        let col = out
-            .iter()
-            .position(|p| !(0.0..=1.0).contains(p))
-            .unwrap_or(0);
-        Err(MetricsError::ValueOutOfRange {
-            row: r,
-            col,
-            value: out[col],
-        })
     }
 
     #[inline]
     fn at(&self, r: usize, c: usize) -> f64 {
         self.0[[r, c]].to_unit()
+    }
+}
+
+/// The error for row `r` of a map read into `out`, which holds a value
+/// outside [0, 1] (NaN included): the first such value.
+#[cold]
+fn out_of_range(r: usize, out: &[f64]) -> MetricsError {
+    let col = out
+        .iter()
+        .position(|p| !(0.0..=1.0).contains(p))
+        .unwrap_or(0);
+    MetricsError::ValueOutOfRange {
+        row: r,
+        col,
+        value: out[col],
     }
 }
 
@@ -121,17 +129,10 @@ impl<T: MapValue, const C: usize> PredSource for ChannelPred<'_, T, C> {
             *o = p;
         }
         if ok {
-            return Ok(());
+            Ok(())
+        } else {
+            Err(out_of_range(r, out))
         }
-        let col = out
-            .iter()
-            .position(|p| !(0.0..=1.0).contains(p))
-            .unwrap_or(0);
-        Err(MetricsError::ValueOutOfRange {
-            row: r,
-            col,
-            value: out[col],
-        })
     }
 
     #[inline]
