@@ -14,7 +14,9 @@
 //! - [`vote`]: points `[N, 3]`, class probabilities `[N, 7]` (or labels) and
 //!   offsets `[N, 4, 3]` to [`affkp_core::Region`]s, configured by
 //!   [`VoteConfig`]. Offsets follow the affkp-model convention
-//!   `offset[i][j] = kp_j - x_i`, so the vote is `x_i + offset[i][j]`.
+//!   `offset[i][j] = kp_j - x_i` in metres, so the vote is `x_i +
+//!   offset[i][j]`. Inputs are `f32` (a network's outputs, read in place)
+//!   or `f64` ([`VoteScalar`]).
 //!
 //! ```
 //! use affkp_vote::MeanShift;
@@ -31,6 +33,7 @@ mod cluster;
 mod densest;
 mod error;
 mod meanshift;
+mod scalar;
 mod seeding;
 mod tree;
 mod vote;
@@ -39,5 +42,6 @@ pub use cluster::Clustering;
 pub use densest::Mode;
 pub use error::{Result, VoteError};
 pub use meanshift::{Kernel, MeanShift};
+pub use scalar::VoteScalar;
 pub use seeding::{Bin, bin_seeds, bins};
 pub use vote::{PointClasses, VoteConfig, VoteReport, vote, vote_with_report};

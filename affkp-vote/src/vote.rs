@@ -7,6 +7,11 @@
 //! Sign convention (the affkp-model convention): `offsets[i][j] = kp_j -
 //! x_i` in metres, camera frame, so point `i` votes `vkp_i^j = x_i +
 //! offsets[i][j]` for keypoint `j` (paper: `vkp_i^j = x_i + of_i^j`).
+//!
+//! Element type: points, probabilities and offsets are all `f32` (a
+//! network's input cloud and outputs) or all `f64`. The views are read in
+//! place, each element widened to `f64` ([`VoteScalar`]); all arithmetic is
+//! `f64`.
 
 use affkp_core::{Affordance, Keypoints, Region};
 use nalgebra::Point3;
@@ -16,15 +21,20 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, VoteError};
 use crate::meanshift::{Kernel, MeanShift};
+use crate::scalar::VoteScalar;
 use crate::tree::PointIndex;
 
 /// Per-point classes: probabilities or hard labels.
+///
+/// `T` is the element type of the probabilities, `f32` or `f64`; [`vote`]
+/// takes it to be that of the points and offsets too, so a `Labels` value
+/// gets it from them.
 #[derive(Clone, Copy, Debug)]
-pub enum PointClasses<'a> {
+pub enum PointClasses<'a, T: VoteScalar = f64> {
     /// Class probabilities `[N, 7]` in label order (0 background .. 6
     /// wrap-grasp); each point takes its most probable class (ties: the
     /// lower id, as `numpy.argmax`).
-    Probabilities(ArrayView2<'a, f64>),
+    Probabilities(ArrayView2<'a, T>),
     /// Hard labels `[N]`, ids 0..=6.
     Labels(&'a [u8]),
 }
@@ -157,12 +167,31 @@ pub struct VoteReport {
 /// Regions from per-point classes and keypoint offsets: see
 /// [`vote_with_report`], which also counts skipped points.
 ///
+/// A network's `f32` outputs go in as they are, without a copy to `f64`:
+///
+/// ```
+/// use affkp_vote::{vote, PointClasses, VoteConfig};
+/// use ndarray::{Array2, Array3};
+/// // 40 points of a wrap-grasp region (id 6), all voting for the same four
+/// // keypoints; offsets are `kp_j - x_i` in metres.
+/// let kp = [[0.0f32, 0.0, 0.5], [0.1, 0.0, 0.5], [0.05, 0.01, 0.5], [0.05, -0.01, 0.5]];
+/// let points = Array2::from_shape_fn((40, 3), |(i, a)| if a == 0 { i as f32 * 0.001 } else { 0.5 * (a - 1) as f32 });
+/// let offsets = Array3::from_shape_fn((40, 4, 3), |(i, j, a)| kp[j][a] - points[[i, a]]);
+/// let probs = Array2::from_shape_fn((40, 7), |(_, c)| if c == 6 { 0.9f32 } else { 0.01 });
+/// let regions = vote(points.view(), PointClasses::Probabilities(probs.view()), offsets.view(), &VoteConfig::default()).unwrap();
+/// assert_eq!(regions.len(), 1);
+/// assert_eq!(regions[0].affordance.name(), "wrap-grasp");
+/// assert_eq!(regions[0].points, 40);
+/// // The keypoint is the vote `x_i + offset` of an f32 input, to f32 rounding.
+/// assert!((regions[0].keypoints.0[1].x - 0.1).abs() < 1e-6);
+/// ```
+///
 /// # Errors
 /// As [`vote_with_report`].
-pub fn vote(
-    points: ArrayView2<'_, f64>,
-    classes: PointClasses<'_>,
-    offsets: ArrayView3<'_, f64>,
+pub fn vote<T: VoteScalar>(
+    points: ArrayView2<'_, T>,
+    classes: PointClasses<'_, T>,
+    offsets: ArrayView3<'_, T>,
     config: &VoteConfig,
 ) -> Result<Vec<Region>> {
     vote_with_report(points, classes, offsets, config).map(|r| r.regions)
@@ -176,8 +205,15 @@ struct LabelVotes {
     votes: [Vec<[f64; 3]>; 4],
 }
 
-/// Regions from points `[N, 3]`, classes (`[N, 7]` probabilities or `[N]`
-/// labels) and offsets `[N, 4, 3]` (`kp_j - x_i`, see the module docs).
+/// Regions from points `[N, 3]` (metres, camera frame), classes (`[N, 7]`
+/// probabilities or `[N]` labels) and offsets `[N, 4, 3]`, where
+/// `offsets[i][j] = kp_j - x_i` in metres, so point `i` votes `x_i +
+/// offsets[i][j]` for keypoint `j`.
+///
+/// The arrays are all `f32` (a network's input cloud and outputs) or all
+/// `f64`. The views are read in place (any strides), each element widened
+/// to `f64`; all arithmetic is `f64`, so `f32` inputs give exactly the
+/// regions of the same values in `f64`.
 ///
 /// For each foreground label: the points' voted centres (the mean of their
 /// four votes) are clustered with the flat, scikit-learn-compatible mean
@@ -216,10 +252,10 @@ struct LabelVotes {
 /// for arrays of the wrong shape or length; [`VoteError::NonFinite`] for a
 /// NaN or infinite offset or probability; [`VoteError::InvalidLabel`] for a
 /// hard label above 6; invalid parameters (see [`VoteConfig::validate`]).
-pub fn vote_with_report(
-    points: ArrayView2<'_, f64>,
-    classes: PointClasses<'_>,
-    offsets: ArrayView3<'_, f64>,
+pub fn vote_with_report<T: VoteScalar>(
+    points: ArrayView2<'_, T>,
+    classes: PointClasses<'_, T>,
+    offsets: ArrayView3<'_, T>,
     config: &VoteConfig,
 ) -> Result<VoteReport> {
     config.validate()?;
@@ -233,10 +269,12 @@ pub fn vote_with_report(
     if offsets.shape() != [n, 4, 3] {
         return Err(shape("offsets", offsets.shape(), format!("[{n}, 4, 3]")));
     }
-    let bad_offset = offsets
-        .outer_iter()
-        .enumerate()
-        .find_map(|(i, row)| row.iter().find(|v| !v.is_finite()).map(|&v| (i, v)));
+    let bad_offset = offsets.outer_iter().enumerate().find_map(|(i, row)| {
+        row.iter()
+            .map(|v| v.to_f64())
+            .find(|v| !v.is_finite())
+            .map(|v| (i, v))
+    });
     if let Some((index, value)) = bad_offset {
         return Err(VoteError::NonFinite {
             what: "offsets",
@@ -252,9 +290,9 @@ pub fn vote_with_report(
     let mut skipped_points = 0;
     for (i, label) in labels.iter().enumerate() {
         let Some(label) = *label else { continue };
-        let x = [points[[i, 0]], points[[i, 1]], points[[i, 2]]];
+        let x: [f64; 3] = std::array::from_fn(|a| points[[i, a]].to_f64());
         let votes: [[f64; 3]; 4] =
-            std::array::from_fn(|j| std::array::from_fn(|a| x[a] + offsets[[i, j, a]]));
+            std::array::from_fn(|j| std::array::from_fn(|a| x[a] + offsets[[i, j, a]].to_f64()));
         let center: [f64; 3] =
             std::array::from_fn(|a| (0..4).map(|j| votes[j][a]).sum::<f64>() / 4.0);
         if !center
@@ -355,8 +393,8 @@ pub fn vote_with_report(
 
 /// Each point's foreground label, or `None` for background and for points
 /// below `min_probability`.
-fn point_labels(
-    classes: PointClasses<'_>,
+fn point_labels<T: VoteScalar>(
+    classes: PointClasses<'_, T>,
     n: usize,
     min_probability: f64,
 ) -> Result<Vec<Option<u8>>> {
@@ -383,8 +421,9 @@ fn point_labels(
                 .outer_iter()
                 .enumerate()
                 .map(|(index, row)| {
-                    let mut best = 0;
-                    for (c, &p) in row.iter().enumerate() {
+                    let (mut best, mut best_p) = (0, f64::NEG_INFINITY);
+                    for (c, p) in row.iter().enumerate() {
+                        let p = p.to_f64();
                         if !p.is_finite() {
                             return Err(VoteError::NonFinite {
                                 what: "probabilities",
@@ -392,11 +431,11 @@ fn point_labels(
                                 value: p,
                             });
                         }
-                        if p > row[best] {
-                            best = c;
+                        if p > best_p {
+                            (best, best_p) = (c, p);
                         }
                     }
-                    Ok((best != 0 && row[best] >= min_probability).then_some(best as u8))
+                    Ok((best != 0 && best_p >= min_probability).then_some(best as u8))
                 })
                 .collect()
         }
