@@ -1,5 +1,5 @@
 //! `vote`: synthetic scenes with known keypoints, two instances of one
-//! label, outlier offsets, and every kind of bad input.
+//! label, outlier offsets, f32 inputs, and every kind of bad input.
 
 // Coordinates indexed by axis read like the formulas they check.
 #![allow(clippy::needless_range_loop)]
@@ -415,6 +415,150 @@ fn bad_input_is_a_typed_error() {
     assert!(
         matches!(err, VoteError::ShapeMismatch { what: "points", .. }),
         "{err}"
+    );
+}
+
+/// Soft one-hot probabilities: 0.7 on the label, 0.05 elsewhere.
+fn one_hot(labels: &[u8]) -> Array2<f64> {
+    let mut probs = Array2::from_elem((labels.len(), 7), 0.05);
+    for (i, &l) in labels.iter().enumerate() {
+        probs[[i, l as usize]] = 0.7;
+    }
+    probs
+}
+
+#[test]
+fn f32_inputs_give_the_regions_of_the_same_values_in_f64() {
+    let planted = [
+        Planted {
+            label: 1,
+            keypoints: handle([0.0, 0.0, 0.7]),
+            points: 600,
+        },
+        Planted {
+            label: 1,
+            keypoints: handle([0.2, 0.05, 0.75]),
+            points: 400,
+        },
+        Planted {
+            label: 6,
+            keypoints: handle([0.0, 0.2, 0.8]),
+            points: 500,
+        },
+    ];
+    let mut s = scene(&planted, 800, 0.003, 0.3, 6);
+    s.points[[5, 1]] = f64::NAN;
+    let points32 = s.points.mapv(|v| v as f32);
+    let offsets32 = s.offsets.mapv(|v| v as f32);
+    let probs32 = one_hot(&s.labels).mapv(|v| v as f32);
+    // The same values, widened.
+    let points64 = points32.mapv(f64::from);
+    let offsets64 = offsets32.mapv(f64::from);
+    let probs64 = probs32.mapv(f64::from);
+    let config = VoteConfig::default();
+
+    let from_f32 = vote_with_report(
+        points32.view(),
+        PointClasses::Labels(&s.labels),
+        offsets32.view(),
+        &config,
+    )
+    .unwrap();
+    let from_f64 = vote_with_report(
+        points64.view(),
+        PointClasses::Labels(&s.labels),
+        offsets64.view(),
+        &config,
+    )
+    .unwrap();
+    assert_eq!(from_f32, from_f64);
+    assert_eq!(from_f32.skipped_points, 1);
+    assert_eq!(from_f32.regions.len(), 3);
+    for (region, p) in from_f32.regions.iter().zip(&planted) {
+        for j in 0..4 {
+            let e = dist(&region.keypoints.0[j], &p.keypoints[j]);
+            assert!(e < 2e-3, "{} kp{}: error {e}", region.affordance, j + 1);
+        }
+    }
+
+    let probs_f32 = vote(
+        points32.view(),
+        PointClasses::Probabilities(probs32.view()),
+        offsets32.view(),
+        &config,
+    )
+    .unwrap();
+    let probs_f64 = vote(
+        points64.view(),
+        PointClasses::Probabilities(probs64.view()),
+        offsets64.view(),
+        &config,
+    )
+    .unwrap();
+    assert_eq!(probs_f32, probs_f64);
+    assert_eq!(probs_f32, from_f32.regions);
+
+    // Views are read in place whatever their layout: points and
+    // probabilities stored channel-first, read through transposed views.
+    let points_cn = points32.t().as_standard_layout().into_owned();
+    let probs_cn = probs32.t().as_standard_layout().into_owned();
+    assert!(!points_cn.t().is_standard_layout() && !probs_cn.t().is_standard_layout());
+    let strided = vote(
+        points_cn.t(),
+        PointClasses::Probabilities(probs_cn.t()),
+        offsets32.view(),
+        &config,
+    )
+    .unwrap();
+    assert_eq!(strided, probs_f32);
+}
+
+#[test]
+fn f32_bad_input_is_the_same_typed_error() {
+    let planted = [Planted {
+        label: 1,
+        keypoints: handle([0.0, 0.0, 0.6]),
+        points: 30,
+    }];
+    let s = scene(&planted, 0, 0.002, 0.0, 7);
+    let points = s.points.mapv(|v| v as f32);
+    let config = VoteConfig::default();
+
+    let mut offsets = s.offsets.mapv(|v| v as f32);
+    offsets[[12, 3, 1]] = f32::INFINITY;
+    let err = vote(
+        points.view(),
+        PointClasses::Labels(&s.labels),
+        offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert_eq!(
+        err,
+        VoteError::NonFinite {
+            what: "offsets",
+            index: 12,
+            value: f64::INFINITY,
+        }
+    );
+
+    let offsets = s.offsets.mapv(|v| v as f32);
+    let mut probs = Array2::<f32>::zeros((30, 7));
+    probs[[4, 2]] = f32::NEG_INFINITY;
+    let err = vote(
+        points.view(),
+        PointClasses::Probabilities(probs.view()),
+        offsets.view(),
+        &config,
+    )
+    .unwrap_err();
+    assert_eq!(
+        err,
+        VoteError::NonFinite {
+            what: "probabilities",
+            index: 4,
+            value: f64::NEG_INFINITY,
+        }
     );
 }
 
