@@ -1,6 +1,6 @@
 //! Speed of a full `vote`: 12,288 points (PVN3D's count, REFERENCE.md
 //! section 4), six regions (one per foreground affordance), four keypoints
-//! each; target <= 5 ms on 2 cores.
+//! each; target <= 5 ms on 2 cores, in f64 and in f32.
 
 use affkp_vote::{PointClasses, VoteConfig, vote};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -88,5 +88,27 @@ fn bench_vote(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_vote);
+/// The same scene in f32, as a network predicts it: read in place.
+fn bench_vote_f32(c: &mut Criterion) {
+    let (points, probs, offsets) = scene(3);
+    let (points, probs, offsets) = (
+        points.mapv(|v| v as f32),
+        probs.mapv(|v| v as f32),
+        offsets.mapv(|v| v as f32),
+    );
+    let config = VoteConfig::default();
+    c.bench_function("vote_12288_points_6_regions_f32", |b| {
+        b.iter(|| {
+            vote(
+                points.view(),
+                PointClasses::Probabilities(probs.view()),
+                offsets.view(),
+                &config,
+            )
+            .unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, bench_vote, bench_vote_f32);
 criterion_main!(benches);
