@@ -1,0 +1,367 @@
+//! [`FakpConfig`]: every size of FAKP-Net, with the `paper` and `small`
+//! presets and the fusion ablation switches.
+
+use burn::config::Config;
+
+use crate::error::ModelError;
+
+/// The version of the model-folder format this crate writes and reads.
+/// A config with another `version` is refused by [`crate::load_model`].
+pub const FORMAT_VERSION: u32 = 1;
+
+/// One set-abstraction level of PointNet++ MSG (multi-scale grouping).
+///
+/// `npoint` centres are drawn by farthest point sampling from the previous
+/// level; around each, for every scale `s`, the first `nsamples[s]` points
+/// within `radii_m[s]` are grouped, their features concatenated with their
+/// offsets from the centre, passed through the shared MLP `mlps[s]`
+/// (1x1 convolution = linear layer, batch norm, ReLU) and max-pooled. The
+/// level's feature is the concatenation over scales.
+#[derive(Config, Debug, PartialEq)]
+pub struct SaConfig {
+    /// Number of centres (farthest point sampling).
+    pub npoint: usize,
+    /// Ball radius of each scale, metres.
+    pub radii_m: Vec<f32>,
+    /// Points grouped per centre, per scale.
+    pub nsamples: Vec<usize>,
+    /// Output widths of the shared MLP layers, per scale.
+    pub mlps: Vec<Vec<usize>>,
+}
+
+impl SaConfig {
+    /// The feature width this level outputs (sum of the scales' last widths).
+    pub fn out_channels(&self) -> usize {
+        self.mlps
+            .iter()
+            .map(|m| m.last().copied().unwrap_or(0))
+            .sum()
+    }
+}
+
+/// The sizes of FAKP-Net (paper section III, "Feature Encoder"; layer sizes
+/// from PVN3D, on which FAKP-Net builds).
+///
+/// - **RGB**: a ResNet of BasicBlocks (`resnet_blocks`, widths
+///   `resnet_widths`) dilated to output stride 8 (layer 3 dilation 2,
+///   layer 4 dilation 4), a pyramid pooling module (`psp_bins`, adaptive
+///   average pool + 1x1 conv each, bilinear up, concat, 1x1 conv to
+///   `psp_out`, ReLU, dropout), `up_channels.len()` upsampling stages
+///   (bilinear x2, 3x3 conv, batch norm, PReLU) and a 1x1 conv to
+///   `rgb_features`. Each point takes the feature map's value at its pixel
+///   by bilinear sampling (so the map may stay below full resolution).
+/// - **Geometry**: PointNet++ MSG over the points' xyz with normal and
+///   colour as the 6 input features: the `sa` levels, then feature
+///   propagation (`fp`, coarsest first) by 3-NN inverse-distance
+///   interpolation back to every point.
+/// - **DenseFusion**: `f1 = [rgb, geo]`; `f2 = [ReLU(W_r rgb), ReLU(W_g geo)]`
+///   of width `fusion_local` each; a global feature from `f1` through
+///   `fusion_global` (ReLU after each), averaged over the points and
+///   repeated; the point feature is `[f1, f2, global]`.
+/// - **Heads**: shared MLPs (linear, batch norm, ReLU) `seg_head` then 7
+///   class logits; `kp_head` then 4 x 3 offsets.
+///
+/// Ablations: `geometry: false` drops PointNet++ and the fusion (the heads
+/// see the RGB feature only: the AffKP-like baseline); `rgb: false` drops
+/// the RGB branch and the fusion (geometry only).
+///
+/// JSON round trip: [`Config::save`] / [`Config::load`] (or serde_json).
+#[derive(Config, Debug, PartialEq)]
+pub struct FakpConfig {
+    /// Model-folder format version ([`FORMAT_VERSION`]).
+    pub version: u32,
+    /// A name for the preset (`"paper"`, `"small"`, ...).
+    pub name: String,
+    /// Points sampled per image (PVN3D: 12,288).
+    pub num_points: usize,
+    /// Width of the image the RGB branch sees (the RGB image is resized).
+    pub image_width: usize,
+    /// Height of the image the RGB branch sees.
+    pub image_height: usize,
+    /// Use the RGB branch.
+    pub rgb: bool,
+    /// Use the geometry branch (PointNet++).
+    pub geometry: bool,
+    /// Subtract the ImageNet mean and divide by its deviation (needed with
+    /// ImageNet weights; PVN3D itself never normalises).
+    pub imagenet_normalize: bool,
+    /// Stem width (7x7 conv, stride 2, then 3x3 max pool, stride 2).
+    pub resnet_stem: usize,
+    /// BasicBlocks per ResNet layer (ResNet34: `[3, 4, 6, 3]`).
+    pub resnet_blocks: Vec<usize>,
+    /// Widths of the four ResNet layers (ResNet34: `[64, 128, 256, 512]`).
+    pub resnet_widths: Vec<usize>,
+    /// Pyramid pooling bins (PSPNet: `[1, 2, 3, 6]`).
+    pub psp_bins: Vec<usize>,
+    /// Width after the pyramid pooling module (PVN3D: 1024).
+    pub psp_out: usize,
+    /// Dropout after the pyramid pooling module (PVN3D: 0.3).
+    pub psp_dropout: f64,
+    /// Widths of the upsampling stages (PVN3D: `[256, 64, 64]`).
+    pub up_channels: Vec<usize>,
+    /// Per-point RGB feature width (PVN3D: 128).
+    pub rgb_features: usize,
+    /// PointNet++ set-abstraction levels, finest first.
+    pub sa: Vec<SaConfig>,
+    /// Feature-propagation MLP widths, coarsest level first (one per SA level).
+    pub fp: Vec<Vec<usize>>,
+    /// DenseFusion's per-branch width (PVN3D: 256).
+    pub fusion_local: usize,
+    /// DenseFusion's global MLP widths (PVN3D: `[512, 1024]`).
+    pub fusion_global: Vec<usize>,
+    /// Segmentation head widths before the 7 logits (PVN3D: `[1024, 512, 128]`).
+    pub seg_head: Vec<usize>,
+    /// Keypoint-offset head widths before the 12 outputs (PVN3D: `[1024, 512, 256]`).
+    pub kp_head: Vec<usize>,
+}
+
+impl FakpConfig {
+    /// The paper's network, exactly PVN3D's sizes: dilated ResNet34 + PSP +
+    /// three upsampling stages to a 128-d feature per pixel at 640x480;
+    /// PointNet++ MSG with the SA table 2048/1024/512/128 and FP back to
+    /// 128-d; DenseFusion to 1792-d; both heads; 12,288 points.
+    pub fn paper() -> Self {
+        let sa = |npoint, r: [f32; 2], mlps: [Vec<usize>; 2]| SaConfig {
+            npoint,
+            radii_m: r.to_vec(),
+            nsamples: vec![16, 32],
+            mlps: mlps.to_vec(),
+        };
+        FakpConfig {
+            version: FORMAT_VERSION,
+            name: "paper".into(),
+            num_points: 12_288,
+            image_width: 640,
+            image_height: 480,
+            rgb: true,
+            geometry: true,
+            imagenet_normalize: true,
+            resnet_stem: 64,
+            resnet_blocks: vec![3, 4, 6, 3],
+            resnet_widths: vec![64, 128, 256, 512],
+            psp_bins: vec![1, 2, 3, 6],
+            psp_out: 1024,
+            psp_dropout: 0.3,
+            up_channels: vec![256, 64, 64],
+            rgb_features: 128,
+            sa: vec![
+                sa(2048, [0.0175, 0.025], [vec![16, 16, 32], vec![32, 32, 64]]),
+                sa(1024, [0.025, 0.05], [vec![64, 64, 128], vec![64, 96, 128]]),
+                sa(512, [0.05, 0.1], [vec![128, 196, 256], vec![128, 196, 256]]),
+                sa(128, [0.1, 0.2], [vec![256, 256, 512], vec![256, 384, 512]]),
+            ],
+            fp: vec![
+                vec![512, 512],
+                vec![512, 512],
+                vec![256, 256],
+                vec![128, 128],
+            ],
+            fusion_local: 256,
+            fusion_global: vec![512, 1024],
+            seg_head: vec![1024, 512, 128],
+            kp_head: vec![1024, 512, 256],
+        }
+    }
+
+    /// The same structure with fewer channels, 4,096 points and a 160x120
+    /// RGB input, sized so that a 2-core CPU trains it in hours: ResNet18-like
+    /// at widths 16..128, PSP to 128, two upsampling stages (the map stays at
+    /// half the input resolution and is sampled bilinearly at the points),
+    /// four SA levels 1024/256/64/16, DenseFusion to 448-d, heads of 128/64.
+    pub fn small() -> Self {
+        let sa = |npoint, r: [f32; 2], n: [usize; 2], mlps: [Vec<usize>; 2]| SaConfig {
+            npoint,
+            radii_m: r.to_vec(),
+            nsamples: n.to_vec(),
+            mlps: mlps.to_vec(),
+        };
+        FakpConfig {
+            version: FORMAT_VERSION,
+            name: "small".into(),
+            num_points: 4096,
+            image_width: 160,
+            image_height: 120,
+            rgb: true,
+            geometry: true,
+            imagenet_normalize: true,
+            resnet_stem: 16,
+            resnet_blocks: vec![2, 2, 2, 2],
+            resnet_widths: vec![16, 32, 64, 128],
+            psp_bins: vec![1, 2, 3, 6],
+            psp_out: 128,
+            psp_dropout: 0.1,
+            up_channels: vec![64, 32],
+            rgb_features: 64,
+            sa: vec![
+                sa(
+                    1024,
+                    [0.02, 0.04],
+                    [16, 16],
+                    [vec![16, 16, 32], vec![16, 16, 32]],
+                ),
+                sa(
+                    256,
+                    [0.04, 0.08],
+                    [16, 16],
+                    [vec![32, 32, 64], vec![32, 32, 64]],
+                ),
+                sa(
+                    64,
+                    [0.08, 0.16],
+                    [16, 16],
+                    [vec![64, 64, 128], vec![64, 64, 128]],
+                ),
+                sa(
+                    16,
+                    [0.16, 0.32],
+                    [8, 16],
+                    [vec![128, 128, 128], vec![128, 128, 128]],
+                ),
+            ],
+            fp: vec![vec![128, 128], vec![128, 128], vec![64, 64], vec![64, 64]],
+            fusion_local: 64,
+            fusion_global: vec![128, 256],
+            seg_head: vec![128, 64, 64],
+            kp_head: vec![128, 64, 64],
+        }
+    }
+
+    /// A preset by name: `"paper"` or `"small"`.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] for any other name.
+    pub fn preset(name: &str) -> Result<Self, ModelError> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            "small" => Ok(Self::small()),
+            other => Err(ModelError::InvalidConfig(format!(
+                "unknown preset {other:?} (allowed: \"paper\", \"small\")"
+            ))),
+        }
+    }
+
+    /// The per-point feature width the RGB branch gives (0 when off).
+    pub fn rgb_width(&self) -> usize {
+        if self.rgb { self.rgb_features } else { 0 }
+    }
+
+    /// The per-point feature width the geometry branch gives (0 when off).
+    pub fn geometry_width(&self) -> usize {
+        if self.geometry {
+            self.fp.last().and_then(|m| m.last().copied()).unwrap_or(0)
+        } else {
+            0
+        }
+    }
+
+    /// Whether DenseFusion runs (both branches on).
+    pub fn fuses(&self) -> bool {
+        self.rgb && self.geometry
+    }
+
+    /// The width of the feature the heads see: `r + g + 2 local + global`
+    /// with fusion (1792 for the paper), else the one branch's width.
+    pub fn point_feature_width(&self) -> usize {
+        if self.fuses() {
+            self.rgb_width()
+                + self.geometry_width()
+                + 2 * self.fusion_local
+                + self.fusion_global.last().copied().unwrap_or(0)
+        } else {
+            self.rgb_width() + self.geometry_width()
+        }
+    }
+
+    /// Checks every size, so that building the network cannot fail.
+    ///
+    /// # Errors
+    /// [`ModelError::Version`] for another format version,
+    /// [`ModelError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if self.version != FORMAT_VERSION {
+            return Err(ModelError::Version {
+                found: self.version,
+                expected: FORMAT_VERSION,
+            });
+        }
+        let bad =
+            |field: &str, why: &str| Err(ModelError::InvalidConfig(format!("{field}: {why}")));
+        if !self.rgb && !self.geometry {
+            return bad("rgb/geometry", "at least one branch must be on");
+        }
+        if self.num_points == 0 || self.num_points > 1 << 20 {
+            return bad("num_points", "must be in 1..=1048576");
+        }
+        if self.rgb {
+            if self.image_width < 16 || self.image_height < 16 {
+                return bad("image_width/height", "must be at least 16");
+            }
+            if self.image_width > 4096 || self.image_height > 4096 {
+                return bad("image_width/height", "must be at most 4096");
+            }
+            if self.resnet_blocks.len() != 4 || self.resnet_widths.len() != 4 {
+                return bad("resnet_blocks/widths", "need four layers each");
+            }
+            if self.resnet_blocks.contains(&0) {
+                return bad("resnet_blocks", "every layer needs at least one block");
+            }
+            if self.up_channels.len() > 3 {
+                return bad(
+                    "up_channels",
+                    "at most 3 stages (the map reaches full input size)",
+                );
+            }
+            if self.psp_bins.contains(&0) {
+                return bad("psp_bins", "bins must be >= 1");
+            }
+            if !(0.0..1.0).contains(&self.psp_dropout) {
+                return bad("psp_dropout", "must be in [0, 1)");
+            }
+            let widths = [self.resnet_stem, self.psp_out, self.rgb_features];
+            if widths.contains(&0)
+                || self.resnet_widths.contains(&0)
+                || self.up_channels.contains(&0)
+            {
+                return bad("rgb widths", "must be >= 1");
+            }
+        }
+        if self.geometry {
+            if self.sa.is_empty() || self.sa.len() != self.fp.len() {
+                return bad("sa/fp", "need as many FP levels as SA levels (>= 1)");
+            }
+            for (l, s) in self.sa.iter().enumerate() {
+                let n = s.radii_m.len();
+                if n == 0 || s.nsamples.len() != n || s.mlps.len() != n {
+                    return bad(
+                        &format!("sa[{l}]"),
+                        "radii_m, nsamples, mlps need one entry per scale",
+                    );
+                }
+                if s.npoint == 0
+                    || s.nsamples.iter().any(|&k| k == 0 || k > 1024)
+                    || s.mlps.iter().any(|m| m.is_empty() || m.contains(&0))
+                    || s.radii_m.iter().any(|r| !(r.is_finite() && *r > 0.0))
+                {
+                    return bad(
+                        &format!("sa[{l}]"),
+                        "sizes must be >= 1 (nsample <= 1024), radii finite and > 0",
+                    );
+                }
+            }
+            if self.fp.iter().any(|m| m.is_empty() || m.contains(&0)) {
+                return bad("fp", "every level needs widths >= 1");
+            }
+        }
+        if self.fuses()
+            && (self.fusion_local == 0
+                || self.fusion_global.is_empty()
+                || self.fusion_global.contains(&0))
+        {
+            return bad("fusion", "widths must be >= 1");
+        }
+        if self.seg_head.contains(&0) || self.kp_head.contains(&0) {
+            return bad("seg_head/kp_head", "widths must be >= 1");
+        }
+        Ok(())
+    }
+}

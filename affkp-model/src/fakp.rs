@@ -1,0 +1,387 @@
+//! [`FakpNet`]: the RGB branch, the geometry branch, DenseFusion and the two
+//! heads, as one burn module; [`Batch`]: inputs turned into tensors and
+//! index plans.
+
+use burn::module::Module;
+use burn::nn::{Linear, LinearConfig};
+use burn::tensor::activation::{relu, softmax};
+use burn::tensor::{Device, Tensor, TensorData};
+use ndarray::{Array2, Array3};
+use rayon::prelude::*;
+
+use crate::config::FakpConfig;
+use crate::error::{ModelError, Result};
+use crate::input::{NUM_CLASSES, NetworkInput, Prediction};
+use crate::pointnet::{GeometryPlan, POINT_FEATURES, PointNet2, SharedMlp, int_tensor};
+use crate::rgb::RgbBranch;
+
+/// ImageNet channel means (torchvision), applied when
+/// [`FakpConfig::imagenet_normalize`] is on.
+pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+/// ImageNet channel deviations (torchvision).
+pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
+
+/// DenseFusion (Wang et al. 2019, as in PVN3D): local features of both
+/// branches and a global feature averaged over the points.
+#[derive(Module, Debug)]
+pub struct DenseFusion {
+    /// RGB feature to `fusion_local`.
+    pub rgb_local: Linear,
+    /// Geometry feature to `fusion_local`.
+    pub geo_local: Linear,
+    /// The global MLP over `[rgb, geo]`.
+    pub global: Vec<Linear>,
+}
+
+impl DenseFusion {
+    fn new(c: &FakpConfig, device: &Device) -> Self {
+        let (r, g) = (c.rgb_width(), c.geometry_width());
+        let mut w = r + g;
+        let global = c
+            .fusion_global
+            .iter()
+            .map(|&o| {
+                let l = LinearConfig::new(w, o).init(device);
+                w = o;
+                l
+            })
+            .collect();
+        DenseFusion {
+            rgb_local: LinearConfig::new(r, c.fusion_local).init(device),
+            geo_local: LinearConfig::new(g, c.fusion_local).init(device),
+            global,
+        }
+    }
+
+    /// `[f1, f2, global]` for `b` samples of `n` points each.
+    fn forward(&self, rgb: Tensor<2>, geo: Tensor<2>, b: usize, n: usize) -> Tensor<2> {
+        let f1 = Tensor::cat(vec![rgb.clone(), geo.clone()], 1);
+        let f2 = Tensor::cat(
+            vec![
+                relu(self.rgb_local.forward(rgb)),
+                relu(self.geo_local.forward(geo)),
+            ],
+            1,
+        );
+        let mut gl = f1.clone();
+        for l in &self.global {
+            gl = relu(l.forward(gl));
+        }
+        let c = gl.dims()[1];
+        let gl = gl
+            .reshape([b, n, c])
+            .mean_dim(1)
+            .repeat_dim(1, n)
+            .reshape([b * n, c]);
+        Tensor::cat(vec![f1, f2, gl], 1)
+    }
+}
+
+/// A head: a shared MLP and a final linear layer.
+#[derive(Module, Debug)]
+pub struct Head {
+    /// Linear + batch norm + ReLU layers.
+    pub mlp: SharedMlp,
+    /// The output layer.
+    pub out: Linear,
+}
+
+impl Head {
+    fn new(c_in: usize, widths: &[usize], c_out: usize, device: &Device) -> Self {
+        let last = widths.last().copied().unwrap_or(c_in);
+        Head {
+            mlp: SharedMlp::new(c_in, widths, device),
+            out: LinearConfig::new(last, c_out).init(device),
+        }
+    }
+
+    fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.out.forward(self.mlp.forward(x))
+    }
+}
+
+/// FAKP-Net (paper section III): per-point class logits and keypoint
+/// offsets from an RGB image and a point cloud with normals and colours.
+///
+/// Built from a [`FakpConfig`] with [`FakpNet::new`]; on a device with
+/// autodiff (`Device::flex().autodiff()`) it trains (batch norm uses batch
+/// statistics, dropout is on), on a plain device or after
+/// [`Module::valid`] it infers.
+#[derive(Module, Debug)]
+pub struct FakpNet {
+    /// The RGB branch (absent when `rgb: false`).
+    pub rgb: Option<RgbBranch>,
+    /// PointNet++ (absent when `geometry: false`).
+    pub geometry: Option<PointNet2>,
+    /// DenseFusion (present when both branches are).
+    pub fusion: Option<DenseFusion>,
+    /// Segmentation head: 7 logits per point.
+    pub seg: Head,
+    /// Keypoint-offset head: 4 x 3 offsets per point.
+    pub kp: Head,
+}
+
+/// The network's raw outputs for a batch.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// Class logits `[B * N, 7]`.
+    pub logits: Tensor<2>,
+    /// Offsets `[B * N, 4, 3]`, metres (`kp_j - x_i`).
+    pub offsets: Tensor<3>,
+}
+
+impl FakpNet {
+    /// Builds the network on `device` with fresh (seeded by the device's
+    /// seed) weights.
+    ///
+    /// # Errors
+    /// The errors of [`FakpConfig::validate`].
+    pub fn new(config: &FakpConfig, device: &Device) -> Result<Self> {
+        config.validate()?;
+        let width = config.point_feature_width();
+        Ok(FakpNet {
+            rgb: config.rgb.then(|| RgbBranch::new(config, device)),
+            geometry: config.geometry.then(|| PointNet2::new(config, device)),
+            fusion: config.fuses().then(|| DenseFusion::new(config, device)),
+            seg: Head::new(width, &config.seg_head, NUM_CLASSES, device),
+            kp: Head::new(width, &config.kp_head, 12, device),
+        })
+    }
+
+    /// Runs the network on a prepared batch.
+    pub fn forward(&self, batch: &Batch) -> Output {
+        let (b, n) = (batch.b, batch.n);
+        let rgb = self.rgb.as_ref().map(|r| {
+            let map = r.forward(batch.images.clone());
+            let [bb, c, h, w] = map.dims();
+            let flat = map.permute([0, 2, 3, 1]).reshape([bb * h * w, c]);
+            let taps = flat
+                .select(0, int_tensor(&batch.taps.index, &batch.device))
+                .reshape([b * n, 4, c]);
+            let w = Tensor::<3>::from_data(
+                TensorData::new(batch.taps.weight.clone(), [b * n, 4, 1]),
+                &batch.device,
+            );
+            (taps * w).sum_dim(1).reshape([b * n, c])
+        });
+        let geo = self
+            .geometry
+            .as_ref()
+            .zip(batch.plan.as_ref())
+            .map(|(g, plan)| g.forward(plan, batch.features.clone()));
+        let feat = match (rgb, geo, &self.fusion) {
+            (Some(r), Some(g), Some(f)) => f.forward(r, g, b, n),
+            (Some(r), Some(g), None) => Tensor::cat(vec![r, g], 1),
+            (Some(r), None, _) => r,
+            (None, Some(g), _) => g,
+            (None, None, _) => unreachable!("validated: one branch at least"),
+        };
+        let logits = self.seg.forward(feat.clone());
+        let offsets = self.kp.forward(feat).reshape([b * n, 4, 3]);
+        Output { logits, offsets }
+    }
+}
+
+/// Bilinear taps of each point into the RGB feature map: four flattened
+/// `[B * h * w]` row indices and weights per point.
+#[derive(Clone, Debug, Default)]
+pub struct Taps {
+    /// `4 * B * N` row indices.
+    pub index: Vec<i64>,
+    /// `4 * B * N` weights (each four sum to 1).
+    pub weight: Vec<f32>,
+}
+
+/// A batch of inputs as tensors: resized, normalised images, the 6 point
+/// features, the geometry plan and the bilinear taps.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// Samples.
+    pub b: usize,
+    /// Points per sample.
+    pub n: usize,
+    /// Images `[B, 3, H, W]` at the config's input size.
+    pub images: Tensor<4>,
+    /// Point features `[B * N, 6]`: normal, colour.
+    pub features: Tensor<2>,
+    /// PointNet++ indices (absent without the geometry branch).
+    pub plan: Option<GeometryPlan>,
+    /// Feature-map taps (empty without the RGB branch).
+    pub taps: Taps,
+    /// The device the tensors live on.
+    pub device: Device,
+}
+
+/// The feature map size the RGB branch gives for an input of `h x w`:
+/// three stride-2 steps (ceil), then x2 per upsampling stage.
+pub fn feature_map_size(config: &FakpConfig) -> (usize, usize) {
+    let down = |x: usize| x.div_ceil(2).div_ceil(2).div_ceil(2);
+    let up = 1 << config.up_channels.len();
+    (
+        down(config.image_height) * up,
+        down(config.image_width) * up,
+    )
+}
+
+impl Batch {
+    /// Prepares `inputs` (all with the same number of points) for `config`
+    /// on `device`.
+    ///
+    /// # Errors
+    /// [`ModelError::Batch`] for an empty batch or mixed point counts; the
+    /// errors of [`NetworkInput::validate`].
+    pub fn new(config: &FakpConfig, inputs: &[&NetworkInput], device: &Device) -> Result<Self> {
+        let b = inputs.len();
+        let Some(first) = inputs.first() else {
+            return Err(ModelError::Batch("no inputs".into()));
+        };
+        let n = first.len();
+        for (k, x) in inputs.iter().enumerate() {
+            x.validate()?;
+            if x.len() != n {
+                return Err(ModelError::Batch(format!(
+                    "input {k} has {} points, input 0 has {n}: a batch needs equal counts",
+                    x.len()
+                )));
+            }
+        }
+        let (hi, wi) = (config.image_height, config.image_width);
+        let images: Vec<Vec<f32>> = inputs
+            .par_iter()
+            .map(|x| resize_normalise(x, wi, hi, config.imagenet_normalize))
+            .collect();
+        let images =
+            Tensor::<4>::from_data(TensorData::new(images.concat(), [b, 3, hi, wi]), device);
+        let mut feats = Vec::with_capacity(b * n * POINT_FEATURES);
+        for x in inputs {
+            for i in 0..n {
+                for a in 0..3 {
+                    feats.push(x.normals[[i, a]]);
+                }
+                for a in 0..3 {
+                    feats.push(x.colors[[i, a]]);
+                }
+            }
+        }
+        let features =
+            Tensor::<2>::from_data(TensorData::new(feats, [b * n, POINT_FEATURES]), device);
+        let plan = config.geometry.then(|| {
+            let xyz: Vec<Vec<[f32; 3]>> = inputs.iter().map(|x| x.xyz()).collect();
+            GeometryPlan::new(config, &xyz)
+        });
+        let taps = if config.rgb {
+            taps(config, inputs)
+        } else {
+            Taps::default()
+        };
+        Ok(Batch {
+            b,
+            n,
+            images,
+            features,
+            plan,
+            taps,
+            device: device.clone(),
+        })
+    }
+}
+
+/// The bilinear taps of every point (half-pixel centres, clamped at the
+/// border).
+fn taps(config: &FakpConfig, inputs: &[&NetworkInput]) -> Taps {
+    let (h, w) = feature_map_size(config);
+    let mut t = Taps::default();
+    for (bi, x) in inputs.iter().enumerate() {
+        let (w0, h0) = (x.rgb.width() as f32, x.rgb.height() as f32);
+        for i in 0..x.len() {
+            let fx =
+                ((x.pixels[[i, 0]] as f32 + 0.5) * w as f32 / w0 - 0.5).clamp(0.0, (w - 1) as f32);
+            let fy =
+                ((x.pixels[[i, 1]] as f32 + 0.5) * h as f32 / h0 - 0.5).clamp(0.0, (h - 1) as f32);
+            let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+            let base = bi * h * w;
+            for (yy, xx, wt) in [
+                (y0, x0, (1.0 - ax) * (1.0 - ay)),
+                (y0, x1, ax * (1.0 - ay)),
+                (y1, x0, (1.0 - ax) * ay),
+                (y1, x1, ax * ay),
+            ] {
+                t.index.push((base + yy * w + xx) as i64);
+                t.weight.push(wt);
+            }
+        }
+    }
+    t
+}
+
+/// The image resized to `w x h` by area averaging (each output pixel the
+/// mean of the input pixels its footprint covers, weighted by overlap),
+/// scaled to [0, 1] and optionally ImageNet-normalised, planar `[3, h, w]`.
+fn resize_normalise(x: &NetworkInput, w: usize, h: usize, imagenet: bool) -> Vec<f32> {
+    let src = x.rgb.as_array();
+    let (w0, h0) = (x.rgb.width(), x.rgb.height());
+    let spans = |n_out: usize, n_in: usize| -> Vec<Vec<(usize, f32)>> {
+        let s = n_in as f32 / n_out as f32;
+        (0..n_out)
+            .map(|o| {
+                let (a, b) = (o as f32 * s, (o + 1) as f32 * s);
+                let mut v = Vec::new();
+                let mut i = a.floor() as usize;
+                while (i as f32) < b && i < n_in {
+                    let lo = (i as f32).max(a);
+                    let hi = ((i + 1) as f32).min(b);
+                    if hi > lo {
+                        v.push((i, (hi - lo) / s));
+                    }
+                    i += 1;
+                }
+                v
+            })
+            .collect()
+    };
+    let (sx, sy) = (spans(w, w0), spans(h, h0));
+    let mut out = vec![0f32; 3 * h * w];
+    for (oy, ry) in sy.iter().enumerate() {
+        for (ox, rx) in sx.iter().enumerate() {
+            let mut acc = [0f32; 3];
+            for &(iy, wy) in ry {
+                for &(ix, wx) in rx {
+                    let wt = wy * wx;
+                    for c in 0..3 {
+                        acc[c] += wt * f32::from(src[[iy, ix, c]]);
+                    }
+                }
+            }
+            for c in 0..3 {
+                let mut v = acc[c] / 255.0;
+                if imagenet {
+                    v = (v - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+                }
+                out[c * h * w + oy * w + ox] = v;
+            }
+        }
+    }
+    out
+}
+
+/// Turns the outputs of a batch of one into a [`Prediction`].
+pub(crate) fn to_prediction(out: Output, n: usize) -> Result<Prediction> {
+    let probs = softmax(out.logits, 1).into_data();
+    let offs = out.offsets.into_data();
+    let probs = probs
+        .try_to_vec::<f32>()
+        .map_err(|e| ModelError::Batch(format!("probabilities: {e:?}")))?;
+    let offs = offs
+        .try_to_vec::<f32>()
+        .map_err(|e| ModelError::Batch(format!("offsets: {e:?}")))?;
+    let p = Prediction {
+        probabilities: Array2::from_shape_vec((n, NUM_CLASSES), probs)
+            .map_err(|e| ModelError::Batch(e.to_string()))?,
+        offsets: Array3::from_shape_vec((n, 4, 3), offs)
+            .map_err(|e| ModelError::Batch(e.to_string()))?,
+    };
+    p.validate(n)?;
+    Ok(p)
+}

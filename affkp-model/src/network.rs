@@ -1,0 +1,173 @@
+//! [`AffordanceNetwork`], the one interface every network answers through,
+//! and [`GroundTruthNetwork`], a stand-in that answers from ground truth.
+
+use affkp_core::Affordance;
+use affkp_data::Sample;
+use ndarray::{Array2, Array3};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+use crate::error::{ModelError, Result};
+use crate::input::{NUM_CLASSES, NetworkInput, Prediction};
+
+/// A network that predicts, for every point of a [`NetworkInput`], class
+/// probabilities and offsets to the four keypoints of the point's region.
+///
+/// Object-safe: pipelines hold a `Box<dyn AffordanceNetwork>` (what
+/// [`crate::load_model`] returns), so a user can plug in their own network
+/// (an ONNX runtime, a Python service, ...) by implementing this one method:
+///
+/// ```
+/// use affkp_model::{AffordanceNetwork, ModelError, NetworkInput, Prediction};
+/// use ndarray::{Array2, Array3};
+///
+/// /// Calls every point background with no offsets.
+/// struct AllBackground;
+///
+/// impl AffordanceNetwork for AllBackground {
+///     fn predict(&self, input: &NetworkInput) -> Result<Prediction, ModelError> {
+///         let n = input.len();
+///         let mut probabilities = Array2::zeros((n, 7));
+///         probabilities.column_mut(0).fill(1.0);
+///         Ok(Prediction { probabilities, offsets: Array3::zeros((n, 4, 3)) })
+///     }
+/// }
+///
+/// let net: Box<dyn AffordanceNetwork> = Box::new(AllBackground);
+/// # let _ = net;
+/// ```
+///
+/// Contract: `probabilities` is `[N, 7]` with rows summing to 1 in label
+/// order (0 background, 1 grasp, 2 cut, 3 scoop, 4 contain, 5 pound,
+/// 6 wrap-grasp); `offsets` is `[N, 4, 3]` with `offsets[i][j] = kp_j - x_i`
+/// in metres, camera frame.
+pub trait AffordanceNetwork: Send + Sync {
+    /// Predicts for every point of `input`.
+    ///
+    /// # Errors
+    /// Implementation-specific; affkp's networks return
+    /// [`ModelError::ShapeMismatch`] and friends for malformed inputs.
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction>;
+
+    /// A short name for reports (e.g. the model folder or `ground-truth`).
+    fn name(&self) -> String {
+        "network".into()
+    }
+}
+
+/// A stand-in network that answers from a sample's ground truth: one-hot
+/// probabilities of the label under each point's pixel and the exact
+/// offsets to the keypoints of the region under it (instance image +
+/// label), optionally with seeded Gaussian offset noise and a rate of
+/// labels flipped to a random other class.
+///
+/// Use it to check an evaluation or a pipeline end to end without a trained
+/// model: through voting it reproduces the ground-truth keypoints.
+#[derive(Clone, Debug)]
+pub struct GroundTruthNetwork {
+    sample: Sample,
+    offset_noise_m: f64,
+    flip_rate: f64,
+    seed: u64,
+}
+
+impl GroundTruthNetwork {
+    /// Answers for inputs sampled from `sample`'s images.
+    pub fn new(sample: Sample) -> Self {
+        GroundTruthNetwork {
+            sample,
+            offset_noise_m: 0.0,
+            flip_rate: 0.0,
+            seed: 0,
+        }
+    }
+
+    /// Adds Gaussian noise of deviation `sigma_m` (metres) to each offset
+    /// component of points in regions.
+    pub fn with_offset_noise(mut self, sigma_m: f64, seed: u64) -> Self {
+        self.offset_noise_m = if sigma_m.is_finite() {
+            sigma_m.max(0.0)
+        } else {
+            0.0
+        };
+        self.seed = seed;
+        self
+    }
+
+    /// Flips each point's label to a uniformly drawn other class with
+    /// probability `rate` (clamped to [0, 1]).
+    pub fn with_label_flips(mut self, rate: f64, seed: u64) -> Self {
+        self.flip_rate = if rate.is_finite() {
+            rate.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        self.seed = seed;
+        self
+    }
+
+    /// The sample it answers from.
+    pub fn sample(&self) -> &Sample {
+        &self.sample
+    }
+}
+
+/// A standard normal deviate (Box-Muller).
+fn gaussian(rng: &mut StdRng) -> f64 {
+    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.random();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+impl AffordanceNetwork for GroundTruthNetwork {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+        input.validate()?;
+        let s = &self.sample;
+        if (s.label.width(), s.label.height()) != input.rgb.size() {
+            return Err(ModelError::GroundTruth(format!(
+                "the sample is {}x{} but the input's image is {}x{}",
+                s.label.width(),
+                s.label.height(),
+                input.rgb.width(),
+                input.rgb.height()
+            )));
+        }
+        let n = input.len();
+        let mut rng = StdRng::seed_from_u64(self.seed);
+        let mut probabilities = Array2::<f32>::zeros((n, NUM_CLASSES));
+        let mut offsets = Array3::<f32>::zeros((n, 4, 3));
+        for i in 0..n {
+            let (u, v) = (input.pixels[[i, 0]] as usize, input.pixels[[i, 1]] as usize);
+            let label = s.label.get(u, v).unwrap_or(0);
+            let instance = s.instance.get(u, v).unwrap_or(0);
+            let region = Affordance::from_id(label)
+                .ok()
+                .and_then(|a| s.region_of(instance, a));
+            let mut shown = label.min(NUM_CLASSES as u8 - 1);
+            if self.flip_rate > 0.0 && rng.random::<f64>() < self.flip_rate {
+                let other = rng.random_range(0..NUM_CLASSES as u8 - 1);
+                shown = if other >= shown { other + 1 } else { other };
+            }
+            probabilities[[i, shown as usize]] = 1.0;
+            if let Some(r) = region {
+                for (j, kp) in s.regions[r].keypoints.0.iter().enumerate() {
+                    for a in 0..3 {
+                        let mut o = kp[a] - f64::from(input.points[[i, a]]);
+                        if self.offset_noise_m > 0.0 {
+                            o += self.offset_noise_m * gaussian(&mut rng);
+                        }
+                        offsets[[i, j, a]] = o as f32;
+                    }
+                }
+            }
+        }
+        Ok(Prediction {
+            probabilities,
+            offsets,
+        })
+    }
+
+    fn name(&self) -> String {
+        "ground-truth".into()
+    }
+}

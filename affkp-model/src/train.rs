@@ -1,0 +1,324 @@
+//! Training: [`Trainer`] runs optimiser steps of FAKP-Net on training
+//! examples (Adam with gradient clipping, the multi-task loss) and saves and
+//! restores its whole state; [`LrSchedule`] gives PVN3D's cyclic learning
+//! rate or a cosine decay.
+
+use std::path::Path;
+
+use affkp_data::TrainingExample;
+use burn::module::Module;
+use burn::optim::grad_clipping::GradientClippingConfig;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use burn::tensor::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::config::FakpConfig;
+use crate::error::{ModelError, Result};
+use crate::fakp::{Batch, FakpNet};
+use crate::input::NetworkInput;
+use crate::loss::{LossValues, Targets, multi_task_loss};
+use crate::store::{FakpModel, WEIGHTS_FILE, default_device, load_weights, temp_path};
+
+/// The learning rate over training.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum LrSchedule {
+    /// PyTorch's `CyclicLR` in "triangular" mode as PVN3D uses it: from
+    /// `min` up to `max` and back, linearly, over `2 * half_cycle` steps.
+    Cyclic {
+        /// The lowest rate (PVN3D: 1e-5).
+        min: f64,
+        /// The highest rate (PVN3D: 1e-3).
+        max: f64,
+        /// Steps from `min` to `max`.
+        half_cycle: u64,
+    },
+    /// Cosine decay from `max` to `min` over `total` steps (then `min`).
+    Cosine {
+        /// The rate at step 0.
+        max: f64,
+        /// The rate at the end.
+        min: f64,
+        /// Steps of the decay.
+        total: u64,
+    },
+    /// A constant rate.
+    Constant {
+        /// The rate.
+        lr: f64,
+    },
+}
+
+impl LrSchedule {
+    /// The rate at optimiser step `step` (0-based).
+    pub fn at(&self, step: u64) -> f64 {
+        match *self {
+            LrSchedule::Cyclic {
+                min,
+                max,
+                half_cycle,
+            } => {
+                let h = half_cycle.max(1) as f64;
+                let pos = (step as f64 / h) % 2.0;
+                let frac = if pos <= 1.0 { pos } else { 2.0 - pos };
+                min + (max - min) * frac
+            }
+            LrSchedule::Cosine { max, min, total } => {
+                let t = (step as f64 / total.max(1) as f64).min(1.0);
+                min + 0.5 * (max - min) * (1.0 + (std::f64::consts::PI * t).cos())
+            }
+            LrSchedule::Constant { lr } => lr,
+        }
+    }
+}
+
+/// Trains a [`FakpNet`]: one [`Trainer::step`] per batch.
+///
+/// The network lives on an autodiff device (batch norm on batch
+/// statistics, dropout on); [`Trainer::model`] gives an inference copy.
+/// Adam (beta 0.9 / 0.999) with gradient clipping by global norm; the
+/// same seed gives the same weights and the same losses.
+pub struct Trainer {
+    config: FakpConfig,
+    net: FakpNet,
+    optim: ModuleOptimizer,
+    device: Device,
+    clip_norm: f32,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer")
+            .field("config", &self.config.name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The default gradient-clipping norm.
+pub const DEFAULT_CLIP_NORM: f32 = 10.0;
+
+impl Trainer {
+    /// A fresh network (weights drawn from `seed`) and optimiser on
+    /// [`default_device`] with autodiff.
+    ///
+    /// # Errors
+    /// The errors of [`FakpConfig::validate`].
+    pub fn new(config: &FakpConfig, seed: u64) -> Result<Self> {
+        let device = default_device().autodiff();
+        device.seed(seed);
+        let net = FakpNet::new(config, &device)?;
+        Ok(Self::from_net(
+            config.clone(),
+            net,
+            device,
+            DEFAULT_CLIP_NORM,
+        ))
+    }
+
+    /// A trainer around an existing network (e.g. after ImageNet weights
+    /// were loaded into it).
+    pub fn from_net(config: FakpConfig, net: FakpNet, device: Device, clip_norm: f32) -> Self {
+        let optim = AdamConfig::new()
+            .with_grad_clipping(Some(GradientClippingConfig::Norm(clip_norm)))
+            .init();
+        Trainer {
+            config,
+            net: net.train(),
+            optim,
+            device,
+            clip_norm,
+        }
+    }
+
+    /// The config.
+    pub fn config(&self) -> &FakpConfig {
+        &self.config
+    }
+
+    /// The network being trained.
+    pub fn net(&self) -> &FakpNet {
+        &self.net
+    }
+
+    /// Mutable access to the network (e.g. to load ImageNet weights before
+    /// the first step).
+    pub fn net_mut(&mut self) -> &mut FakpNet {
+        &mut self.net
+    }
+
+    /// The device with autodiff.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// The losses of a batch without a step (inference mode, no gradients).
+    ///
+    /// # Errors
+    /// As [`Trainer::step`].
+    pub fn loss(&self, examples: &[&TrainingExample]) -> Result<LossValues> {
+        let inner = default_device();
+        let net = self.net.valid();
+        let (batch, targets) = prepare(&self.config, examples, &inner)?;
+        let out = net.forward(&batch);
+        let (total, sem, kp) = multi_task_loss(out.logits, out.offsets, &targets);
+        Ok(LossValues {
+            total: scalar(total)?,
+            semantic: scalar(sem)?,
+            keypoints: scalar(kp)?,
+        })
+    }
+
+    /// One optimiser step on `examples` (one batch) at learning rate `lr`;
+    /// returns the batch's losses before the step.
+    ///
+    /// # Errors
+    /// [`ModelError::Batch`] for an empty batch or mixed point counts;
+    /// the input errors of [`NetworkInput::validate`].
+    pub fn step(&mut self, examples: &[&TrainingExample], lr: f64) -> Result<LossValues> {
+        let (batch, targets) = prepare(&self.config, examples, &self.device)?;
+        let out = self.net.forward(&batch);
+        let (total, sem, kp) = multi_task_loss(out.logits, out.offsets, &targets);
+        let values = LossValues {
+            total: scalar(total.clone())?,
+            semantic: scalar(sem)?,
+            keypoints: scalar(kp)?,
+        };
+        if !values.total.is_finite() {
+            return Err(ModelError::Batch(format!(
+                "the loss is {} (diverged); no step taken",
+                values.total
+            )));
+        }
+        let grads = GradientsParams::from_grads(total.backward(), &self.net);
+        self.net = self.optim.step(lr, self.net.clone(), grads);
+        Ok(values)
+    }
+
+    /// An inference copy of the current weights.
+    pub fn model(&self) -> FakpModel {
+        FakpModel::new(self.config.clone(), &self.net, default_device())
+    }
+
+    /// Writes the weights (`model.bpk`) and the optimiser state
+    /// (`optimizer.bpk`) into `dir`, each atomically.
+    ///
+    /// # Errors
+    /// [`ModelError::Io`] / [`ModelError::Weights`] naming the file.
+    pub fn save_state(&self, dir: &Path) -> Result<()> {
+        crate::store::save_model(dir, &self.config, &self.net)?;
+        let path = dir.join(OPTIMIZER_FILE);
+        let tmp = temp_path(&path);
+        self.optim.save(&tmp).map_err(|e| ModelError::Weights {
+            path: path.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        std::fs::rename(&tmp, &path).map_err(|e| ModelError::io(&path, e))
+    }
+
+    /// Restores the weights and optimiser state written by
+    /// [`Trainer::save_state`] (the config must be the trainer's).
+    ///
+    /// # Errors
+    /// [`ModelError::Weights`] for missing, corrupt or mismatched files.
+    pub fn load_state(&mut self, dir: &Path) -> Result<()> {
+        let mut net = FakpNet::new(&self.config, &self.device)?;
+        load_weights(&mut net, &dir.join(WEIGHTS_FILE))?;
+        let path = dir.join(OPTIMIZER_FILE);
+        if !path.is_file() {
+            return Err(ModelError::Weights {
+                path,
+                reason: "no such file".into(),
+            });
+        }
+        let fresh = AdamConfig::new()
+            .with_grad_clipping(Some(GradientClippingConfig::Norm(self.clip_norm)))
+            .init();
+        let optim = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| fresh.load(&path)))
+            .map_err(|_| ModelError::Weights {
+                path: path.clone(),
+                reason: "the file is corrupt (the reader failed)".into(),
+            })?
+            .map_err(|e| ModelError::Weights {
+                path: path.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        self.net = net.train();
+        self.optim = optim;
+        Ok(())
+    }
+
+    /// Loads weights only (e.g. to fine-tune a shipped model).
+    ///
+    /// # Errors
+    /// As [`load_weights`].
+    pub fn load_weights(&mut self, path: &Path) -> Result<()> {
+        let mut net = FakpNet::new(&self.config, &self.device)?;
+        load_weights(&mut net, path)?;
+        self.net = net.train();
+        Ok(())
+    }
+
+    /// Saves the inference weights and config as a model folder.
+    ///
+    /// # Errors
+    /// As [`crate::save_model`].
+    pub fn save_model(&self, dir: &Path) -> Result<()> {
+        crate::store::save_model(dir, &self.config, &self.net)
+    }
+
+    /// Saves the weights with `BurnpackStore` into memory, for tests.
+    #[doc(hidden)]
+    pub fn weights_bytes(&self) -> Result<Vec<u8>> {
+        let mut store = BurnpackStore::from_bytes(None);
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| ModelError::Batch(e.to_string()))?;
+        let b = store
+            .get_bytes()
+            .map_err(|e| ModelError::Batch(e.to_string()))?;
+        Ok(b.to_vec())
+    }
+}
+
+/// The optimiser-state file of a training checkpoint.
+pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+
+/// A batch and its targets from training examples.
+fn prepare(
+    config: &FakpConfig,
+    examples: &[&TrainingExample],
+    device: &Device,
+) -> Result<(Batch, Targets)> {
+    let inputs: Vec<NetworkInput> = examples
+        .iter()
+        .map(|e| NetworkInput::from_example(e))
+        .collect();
+    let refs: Vec<&NetworkInput> = inputs.iter().collect();
+    let batch = Batch::new(config, &refs, device)?;
+    let mut labels = Vec::with_capacity(batch.b * batch.n);
+    let mut offsets = Vec::with_capacity(batch.b * batch.n * 12);
+    let mut in_region = Vec::with_capacity(batch.b * batch.n);
+    for e in examples {
+        if e.labels.len() != batch.n
+            || e.offsets.dim() != (batch.n, 4, 3)
+            || e.region.len() != batch.n
+        {
+            return Err(ModelError::Batch(
+                "an example's targets do not match its points".into(),
+            ));
+        }
+        labels.extend(e.labels.iter().map(|&l| l.min(6)));
+        offsets.extend(e.offsets.iter().copied());
+        in_region.extend(e.region.iter().map(|&r| r >= 0));
+    }
+    Ok((batch, Targets::new(&labels, offsets, &in_region, device)))
+}
+
+fn scalar(t: burn::tensor::Tensor<1>) -> Result<f64> {
+    let v = t
+        .into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| ModelError::Batch(format!("{e:?}")))?;
+    Ok(f64::from(v.first().copied().unwrap_or(f32::NAN)))
+}
