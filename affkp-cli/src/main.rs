@@ -9,14 +9,18 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod cloud;
+mod evaluate;
 mod fk;
 mod frames;
 mod ik;
 mod kp_metrics;
 mod meanshift;
 mod plan;
+mod plot_metrics;
 mod show;
+mod source;
 mod synth;
+mod train;
 mod vote;
 mod wfb;
 
@@ -53,6 +57,10 @@ enum Command {
     Meanshift(meanshift::Args),
     /// Vote regions (label, 4 keypoints, members, score) from points, class probabilities and offsets .npy, as JSON.
     Vote(vote::Args),
+    /// Train FAKP-Net (resumable, with a validation pass, metrics.jsonl and the best model folder).
+    Train(train::Args),
+    /// Draw a training run's metrics.jsonl (loss, validation PCK and wFb per epoch) as PNG.
+    PlotMetrics(plot_metrics::Args),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +77,8 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(args),
         Command::Meanshift(args) => meanshift::run(args),
         Command::Vote(args) => vote::run(args),
+        Command::Train(args) => train::run(args),
+        Command::PlotMetrics(args) => plot_metrics::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

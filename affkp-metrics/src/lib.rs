@@ -107,7 +107,7 @@ pub use keypoint_metrics::{
 };
 pub use matching::optimal_assignment;
 #[cfg(feature = "plot")]
-pub use plot::{render_pck_curves, write_pck_curves_png};
+pub use plot::{Series, render_line_chart, render_pck_curves, write_pck_curves_png};
 pub use report::{ClassCounts, ClassTable, RegionCounts, Report};
 pub use sources::MapValue;
 pub use wfb::{WFB_ALPHA, WfbEvaluator, wfb};

@@ -204,3 +204,102 @@ pub fn write_pck_curves_png(eval: &KeypointEvaluation, rule: PckRule, path: &Pat
             reason: e.to_string(),
         })
 }
+
+/// One line of a [`render_line_chart`]: a name for the legend, a colour and
+/// `(x, y)` points in data units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    /// Legend text.
+    pub name: String,
+    /// Line colour.
+    pub color: [u8; 3],
+    /// Points, in drawing order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Draws `series` as lines over `x_range` x `y_range` (data units; empty or
+/// non-finite ranges are widened to 1), with ten grid steps per axis, tick
+/// labels, the axis titles and a legend: the picture of a training curve.
+/// Non-finite points are skipped.
+pub fn render_line_chart(
+    title: &str,
+    x_title: &str,
+    x_range: (f64, f64),
+    y_range: (f64, f64),
+    series: &[Series],
+) -> RgbImage {
+    let fix = |(a, b): (f64, f64)| {
+        if a.is_finite() && b.is_finite() && b > a {
+            (a, b)
+        } else if a.is_finite() {
+            (a, a + 1.0)
+        } else {
+            (0.0, 1.0)
+        }
+    };
+    let ((x0, x1), (y0, y1)) = (fix(x_range), fix(y_range));
+    let mut cv = Canvas(RgbImage::from_pixel(WIDTH, HEIGHT, Rgb([255, 255, 255])));
+    cv.rect(LEFT, TOP, RIGHT, BOTTOM, PLOT_BG);
+    let px = |x: f64| LEFT as f64 + (x - x0) / (x1 - x0) * (RIGHT - LEFT) as f64;
+    let py = |y: f64| BOTTOM as f64 - (y - y0) / (y1 - y0) * (BOTTOM - TOP) as f64;
+    let label = |v: f64| {
+        let a = v.abs();
+        if a == 0.0 || (0.01..1000.0).contains(&a) {
+            format!("{}", (v * 100.0).round() / 100.0)
+        } else {
+            format!("{v:.0E}")
+        }
+    };
+    for k in 0..=10 {
+        let (xv, yv) = (
+            x0 + (x1 - x0) * k as f64 / 10.0,
+            y0 + (y1 - y0) * k as f64 / 10.0,
+        );
+        let (x, y) = (px(xv).round() as i32, py(yv).round() as i32);
+        cv.rect(x, TOP, x, BOTTOM, GRID);
+        cv.rect(LEFT, y, RIGHT, y, GRID);
+        if k % 2 == 0 {
+            let xl = label(xv);
+            cv.text(x - text_width(&xl, 2) / 2, BOTTOM + 12, 2, &xl, INK);
+            let yl = label(yv);
+            cv.text(LEFT - 12 - text_width(&yl, 2), y - 5, 2, &yl, INK);
+        }
+    }
+    cv.rect(LEFT, BOTTOM, RIGHT, BOTTOM + 1, INK);
+    cv.rect(LEFT - 1, TOP, LEFT, BOTTOM, INK);
+    cv.text(
+        (LEFT + RIGHT) / 2 - text_width(x_title, 3) / 2,
+        BOTTOM + 40,
+        3,
+        x_title,
+        INK,
+    );
+    cv.text(8, 8, 2, title, INK);
+    let mut legend_y = TOP + 10;
+    for s in series {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .map(|&(x, y)| (px(x), py(y.clamp(y0, y1))))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        for w in pts.windows(2) {
+            cv.line(w[0], w[1], 2, s.color);
+        }
+        for &p in &pts {
+            cv.line(p, p, 3, s.color);
+        }
+        cv.line(
+            ((RIGHT + 20) as f64, (legend_y + 7) as f64),
+            ((RIGHT + 50) as f64, (legend_y + 7) as f64),
+            2,
+            s.color,
+        );
+        cv.text(RIGHT + 60, legend_y + 2, 2, &s.name, INK);
+        legend_y += 28;
+    }
+    cv.0
+}

@@ -1,0 +1,483 @@
+//! `affkp train`: resumable training of FAKP-Net with a validation pass per
+//! epoch, `metrics.jsonl`, atomic checkpoints and the best model folder.
+//!
+//! Run folder:
+//!
+//! ```text
+//! RUN_DIR/state.json        the last finished epoch, its checkpoint folder, best PCK, ...
+//! RUN_DIR/ckpt-EEEE/        weights, optimiser state and config after epoch E
+//! RUN_DIR/best/             a model folder (load_model) of the best validation PCK
+//! RUN_DIR/metrics.jsonl     one JSON line per finished epoch
+//! RUN_DIR/curve.png         loss and validation PCK / wFb per epoch
+//! ```
+//!
+//! Crash safety: a checkpoint folder is complete before `state.json` (written
+//! to a temporary file, then renamed) names it, so a run killed at any
+//! moment, even by SIGKILL, resumes from the last finished epoch.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use affkp_core::CloudConfig;
+use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
+use affkp_model::{FakpConfig, LrSchedule, Trainer, parse_config};
+use affkp_vote::VoteConfig;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::evaluate::Evaluation;
+use crate::source::{Item, Sources, SplitArg};
+
+/// The learning-rate schedule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScheduleArg {
+    /// PVN3D's cyclic rate between LR/100 and LR, one half cycle per epoch.
+    Cyclic,
+    /// Cosine decay from LR to LR/100 over the run.
+    Cosine,
+}
+
+/// Arguments of `affkp train`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A data folder (our layout or UMD's); repeat for several. Its train split is used.
+    #[arg(long, required = true)]
+    data: Vec<PathBuf>,
+    /// `small`, `paper` or a config JSON file.
+    #[arg(long, default_value = "small")]
+    config: String,
+    /// Epochs to train (in total, counting those a resumed run already did).
+    #[arg(long)]
+    epochs: u64,
+    /// Samples per optimiser step.
+    #[arg(long, default_value_t = 4)]
+    batch: usize,
+    /// The peak learning rate (Adam).
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Seed of weights, sample order, augmentation and dropout.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// The run folder (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue the run in --out from its last finished epoch.
+    #[arg(long)]
+    resume: bool,
+    /// Share of the samples held out for validation.
+    #[arg(long, default_value_t = 0.1)]
+    val_share: f64,
+    /// Validate on at most this many held-out samples (0 = all).
+    #[arg(long, default_value_t = 0)]
+    max_val: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Learning-rate schedule.
+    #[arg(long, value_enum, default_value_t = ScheduleArg::Cyclic)]
+    schedule: ScheduleArg,
+    /// Gradient clipping: the largest global gradient norm.
+    #[arg(long, default_value_t = affkp_model::DEFAULT_CLIP_NORM)]
+    clip_norm: f32,
+    /// Train on at most this many samples per epoch (0 = all; for quick runs).
+    #[arg(long, default_value_t = 0)]
+    max_train: usize,
+    /// Torchvision ResNet weights (SafeTensors) to start the RGB branch from.
+    #[arg(long)]
+    imagenet: Option<PathBuf>,
+}
+
+/// What `state.json` records after each finished epoch.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct State {
+    /// Epochs finished.
+    epoch: u64,
+    /// Optimiser steps taken.
+    step: u64,
+    /// The checkpoint folder (relative to the run folder).
+    checkpoint: String,
+    /// The best validation PCK so far and its epoch.
+    best_pck: Option<f64>,
+    best_epoch: Option<u64>,
+    /// The run's seed; each epoch's RNG (order, augmentation, dropout) is
+    /// `mix(seed, epoch)`, so it is fully restored from these two numbers.
+    seed: u64,
+    rng_epoch_seed: u64,
+    /// The config the run trains (a resumed run must match it).
+    config: FakpConfig,
+    /// The schedule.
+    schedule: LrSchedule,
+    /// Batch size.
+    batch: usize,
+}
+
+fn load_config(spec: &str) -> Result<FakpConfig> {
+    match spec {
+        "small" | "paper" => Ok(FakpConfig::preset(spec)?),
+        path => {
+            let p = Path::new(path);
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("--config {path}: cannot read the file"))?;
+            Ok(parse_config(&text, p)?)
+        }
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    {
+        let mut f = std::fs::File::create(&tmp)
+            .with_context(|| format!("cannot create {}", tmp.display()))?;
+        f.write_all(bytes)
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
+        f.sync_all().ok();
+    }
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))
+}
+
+/// Runs `affkp train`.
+pub fn run(args: Args) -> Result<()> {
+    if let Some(t) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build_global()
+            .context("--threads")?;
+    }
+    if args.batch == 0 {
+        bail!("--batch 0: a batch needs at least one sample");
+    }
+    if !(args.lr.is_finite() && args.lr > 0.0 && args.lr < 1.0) {
+        bail!("--lr {}: must be in (0, 1)", args.lr);
+    }
+    if !(0.0..1.0).contains(&args.val_share) {
+        bail!("--val-share {}: must be in [0, 1)", args.val_share);
+    }
+    let config = load_config(&args.config)?;
+    let sources = Sources::open(&args.data, SplitArg::Train)?;
+    if sources.items.is_empty() {
+        bail!("the data folders hold no training samples");
+    }
+    // Hold-out split: a seeded shuffle, the first share is validation.
+    let mut order: Vec<usize> = (0..sources.items.len()).collect();
+    order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(mix(
+        args.seed, 0x5a11,
+    )));
+    let n_val = (args.val_share * order.len() as f64).round() as usize;
+    let (val_idx, train_idx) = order.split_at(n_val.min(order.len().saturating_sub(1)));
+    let mut val_idx = val_idx.to_vec();
+    val_idx.sort_unstable();
+    if args.max_val > 0 {
+        val_idx.truncate(args.max_val);
+    }
+    let train_idx = train_idx.to_vec();
+    let steps_per_epoch = {
+        let n = if args.max_train > 0 {
+            train_idx.len().min(args.max_train)
+        } else {
+            train_idx.len()
+        };
+        n.div_ceil(args.batch) as u64
+    };
+    let schedule = match args.schedule {
+        ScheduleArg::Cyclic => LrSchedule::Cyclic {
+            min: args.lr / 100.0,
+            max: args.lr,
+            half_cycle: steps_per_epoch.max(1),
+        },
+        ScheduleArg::Cosine => LrSchedule::Cosine {
+            max: args.lr,
+            min: args.lr / 100.0,
+            total: (steps_per_epoch * args.epochs).max(1),
+        },
+    };
+
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let state_path = args.out.join("state.json");
+    let metrics_path = args.out.join("metrics.jsonl");
+    let mut trainer = Trainer::new(&config, args.seed)?;
+    let mut state = if args.resume && state_path.is_file() {
+        let text = std::fs::read_to_string(&state_path)
+            .with_context(|| format!("cannot read {}", state_path.display()))?;
+        let st: State = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a run state", state_path.display()))?;
+        if st.config != config {
+            bail!(
+                "--resume: {} trains the config {:?}, not the {:?} given by --config {} (use another --out, or the run's config)",
+                args.out.display(),
+                st.config.name,
+                config.name,
+                args.config
+            );
+        }
+        trainer = Trainer::from_net(
+            config.clone(),
+            affkp_model::FakpNet::new(&config, trainer.device())?,
+            trainer.device().clone(),
+            args.clip_norm,
+        );
+        trainer
+            .load_state(&args.out.join(&st.checkpoint))
+            .with_context(|| format!("--resume: loading the checkpoint {}", st.checkpoint))?;
+        // Drop metric lines of an epoch that had not finished its checkpoint.
+        if metrics_path.is_file() {
+            let text = std::fs::read_to_string(&metrics_path)?;
+            let kept: String = text
+                .lines()
+                .filter(|l| {
+                    serde_json::from_str::<serde_json::Value>(l)
+                        .ok()
+                        .and_then(|v| v["epoch"].as_u64())
+                        .is_some_and(|e| e <= st.epoch)
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            write_atomic(&metrics_path, kept.as_bytes())?;
+        }
+        eprintln!(
+            "resuming {} after epoch {} (step {})",
+            args.out.display(),
+            st.epoch,
+            st.step
+        );
+        st
+    } else {
+        if state_path.is_file() {
+            bail!(
+                "{} already holds a run (state.json); pass --resume to continue it or choose another --out",
+                args.out.display()
+            );
+        }
+        if let Some(p) = &args.imagenet {
+            let n = affkp_model::load_imagenet_resnet(trainer.net_mut(), p)?;
+            eprintln!("ImageNet weights: {n} tensors from {}", p.display());
+        }
+        trainer = Trainer::from_net(
+            config.clone(),
+            trainer.net().clone(),
+            trainer.device().clone(),
+            args.clip_norm,
+        );
+        State {
+            epoch: 0,
+            step: 0,
+            checkpoint: String::new(),
+            best_pck: None,
+            best_epoch: None,
+            seed: args.seed,
+            rng_epoch_seed: mix(args.seed, 0),
+            config: config.clone(),
+            schedule,
+            batch: args.batch,
+        }
+    };
+    let schedule = state.schedule;
+    let example_config = ExampleConfig {
+        cloud: CloudConfig {
+            num_points: Some(config.num_points),
+            ..CloudConfig::default()
+        },
+        augment: Augment::training(),
+    };
+
+    eprintln!(
+        "training {} on {} samples ({} held out), batch {}, {} steps per epoch, epochs {}..{}",
+        config.name,
+        train_idx.len(),
+        val_idx.len(),
+        args.batch,
+        steps_per_epoch,
+        state.epoch + 1,
+        args.epochs
+    );
+    for epoch in state.epoch + 1..=args.epochs {
+        let t_epoch = Instant::now();
+        let epoch_seed = mix(args.seed, epoch);
+        trainer.device().seed(epoch_seed);
+        let mut ord = train_idx.clone();
+        ord.shuffle(&mut rand::rngs::StdRng::seed_from_u64(epoch_seed));
+        if args.max_train > 0 {
+            ord.truncate(args.max_train);
+        }
+        let bar = ProgressBar::new(ord.len() as u64);
+        bar.set_style(
+            ProgressStyle::with_template(
+                "epoch {prefix} {bar:30} {pos}/{len} {msg} {per_sec} eta {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.set_prefix(format!("{epoch}/{}", args.epochs));
+        let (mut sum, mut sum_sem, mut sum_kp, mut count) = (0.0, 0.0, 0.0, 0usize);
+        let mut skipped = 0usize;
+        let mut lr = schedule.at(state.step);
+        for (k, chunk) in ord.chunks(args.batch).enumerate() {
+            let loaded: Vec<(usize, Result<TrainingExample>)> = chunk
+                .par_iter()
+                .map(|&i| {
+                    let item = &sources.items[i];
+                    let r = sources.read(item).and_then(|s| {
+                        Ok(training_example(
+                            &s,
+                            &example_config,
+                            mix(epoch_seed, i as u64),
+                        )?)
+                    });
+                    (i, r)
+                })
+                .collect();
+            let mut examples = Vec::with_capacity(chunk.len());
+            for (i, r) in loaded {
+                match r {
+                    Ok(e) => examples.push(e),
+                    Err(e) => {
+                        skipped += 1;
+                        bar.println(format!(
+                            "skipping sample {}: {e:#}",
+                            sources.name(&sources.items[i])
+                        ));
+                    }
+                }
+            }
+            if examples.is_empty() {
+                bar.inc(chunk.len() as u64);
+                continue;
+            }
+            lr = schedule.at(state.step);
+            let refs: Vec<&TrainingExample> = examples.iter().collect();
+            let l = trainer
+                .step(&refs, lr)
+                .with_context(|| format!("epoch {epoch}, step {k}"))?;
+            state.step += 1;
+            let nb = refs.len();
+            sum += l.total * nb as f64;
+            sum_sem += l.semantic * nb as f64;
+            sum_kp += l.keypoints * nb as f64;
+            count += nb;
+            bar.set_message(format!(
+                "loss {:.4} (sem {:.5}, kp {:.4}) lr {lr:.1e}",
+                sum / count as f64,
+                sum_sem / count as f64,
+                sum_kp / count as f64
+            ));
+            bar.inc(chunk.len() as u64);
+        }
+        bar.finish_and_clear();
+        let train_seconds = t_epoch.elapsed().as_secs_f64();
+
+        // Validation.
+        let model = trainer.model();
+        let mut eval = Evaluation::new();
+        let vote_config = VoteConfig::default();
+        let vbar = ProgressBar::new(val_idx.len() as u64);
+        vbar.set_style(
+            ProgressStyle::with_template("validation {bar:30} {pos}/{len} eta {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        for &i in &val_idx {
+            let item: &Item = &sources.items[i];
+            let name = sources.name(item);
+            match sources.read(item) {
+                Ok(s) => eval.add(&name, &s, &model, config.num_points, &vote_config)?,
+                Err(e) => vbar.println(format!("skipping validation sample {name}: {e:#}")),
+            }
+            vbar.inc(1);
+        }
+        vbar.finish_and_clear();
+        let (report, _) = eval.report(0.3)?;
+        let j = report.to_json();
+        let pck = report.pck.mean();
+
+        // Checkpoint, then the metrics line, then the state that names both.
+        let ckpt = format!("ckpt-{epoch:04}");
+        let ckpt_dir = args.out.join(&ckpt);
+        if ckpt_dir.exists() {
+            std::fs::remove_dir_all(&ckpt_dir).ok();
+        }
+        trainer.save_state(&ckpt_dir)?;
+        let improved = match (pck, state.best_pck) {
+            (Some(p), Some(b)) => p > b,
+            (Some(_), None) => true,
+            (None, _) => state.best_pck.is_none(),
+        };
+        if improved {
+            let fresh = args.out.join(format!("best-{epoch:04}"));
+            trainer.save_model(&fresh)?;
+            let best = args.out.join("best");
+            let old = args.out.join("best.old");
+            if best.exists() {
+                std::fs::remove_dir_all(&old).ok();
+                std::fs::rename(&best, &old)?;
+            }
+            std::fs::rename(&fresh, &best)?;
+            std::fs::remove_dir_all(&old).ok();
+            state.best_pck = pck;
+            state.best_epoch = Some(epoch);
+        }
+        let seconds = t_epoch.elapsed().as_secs_f64();
+        let line = serde_json::json!({
+            "epoch": epoch,
+            "step": state.step,
+            "train_loss": sum / count.max(1) as f64,
+            "train_loss_sem": sum_sem / count.max(1) as f64,
+            "train_loss_kp": sum_kp / count.max(1) as f64,
+            "val_wfb_mean": report.wfb.mean(),
+            "val_pck_mean": pck,
+            "val_nmse_mean": report.nmse.mean(),
+            "val_wfb": j["wfb"],
+            "val_pck": j["pck"],
+            "val_nmse": j["nmse"],
+            "lr": lr,
+            "seconds": seconds,
+            "train_seconds": train_seconds,
+            "samples_per_second": count as f64 / train_seconds.max(1e-9),
+            "train_samples": count,
+            "skipped": skipped,
+            "val_samples": eval.gt.len(),
+        });
+        {
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&metrics_path)
+                .with_context(|| format!("cannot open {}", metrics_path.display()))?;
+            writeln!(f, "{line}")
+                .with_context(|| format!("cannot write {}", metrics_path.display()))?;
+            f.sync_all().ok();
+        }
+        let previous = std::mem::replace(&mut state.checkpoint, ckpt);
+        state.epoch = epoch;
+        state.rng_epoch_seed = mix(args.seed, epoch + 1);
+        write_atomic(
+            &state_path,
+            (serde_json::to_string_pretty(&state)? + "\n").as_bytes(),
+        )?;
+        if !previous.is_empty() && previous != state.checkpoint {
+            std::fs::remove_dir_all(args.out.join(previous)).ok();
+        }
+        crate::plot_metrics::plot_file(&metrics_path, &args.out.join("curve.png")).ok();
+        eprintln!(
+            "epoch {epoch}: loss {:.4} (sem {:.5}, kp {:.4}), val wFb {}, PCK@0.3 {}, NMSE {}, {:.1} samples/s, {seconds:.0} s",
+            sum / count.max(1) as f64,
+            sum_sem / count.max(1) as f64,
+            sum_kp / count.max(1) as f64,
+            fmt(report.wfb.mean(), 3),
+            fmt(pck, 1),
+            fmt(report.nmse.mean(), 3),
+            count as f64 / train_seconds.max(1e-9)
+        );
+        println!("{line}");
+    }
+    Ok(())
+}
+
+fn fmt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
