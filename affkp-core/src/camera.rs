@@ -65,7 +65,13 @@ impl CameraIntrinsics {
     /// # Errors
     /// [`CoreError::InvalidIntrinsic`] when a focal length is not finite and
     /// positive or a principal point coordinate is not finite;
-    /// [`CoreError::InvalidCameraSize`] for a zero width or height.
+    /// [`CoreError::OutOfRange`] for a focal length outside
+    /// [`crate::FOCAL_RANGE_PX`] or a principal point beyond
+    /// [`crate::MAX_PRINCIPAL_POINT_PX`] (values that make every
+    /// back-projected point overflow or vanish);
+    /// [`CoreError::InvalidCameraSize`] for a zero width or height and
+    /// [`CoreError::ImageTooLarge`] beyond [`crate::MAX_IMAGE_SIDE`] /
+    /// [`crate::MAX_IMAGE_PIXELS`].
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32) -> Result<Self> {
         let cam = CameraIntrinsics {
             fx,
@@ -98,12 +104,20 @@ impl CameraIntrinsics {
     /// # Errors
     /// As [`CameraIntrinsics::new`].
     pub fn validate(&self) -> Result<()> {
+        let (f_min, f_max) = crate::limits::FOCAL_RANGE_PX;
         for (name, value) in [("fx", self.fx), ("fy", self.fy)] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(CoreError::InvalidIntrinsic {
                     name,
                     value,
                     positive: true,
+                });
+            }
+            if !(f_min..=f_max).contains(&value) {
+                return Err(CoreError::OutOfRange {
+                    what: name,
+                    value,
+                    allowed: "1 to 1e6 pixels",
                 });
             }
         }
@@ -115,6 +129,13 @@ impl CameraIntrinsics {
                     positive: false,
                 });
             }
+            if value.abs() > crate::limits::MAX_PRINCIPAL_POINT_PX {
+                return Err(CoreError::OutOfRange {
+                    what: name,
+                    value,
+                    allowed: "|c| <= 1e6 pixels",
+                });
+            }
         }
         if self.width == 0 || self.height == 0 {
             return Err(CoreError::InvalidCameraSize {
@@ -122,7 +143,11 @@ impl CameraIntrinsics {
                 height: self.height,
             });
         }
-        Ok(())
+        crate::limits::check_image_size(
+            "the camera image",
+            u64::from(self.width),
+            u64::from(self.height),
+        )
     }
 
     /// Image size as `(width, height)`.
@@ -162,22 +187,16 @@ impl CameraIntrinsics {
     /// [`CoreError::Io`] when the file cannot be read, [`CoreError::Json`]
     /// when it is not valid JSON of that form or its values are invalid.
     pub fn from_json_file(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| CoreError::io(path, e))?;
-        serde_json::from_str(&text).map_err(|source| CoreError::Json {
-            path: path.to_owned(),
-            source,
-        })
+        crate::files::read_json(path)
     }
 
     /// Writes intrinsics as pretty JSON.
     ///
     /// # Errors
-    /// [`CoreError::Io`] when the file cannot be written.
+    /// [`CoreError::Write`] when the file cannot be written (atomically:
+    /// a previous file stays whole).
     pub fn write_json_file(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let text = serde_json::to_string_pretty(self).expect("intrinsics always serialise");
-        std::fs::write(path, text + "\n").map_err(|e| CoreError::io(path, e))
+        crate::files::write_json(path, self)
     }
 }
 

@@ -14,7 +14,7 @@ use crate::normals::{NormalConfig, NormalEstimator};
 
 /// How to turn a depth image into a cloud.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct CloudConfig {
     /// Number of points to sample; `None` keeps every valid pixel. With
     /// fewer valid pixels than asked, the valid ones are repeated in order
@@ -116,8 +116,10 @@ impl PointCloud {
     /// [`CoreError::InvalidIntrinsic`] / [`CoreError::InvalidCameraSize`] for
     /// a bad camera; [`CoreError::SizeMismatch`] when an image's size is not
     /// the camera's; [`CoreError::InvalidConfig`] for `num_points == Some(0)`
-    /// or a bad normal configuration; [`CoreError::TooFewValidPixels`] below
-    /// `min_valid`; [`CoreError::EmptyCloud`] when no pixel is valid.
+    /// or a bad normal configuration; [`CoreError::TooManyPoints`] when
+    /// `num_points` exceeds [`crate::MAX_CLOUD_POINTS`];
+    /// [`CoreError::TooFewValidPixels`] below `min_valid`;
+    /// [`CoreError::EmptyCloud`] when no pixel is valid.
     ///
     /// ```
     /// use affkp_core::{CameraIntrinsics, CloudConfig, DepthImage, PointCloud};
@@ -141,6 +143,14 @@ impl PointCloud {
         }
         if config.num_points == Some(0) {
             return Err(CoreError::InvalidConfig("num_points must be > 0".into()));
+        }
+        if let Some(n) = config.num_points
+            && n > crate::limits::MAX_CLOUD_POINTS
+        {
+            return Err(CoreError::TooManyPoints {
+                requested: n,
+                max: crate::limits::MAX_CLOUD_POINTS,
+            });
         }
         if let Some(n) = &config.normals {
             n.validate()?;

@@ -78,8 +78,8 @@ pub enum CoreError {
         /// The value.
         value: f64,
     },
-    /// A file that could not be read or written.
-    #[error("cannot access {path}: {source}")]
+    /// A file that could not be read.
+    #[error("cannot read {path}: {source}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -105,6 +105,67 @@ pub enum CoreError {
     /// A PLY file that could not be parsed.
     #[error("bad PLY data: {0}")]
     Ply(String),
+    /// A file that could not be written (the previous file, if any, is
+    /// left as it was).
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A file longer than its reader accepts.
+    #[error("{path} is {bytes} bytes long, more than the {max} bytes this reader accepts")]
+    FileTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its length.
+        bytes: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// A `.npy` file that is malformed or holds an unsupported array.
+    #[error("bad .npy file {path}: {reason}")]
+    Npy {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A finite value outside the range that makes physical sense (or that
+    /// could overflow the computations that use it).
+    #[error("{what} = {value} is out of range (allowed: {allowed})")]
+    OutOfRange {
+        /// Which quantity.
+        what: &'static str,
+        /// The value.
+        value: f64,
+        /// The allowed range, in words.
+        allowed: &'static str,
+    },
+    /// An image larger than [`crate::MAX_IMAGE_SIDE`] a side or
+    /// [`crate::MAX_IMAGE_PIXELS`] in all.
+    #[error(
+        "{what} is {width}x{height} pixels; at most {max_side} a side and {max_pixels} pixels in all are supported",
+        max_side = crate::MAX_IMAGE_SIDE,
+        max_pixels = crate::MAX_IMAGE_PIXELS
+    )]
+    ImageTooLarge {
+        /// Which image.
+        what: String,
+        /// Its width.
+        width: u64,
+        /// Its height.
+        height: u64,
+    },
+    /// More points asked for than [`crate::MAX_CLOUD_POINTS`].
+    #[error("num_points = {requested} is more than the {max} points a cloud may have")]
+    TooManyPoints {
+        /// The requested count.
+        requested: usize,
+        /// The limit.
+        max: usize,
+    },
 }
 
 /// Result alias of affkp-core.

@@ -247,25 +247,45 @@ mod io {
     use image::{ImageBuffer, Luma, Rgb};
     use std::path::Path;
 
+    /// Decodes an image file whose size is within [`crate::MAX_IMAGE_SIDE`]
+    /// and [`crate::MAX_IMAGE_PIXELS`]; the size is read from the header
+    /// before any pixel buffer is allocated.
     fn open(path: &Path) -> Result<image::DynamicImage> {
-        let reader = image::ImageReader::open(path)
-            .map_err(|e| CoreError::io(path, e))?
-            .with_guessed_format()
-            .map_err(|e| CoreError::io(path, e))?;
-        reader.decode().map_err(|e| CoreError::Image {
+        let bytes = crate::files::read_limited(path, crate::files::MAX_DATA_BYTES)?;
+        let bad = |e: image::ImageError| CoreError::Image {
             path: path.to_owned(),
             reason: e.to_string(),
-        })
+        };
+        let reader = || {
+            image::ImageReader::new(std::io::Cursor::new(&bytes[..]))
+                .with_guessed_format()
+                .map_err(|e| CoreError::io(path, e))
+        };
+        let (w, h) = reader()?.into_dimensions().map_err(bad)?;
+        crate::limits::check_image_size(&path.display().to_string(), u64::from(w), u64::from(h))?;
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(crate::MAX_IMAGE_SIDE);
+        limits.max_image_height = Some(crate::MAX_IMAGE_SIDE);
+        limits.max_alloc = Some(crate::MAX_IMAGE_PIXELS * 16);
+        let mut r = reader()?;
+        r.limits(limits);
+        r.decode().map_err(bad)
     }
 
-    fn save_error(path: &Path, e: image::ImageError) -> CoreError {
-        match e {
-            image::ImageError::IoError(io) => CoreError::io(path, io),
-            other => CoreError::Image {
+    /// Encodes `buf` and writes it atomically ([`crate::write_atomic`]).
+    fn save<P, C>(buf: &ImageBuffer<P, C>, path: &Path, format: image::ImageFormat) -> Result<()>
+    where
+        P: image::PixelWithColorType,
+        [P::Subpixel]: image::EncodableLayout,
+        C: std::ops::Deref<Target = [P::Subpixel]>,
+    {
+        let mut bytes = Vec::new();
+        buf.write_to(&mut std::io::Cursor::new(&mut bytes), format)
+            .map_err(|e| CoreError::Image {
                 path: path.to_owned(),
-                reason: other.to_string(),
-            },
-        }
+                reason: e.to_string(),
+            })?;
+        crate::files::write_bytes(path, &bytes)
     }
 
     impl DepthImage {
@@ -295,15 +315,15 @@ mod io {
         /// Writes a 16-bit greyscale PNG.
         ///
         /// # Errors
-        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        /// [`CoreError::Write`] or [`CoreError::Image`] when writing fails
+        /// (atomically: a previous file stays whole).
         pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
             let path = path.as_ref();
             let (w, h) = self.size();
             let raw: Vec<u16> = self.data.iter().copied().collect();
             let buf: ImageBuffer<Luma<u16>, Vec<u16>> =
                 ImageBuffer::from_raw(w as u32, h as u32, raw).expect("size matches buffer");
-            buf.save_with_format(path, image::ImageFormat::Png)
-                .map_err(|e| save_error(path, e))
+            save(&buf, path, image::ImageFormat::Png)
         }
     }
 
@@ -324,7 +344,8 @@ mod io {
         /// Writes a PNG, or a JPEG when the extension is `.jpg` / `.jpeg`.
         ///
         /// # Errors
-        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        /// [`CoreError::Write`] or [`CoreError::Image`] when writing fails
+        /// (atomically: a previous file stays whole).
         pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
             let path = path.as_ref();
             let (w, h) = self.size();
@@ -340,8 +361,7 @@ mod io {
             } else {
                 image::ImageFormat::Png
             };
-            buf.save_with_format(path, format)
-                .map_err(|e| save_error(path, e))
+            save(&buf, path, format)
         }
     }
 
@@ -374,15 +394,15 @@ mod io {
         /// Writes an 8-bit greyscale PNG.
         ///
         /// # Errors
-        /// [`CoreError::Io`] or [`CoreError::Image`] when writing fails.
+        /// [`CoreError::Write`] or [`CoreError::Image`] when writing fails
+        /// (atomically: a previous file stays whole).
         pub fn write_png(&self, path: impl AsRef<Path>) -> Result<()> {
             let path = path.as_ref();
             let (w, h) = self.size();
             let raw: Vec<u8> = self.data.iter().copied().collect();
             let buf: ImageBuffer<Luma<u8>, Vec<u8>> =
                 ImageBuffer::from_raw(w as u32, h as u32, raw).expect("size matches buffer");
-            buf.save_with_format(path, image::ImageFormat::Png)
-                .map_err(|e| save_error(path, e))
+            save(&buf, path, image::ImageFormat::Png)
         }
     }
 }

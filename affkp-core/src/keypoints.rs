@@ -24,9 +24,18 @@ use crate::error::{CoreError, Result};
 /// assert_eq!(kp.center(), Point3::origin());
 /// assert_eq!(kp.spread(), 1.0);
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(transparent)]
 pub struct Keypoints(pub [Point3<f64>; 4]);
+
+/// Deserialising checks the coordinates as [`Keypoints::check_finite`].
+impl<'de> Deserialize<'de> for Keypoints {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let kp = Keypoints(<[Point3<f64>; 4]>::deserialize(d)?);
+        kp.check_finite().map_err(serde::de::Error::custom)?;
+        Ok(kp)
+    }
+}
 
 impl Keypoints {
     /// Wraps four points.
@@ -86,10 +95,13 @@ impl Keypoints {
         self.0.iter().all(|p| p.iter().all(|v| v.is_finite()))
     }
 
-    /// Checks that every coordinate is finite.
+    /// Checks that every coordinate is finite and at most
+    /// [`crate::MAX_COORDINATE_M`] in magnitude (a keypoint 10 km away is a
+    /// unit mistake, and larger values overflow distance sums).
     ///
     /// # Errors
-    /// [`CoreError::NonFinite`] naming the first non-finite coordinate.
+    /// [`CoreError::NonFinite`] or [`CoreError::OutOfRange`] naming the
+    /// first bad coordinate.
     pub fn check_finite(&self) -> Result<()> {
         const NAMES: [[&str; 3]; 4] = [
             ["kp1.x", "kp1.y", "kp1.z"],
@@ -99,12 +111,7 @@ impl Keypoints {
         ];
         for (j, p) in self.0.iter().enumerate() {
             for (a, v) in p.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(CoreError::NonFinite {
-                        what: NAMES[j][a],
-                        value: *v,
-                    });
-                }
+                crate::limits::check_coordinate(NAMES[j][a], *v)?;
             }
         }
         Ok(())

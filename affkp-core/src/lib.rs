@@ -32,9 +32,12 @@ mod affordance;
 mod camera;
 mod cloud;
 mod error;
+mod files;
 mod image;
 mod keypoints;
+mod limits;
 mod normals;
+mod npy;
 mod ply;
 mod region;
 
@@ -42,9 +45,17 @@ pub use affordance::Affordance;
 pub use camera::CameraIntrinsics;
 pub use cloud::{CloudConfig, PointCloud};
 pub use error::{CoreError, Result};
+pub use files::{
+    MAX_DATA_BYTES, MAX_JSON_BYTES, read_json, read_limited, write_atomic, write_bytes, write_json,
+};
 pub use image::{DepthImage, LabelImage, RgbImage};
 pub use keypoints::{Keypoints, Symmetry};
+pub use limits::{
+    FOCAL_RANGE_PX, MAX_CLOUD_POINTS, MAX_COORDINATE_M, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
+    MAX_PRINCIPAL_POINT_PX, check_coordinate, check_image_size,
+};
 pub use normals::{NormalConfig, normal_map};
+pub use npy::{MAX_NPY_DIMS, MAX_NPY_HEADER_BYTES, Npy, NpyData, parse_npy, read_npy};
 pub use ply::PlyFormat;
 pub use region::Region;
 

@@ -25,7 +25,7 @@ use crate::image::DepthImage;
 /// Parameters of the depth-image normal estimator. Defaults are
 /// normalSpeed's as PVN3D calls it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct NormalConfig {
     /// Neighbour distance `k` in pixels (the 8 neighbours at `±k`); >= 1.
     pub kernel_px: usize,

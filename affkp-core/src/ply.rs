@@ -8,7 +8,7 @@
 //! `x y z`, `nx ny nz` and `red green blue` and skips the rest.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, BufWriter, Read, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::Path;
 
 use nalgebra::{Point3, Vector3};
@@ -30,9 +30,12 @@ impl PointCloud {
     /// Writes the cloud as PLY to any writer.
     ///
     /// # Errors
-    /// [`CoreError::Io`] when writing fails (the path is reported as `<writer>`).
+    /// [`CoreError::Write`] when writing fails (the path is reported as `<writer>`).
     pub fn write_ply_to<W: Write>(&self, mut out: W, format: PlyFormat) -> Result<()> {
-        let io = |e| CoreError::io("<writer>", e);
+        let io = |source| CoreError::Write {
+            path: "<writer>".into(),
+            source,
+        };
         let normals = self.normals();
         let colors = self.colors();
         let mut header = String::from("ply\n");
@@ -93,15 +96,16 @@ impl PointCloud {
     /// Writes the cloud as a PLY file.
     ///
     /// # Errors
-    /// [`CoreError::Io`] naming the file when it cannot be written.
+    /// [`CoreError::Write`] naming the file when it cannot be written; the
+    /// write is atomic ([`crate::write_atomic`]), so a previous file stays
+    /// whole.
     pub fn write_ply(&self, path: impl AsRef<Path>, format: PlyFormat) -> Result<()> {
-        let path = path.as_ref();
-        let file = File::create(path).map_err(|e| CoreError::io(path, e))?;
-        self.write_ply_to(BufWriter::new(file), format)
-            .map_err(|e| match e {
-                CoreError::Io { source, .. } => CoreError::io(path, source),
-                other => other,
+        crate::files::write_atomic(path, |w| {
+            self.write_ply_to(w, format).map_err(|e| match e {
+                CoreError::Write { source, .. } => source,
+                other => std::io::Error::other(other.to_string()),
             })
+        })
     }
 
     /// Reads a PLY file (see the module docs for what is kept).
@@ -126,7 +130,9 @@ impl PointCloud {
     pub fn read_ply_from<R: BufRead>(mut input: R) -> Result<Self> {
         let header = read_header(&mut input)?;
         let n = header.count;
-        let mut points = Vec::with_capacity(n.min(1 << 24));
+        // The header's count is not trusted for the allocation: a short
+        // file fails on reading, not on reserving.
+        let mut points = Vec::with_capacity(n.min(1 << 16));
         let mut normals = Vec::new();
         let mut colors = Vec::new();
         let find = |name: &str| header.props.iter().position(|p| p.name == name);
