@@ -38,6 +38,6 @@ mod vote;
 pub use cluster::Clustering;
 pub use densest::Mode;
 pub use error::{Result, VoteError};
-pub use meanshift::{Kernel, MeanShift};
+pub use meanshift::{BANDWIDTH_RANGE, Kernel, MAX_ITER, MeanShift};
 pub use seeding::{Bin, bin_seeds, bins};
-pub use vote::{PointClasses, VoteConfig, VoteReport, vote, vote_with_report};
+pub use vote::{MAX_BANDWIDTH_M, PointClasses, VoteConfig, VoteReport, vote, vote_with_report};

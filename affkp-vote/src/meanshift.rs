@@ -103,6 +103,14 @@ pub(crate) struct Converged<const D: usize> {
     pub iterations: usize,
 }
 
+/// Most shifts per seed that [`MeanShift::validate`] accepts (scikit-learn's
+/// default is 300): every seed's work is bounded even with `tolerance` 0.
+pub const MAX_ITER: usize = 100_000;
+
+/// Range of bandwidths that [`MeanShift::validate`] accepts: squared
+/// distances over squared bandwidths stay far from underflow and overflow.
+pub const BANDWIDTH_RANGE: (f64, f64) = (1e-100, 1e100);
+
 impl MeanShift {
     /// Default parameters with the given bandwidth (metres).
     pub fn new(bandwidth_m: f64) -> Self {
@@ -121,6 +129,20 @@ impl MeanShift {
     pub fn validate(&self) -> Result<()> {
         if !(self.bandwidth_m.is_finite() && self.bandwidth_m > 0.0) {
             return Err(VoteError::InvalidBandwidth(self.bandwidth_m));
+        }
+        if !(BANDWIDTH_RANGE.0..=BANDWIDTH_RANGE.1).contains(&self.bandwidth_m) {
+            return Err(VoteError::InvalidConfig {
+                field: "bandwidth_m",
+                value: self.bandwidth_m.to_string(),
+                reason: "must be in [1e-100, 1e100]",
+            });
+        }
+        if self.max_iter > MAX_ITER {
+            return Err(VoteError::InvalidConfig {
+                field: "max_iter",
+                value: self.max_iter.to_string(),
+                reason: "must be at most 100000",
+            });
         }
         if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
             return Err(VoteError::InvalidConfig {

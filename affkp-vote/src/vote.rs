@@ -84,6 +84,9 @@ impl Default for VoteConfig {
     }
 }
 
+/// Largest bandwidth (metres) that [`VoteConfig::validate`] accepts.
+pub const MAX_BANDWIDTH_M: f64 = 10.0;
+
 impl VoteConfig {
     /// The instance-separating mean shift: the scikit-learn-compatible flat
     /// clustering with bin seeding, points beyond one bandwidth from every
@@ -128,6 +131,23 @@ impl VoteConfig {
     /// [`VoteError::InvalidBandwidth`] or [`VoteError::InvalidConfig`] naming
     /// the field.
     pub fn validate(&self) -> Result<()> {
+        for (field, v) in [
+            ("instance_bandwidth_m", self.instance_bandwidth_m),
+            ("keypoint_bandwidth_m", self.keypoint_bandwidth_m),
+        ] {
+            // A region is an object part: a bandwidth beyond 10 m (or a
+            // non-positive one) is a unit mistake, not a setting.
+            if !(v.is_finite() && v > 0.0) {
+                return Err(VoteError::InvalidBandwidth(v));
+            }
+            if v > MAX_BANDWIDTH_M {
+                return Err(VoteError::InvalidConfig {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be in (0, 10] metres",
+                });
+            }
+        }
         self.instance_mean_shift().validate()?;
         self.keypoint_mean_shift().validate()?;
         if !(0.0..=1.0).contains(&self.min_probability) {
