@@ -81,7 +81,7 @@ pub struct IkSolution {
 
 /// Configuration of the analytic solver.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct AnalyticIk {
     /// Step of the q7 sweep (rad).
     pub sweep_step_rad: f64,
@@ -103,6 +103,38 @@ impl Default for AnalyticIk {
             verify_tolerance: 1e-6,
             singular_tolerance: 1e-9,
         }
+    }
+}
+
+impl AnalyticIk {
+    /// Checks the parameters: a sweep step in [1e-4, 1] rad (at most about
+    /// 60,000 q7 values over the joint's range), finite non-negative weights
+    /// and tolerances.
+    ///
+    /// # Errors
+    /// [`FrankaError::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.sweep_step_rad.is_finite() && (1e-4..=1.0).contains(&self.sweep_step_rad)) {
+            return Err(FrankaError::InvalidParameter {
+                name: "sweep_step_rad",
+                value: self.sweep_step_rad,
+                reason: "must be in [1e-4, 1] rad",
+            });
+        }
+        for (name, v) in [
+            ("margin_weight", self.margin_weight),
+            ("verify_tolerance", self.verify_tolerance),
+            ("singular_tolerance", self.singular_tolerance),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        Ok(())
     }
 }
 
@@ -392,13 +424,7 @@ impl AnalyticIk {
         current: &Joints,
     ) -> Result<Vec<IkSolution>> {
         let current = crate::robot::joints_from_slice(current)?;
-        if !(self.sweep_step_rad >= 1e-6 && self.sweep_step_rad.is_finite()) {
-            return Err(FrankaError::InvalidParameter {
-                name: "sweep_step_rad",
-                value: self.sweep_step_rad,
-                reason: "must be >= 1e-6",
-            });
-        }
+        self.validate()?;
         let flange = Self::flange_of(robot, target, frame)?;
         let lim = robot.limits();
         let q7_0 = current[6].clamp(lim.q_min[6] + 1e-9, lim.q_max[6] - 1e-9);

@@ -24,7 +24,7 @@ use crate::robot::{EndFrame, Robot, Rt};
 
 /// Configuration of the numerical solver.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct NumericIk {
     /// Position tolerance (m).
     pub tol_pos_m: f64,
@@ -67,7 +67,58 @@ enum Attempt {
     Failed(f64, f64),
 }
 
+/// Most iterations per attempt, restarts, or restart solutions that
+/// [`NumericIk::validate`] accepts.
+pub const MAX_NUMERIC_ITERATIONS: usize = 10_000;
+
 impl NumericIk {
+    /// Checks the parameters: positive finite tolerances, a finite
+    /// non-negative damping bias and limit margin, and iteration, restart
+    /// and solution counts of at most [`MAX_NUMERIC_ITERATIONS`].
+    ///
+    /// # Errors
+    /// [`FrankaError::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("tol_pos_m", self.tol_pos_m),
+            ("tol_rot_rad", self.tol_rot_rad),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be > 0",
+                });
+            }
+        }
+        for (name, v) in [
+            ("damping_bias", self.damping_bias),
+            ("limit_margin_rad", self.limit_margin_rad),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be finite and >= 0",
+                });
+            }
+        }
+        for (name, v) in [
+            ("max_iterations", self.max_iterations),
+            ("max_restarts", self.max_restarts),
+            ("restart_solutions", self.restart_solutions),
+        ] {
+            if v > MAX_NUMERIC_ITERATIONS {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v as f64,
+                    reason: "must be at most 10000",
+                });
+            }
+        }
+        Ok(())
+    }
+
     fn attempt(
         &self,
         robot: &Robot,
@@ -138,18 +189,7 @@ impl NumericIk {
     ) -> Result<IkSolution> {
         crate::pose::check_isometry(target)?;
         let current = crate::robot::joints_from_slice(current)?;
-        for (name, v) in [
-            ("tol_pos_m", self.tol_pos_m),
-            ("tol_rot_rad", self.tol_rot_rad),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(FrankaError::InvalidParameter {
-                    name,
-                    value: v,
-                    reason: "must be > 0",
-                });
-            }
-        }
+        self.validate()?;
         let target = Rt::from_isometry(target);
         let lim = robot.limits();
         let lo: Joints = std::array::from_fn(|i| lim.q_min[i] + self.limit_margin_rad);

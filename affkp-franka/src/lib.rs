@@ -55,7 +55,7 @@ mod trajectory;
 
 pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
-pub use ik_numeric::NumericIk;
+pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
 pub use pose::{
     RIGID_TOLERANCE, from_libfranka, from_row_major, isometry_from_matrix, pose_distance,
@@ -67,13 +67,17 @@ pub use robot::{
 };
 
 pub use plan::{
-    Continuity, Plan, PlanConfig, PlannedWaypoint, ik_candidates, plan_task, plan_waypoints,
-    solve_near,
+    Continuity, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint, ik_candidates,
+    plan_task, plan_waypoints, solve_near,
 };
 pub use task::{
-    Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
+    FRANKA_HAND_MAX_WIDTH_M, Gripper, MAX_CONTACT_DISTANCE_M, MAX_DWELL_S, MAX_TASK_DISTANCE_M,
+    Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
 };
 pub use task_frame::{TaskFrame, parse_frames};
-pub use trajectory::{JointWaypoint, Trajectory, TrajectoryConfig, TrajectorySample};
+pub use trajectory::{
+    JointWaypoint, MAX_TRAJECTORY_SAMPLES, MIN_SAMPLE_PERIOD_S, Trajectory, TrajectoryConfig,
+    TrajectorySample,
+};
 
 pub use nalgebra;

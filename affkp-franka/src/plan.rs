@@ -17,7 +17,7 @@ use crate::trajectory::{JointWaypoint, Trajectory, TrajectoryConfig};
 
 /// Everything a plan needs besides the robot and the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PlanConfig {
     /// Task distances and times.
     pub task: TaskConfig,
@@ -33,7 +33,7 @@ pub struct PlanConfig {
 
 /// How linear moves are tracked so that the arm stays on one IK branch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Continuity {
     /// Largest TCP translation between tracked intermediate poses (m).
     pub step_m: f64,
@@ -61,6 +61,66 @@ impl Default for Continuity {
             q7_grid: 36,
             max_candidates: 300,
         }
+    }
+}
+
+/// Most q7 values on the transfer-waypoint grid.
+pub const MAX_Q7_GRID: usize = 1000;
+
+/// Most IK candidates per transfer waypoint, and most iterations or
+/// restarts of the numerical solver.
+pub const MAX_CANDIDATES: usize = 10_000;
+
+impl PlanConfig {
+    /// Checks every field: task distances, times and the gripper opening
+    /// against the robot's physical limits, the trajectory's scales and
+    /// period, and every step or count that bounds the planner's work.
+    ///
+    /// # Errors
+    /// [`FrankaError::InvalidParameter`] naming the field and its range.
+    pub fn validate(&self) -> Result<()> {
+        crate::task::check_config(&self.task)?;
+        self.trajectory.validate()?;
+        let bad = |name: &'static str, value: f64, reason: &'static str| {
+            Err(FrankaError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        let c = &self.continuity;
+        if !(c.step_m.is_finite() && (1e-4..=1.0).contains(&c.step_m)) {
+            return bad("step_m", c.step_m, "must be in [1e-4, 1] m");
+        }
+        if !(c.step_rad.is_finite() && (1e-4..=std::f64::consts::PI).contains(&c.step_rad)) {
+            return bad("step_rad", c.step_rad, "must be in [1e-4, pi] rad");
+        }
+        if !(c.max_joint_step_rad.is_finite() && c.max_joint_step_rad > 0.0) {
+            return bad(
+                "max_joint_step_rad",
+                c.max_joint_step_rad,
+                "must be finite and > 0",
+            );
+        }
+        if !(c.min_velocity_rad_s.is_finite() && c.min_velocity_rad_s >= 0.0) {
+            return bad(
+                "min_velocity_rad_s",
+                c.min_velocity_rad_s,
+                "must be finite and >= 0",
+            );
+        }
+        if !(1..=MAX_Q7_GRID).contains(&c.q7_grid) {
+            return bad("q7_grid", c.q7_grid as f64, "must be in 1..=1000");
+        }
+        if !(1..=MAX_CANDIDATES).contains(&c.max_candidates) {
+            return bad(
+                "max_candidates",
+                c.max_candidates as f64,
+                "must be in 1..=10000",
+            );
+        }
+        self.analytic.validate()?;
+        self.numeric.validate()
     }
 }
 
@@ -250,6 +310,7 @@ pub fn plan_waypoints(
     start: &Joints,
     cfg: &PlanConfig,
 ) -> Result<Plan> {
+    cfg.validate()?;
     robot.check_joints(start)?;
     let ik_robot = robot.clone().with_limits(
         robot
@@ -363,6 +424,7 @@ pub fn plan_task(
     start: &Joints,
     cfg: &PlanConfig,
 ) -> Result<Plan> {
+    cfg.validate()?;
     let waypoints = task_waypoints(task, frames, &cfg.task)?;
     match plan_waypoints(robot, task, &waypoints, start, cfg) {
         Ok(plan) => Ok(plan),

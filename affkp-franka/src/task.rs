@@ -77,7 +77,7 @@ impl FromStr for Task {
 
 /// Distances and times of the tasks (metres, seconds).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct TaskConfig {
     /// Pre-grasp offset: the TCP starts this far back along its approach axis.
     pub approach_m: f64,
@@ -295,7 +295,30 @@ fn wp(
     }
 }
 
-fn check_config(cfg: &TaskConfig) -> Result<()> {
+/// The Franka Hand's largest opening (m).
+pub const FRANKA_HAND_MAX_WIDTH_M: f64 = 0.08;
+
+/// Longest distance any task offset may span (m): the Panda reaches 0.855 m.
+pub const MAX_TASK_DISTANCE_M: f64 = 1.0;
+
+/// Longest dwell or hold a task may ask for (s).
+pub const MAX_DWELL_S: f64 = 60.0;
+
+/// Farthest a cut frame's contact point may lie from the frame's origin
+/// (m): a blade longer than this is not a kitchen knife.
+pub const MAX_CONTACT_DISTANCE_M: f64 = 0.3;
+
+fn out_of_range(name: &'static str, value: f64, reason: &'static str) -> FrankaError {
+    FrankaError::InvalidParameter {
+        name,
+        value,
+        reason,
+    }
+}
+
+/// Checks every field of a [`TaskConfig`] against the robot's physical
+/// limits (the Franka Hand's 0.08 m opening, the arm's reach).
+pub(crate) fn check_config(cfg: &TaskConfig) -> Result<()> {
     for (name, v) in [
         ("approach_m", cfg.approach_m),
         ("retreat_m", cfg.retreat_m),
@@ -304,18 +327,53 @@ fn check_config(cfg: &TaskConfig) -> Result<()> {
         ("cut_depth_m", cfg.cut_depth_m),
         ("scoop_depth_m", cfg.scoop_depth_m),
         ("scoop_sweep_m", cfg.scoop_sweep_m),
-        ("hold_s", cfg.hold_s),
-        ("wrap_tilt_rad", cfg.wrap_tilt_rad),
-        ("gripper_dwell_s", cfg.gripper_dwell_s),
-        ("default_width_m", cfg.default_width_m),
-        ("max_gripper_width_m", cfg.max_gripper_width_m),
     ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(FrankaError::InvalidParameter {
-                name,
-                value: v,
-                reason: "must be finite and >= 0",
-            });
+        if !(v.is_finite() && (0.0..=MAX_TASK_DISTANCE_M).contains(&v)) {
+            return Err(out_of_range(name, v, "must be in [0, 1] m"));
+        }
+    }
+    for (name, v) in [
+        ("hold_s", cfg.hold_s),
+        ("gripper_dwell_s", cfg.gripper_dwell_s),
+    ] {
+        if !(v.is_finite() && (0.0..=MAX_DWELL_S).contains(&v)) {
+            return Err(out_of_range(name, v, "must be in [0, 60] s"));
+        }
+    }
+    if !(cfg.wrap_tilt_rad.is_finite()
+        && (0.0..=std::f64::consts::FRAC_PI_2).contains(&cfg.wrap_tilt_rad))
+    {
+        return Err(out_of_range(
+            "wrap_tilt_rad",
+            cfg.wrap_tilt_rad,
+            "must be in [0, pi/2] rad",
+        ));
+    }
+    let w = cfg.max_gripper_width_m;
+    if !(w.is_finite() && w > 0.0 && w <= FRANKA_HAND_MAX_WIDTH_M) {
+        return Err(out_of_range(
+            "max_gripper_width_m",
+            w,
+            "must be in (0, 0.08] m (the Franka Hand opens 0.08 m)",
+        ));
+    }
+    let d = cfg.default_width_m;
+    if !(d.is_finite() && d >= 0.0 && d <= w) {
+        return Err(out_of_range(
+            "default_width_m",
+            d,
+            "must be in [0, max_gripper_width_m]",
+        ));
+    }
+    if let Some(t) = cfg.cut_target {
+        for v in t {
+            if !(v.is_finite() && v.abs() <= 10.0) {
+                return Err(out_of_range(
+                    "cut_target",
+                    v,
+                    "coordinates must be finite and within 10 m of the base",
+                ));
+            }
         }
     }
     Ok(())
@@ -421,6 +479,15 @@ pub fn task_waypoints_with_hand(
                 task: task.name(),
                 reason: "the cut frame has no contact point".to_string(),
             })?;
+            let reach = (contact - c.origin()).norm();
+            if reach.is_nan() || reach > MAX_CONTACT_DISTANCE_M {
+                return Err(FrankaError::TaskInput {
+                    task: task.name(),
+                    reason: format!(
+                        "the cut frame's contact point is {reach:.3} m from its origin (at most {MAX_CONTACT_DISTANCE_M} m: a knife's blade)"
+                    ),
+                });
+            }
             let d = c.direction.unwrap_or_else(|| c.axes()[1]);
             let grasp = flip(top_grasp(task, g)?);
             let w = width(task, g, cfg, false)?;

@@ -86,6 +86,9 @@ impl TaskFrame {
         for &v in all {
             crate::error::check_finite("frame entry", v)?;
         }
+        for &v in &raw.origin {
+            check_coordinate("origin", v)?;
+        }
         let r = Matrix3::from_fn(|i, j| raw.rotation[i][j]);
         let err = (r.transpose() * r - Matrix3::identity()).abs().max();
         if err > 1e-6 || r.determinant() < 0.0 {
@@ -108,9 +111,21 @@ impl TaskFrame {
             }
             Ok(v)
         };
+        let point3 = |what: &'static str, v: Option<[f64; 3]>| -> Result<Option<Point3<f64>>> {
+            if let Some(a) = v {
+                for x in a {
+                    check_coordinate(what, x)?;
+                }
+            }
+            Ok(v.map(Point3::from))
+        };
         let direction = match finite3("direction", raw.direction)? {
             Some(d) => {
+                // Scaled by its largest component first, so that a huge
+                // (finite) vector normalises instead of overflowing to inf.
                 let v = Vector3::from(d);
+                let m = v.amax();
+                let v = if m > 0.0 { v / m } else { v };
                 if v.norm() < 1e-9 {
                     return Err(FrankaError::InvalidParameter {
                         name: "direction",
@@ -131,16 +146,43 @@ impl TaskFrame {
                 reason: "must be finite and >= 0",
             });
         }
+        if let Some(sizes) = raw.opening_size_m {
+            for w in sizes {
+                if !(w.is_finite() && w > 0.0 && w <= 1.0) {
+                    return Err(FrankaError::InvalidParameter {
+                        name: "opening_size_m",
+                        value: w,
+                        reason: "must be in (0, 1] m",
+                    });
+                }
+            }
+        }
         Ok(Self {
             affordance: raw.affordance,
             pose,
             width_m: raw.width_m,
-            contact: finite3("contact", raw.contact)?.map(Point3::from),
+            contact: point3("contact", raw.contact)?,
             direction,
-            opening_center: finite3("opening_center", raw.opening_center)?.map(Point3::from),
+            opening_center: point3("opening_center", raw.opening_center)?,
             opening_size_m: raw.opening_size_m,
         })
     }
+}
+
+/// Largest magnitude of a frame coordinate (m), as affkp-core's
+/// `MAX_COORDINATE_M`.
+const MAX_COORDINATE_M: f64 = 1.0e4;
+
+fn check_coordinate(what: &'static str, v: f64) -> Result<()> {
+    crate::error::check_finite(what, v)?;
+    if v.abs() > MAX_COORDINATE_M {
+        return Err(FrankaError::InvalidParameter {
+            name: what,
+            value: v,
+            reason: "must be within 1e4 m of the base",
+        });
+    }
+    Ok(())
 }
 
 impl<'de> Deserialize<'de> for TaskFrame {
@@ -160,4 +202,36 @@ pub fn parse_frames(json: &str) -> Result<Vec<TaskFrame>> {
         task: "frames",
         reason: e.to_string(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(extra: &str) -> String {
+        format!(
+            r#"[{{"affordance": "cut", "origin": [0.5, 0, 0.1], "rotation": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]{extra}}}]"#
+        )
+    }
+
+    #[test]
+    fn a_huge_finite_direction_normalises_instead_of_vanishing() {
+        let f = parse_frames(&frame(r#", "direction": [1e300, 1e300, 0]"#)).unwrap();
+        let d = f[0].direction.unwrap();
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((d - Vector3::new(h, h, 0.0)).norm() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn absurd_extras_are_rejected() {
+        for (extra, needle) in [
+            (r#", "opening_size_m": [-0.1, 0.2]"#, "opening_size_m"),
+            (r#", "opening_size_m": [0.1, 0]"#, "opening_size_m"),
+            (r#", "contact": [1e200, 0, 0]"#, "contact"),
+            (r#", "direction": [0, 0, 0]"#, "direction"),
+        ] {
+            let e = parse_frames(&frame(extra)).unwrap_err().to_string();
+            assert!(e.contains(needle), "{extra}: {e}");
+        }
+    }
 }

@@ -23,7 +23,7 @@ use crate::limits::{JointLimits, Joints};
 
 /// Scaling of the limits and the output sampling.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct TrajectoryConfig {
     /// Fraction of the velocity limits used, in (0, 1].
     pub velocity_scale: f64,
@@ -40,6 +40,45 @@ impl Default for TrajectoryConfig {
             acceleration_scale: 0.5,
             sample_period_s: 0.01,
         }
+    }
+}
+
+/// Shortest sample period accepted (s): libfranka's 1 kHz control rate.
+pub const MIN_SAMPLE_PERIOD_S: f64 = 1e-3;
+
+/// Most samples a trajectory may have (100 s at 1 kHz, 1000 s at the
+/// default 10 ms): [`Trajectory::new`] refuses a trajectory longer than
+/// this many periods, which bounds [`Trajectory::samples`].
+pub const MAX_TRAJECTORY_SAMPLES: f64 = 1.0e5;
+
+impl TrajectoryConfig {
+    /// Checks the scales (in (0, 1]) and the period (in [1 ms, 1 s]).
+    ///
+    /// # Errors
+    /// [`FrankaError::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("velocity_scale", self.velocity_scale),
+            ("acceleration_scale", self.acceleration_scale),
+        ] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(FrankaError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be in (0, 1]",
+                });
+            }
+        }
+        if !(self.sample_period_s.is_finite()
+            && (MIN_SAMPLE_PERIOD_S..=1.0).contains(&self.sample_period_s))
+        {
+            return Err(FrankaError::InvalidParameter {
+                name: "sample_period_s",
+                value: self.sample_period_s,
+                reason: "must be in [0.001, 1] s (libfranka runs at 1 kHz)",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -143,25 +182,7 @@ impl Trajectory {
         limits: &JointLimits,
         config: &TrajectoryConfig,
     ) -> Result<Self> {
-        for (name, v) in [
-            ("velocity_scale", config.velocity_scale),
-            ("acceleration_scale", config.acceleration_scale),
-        ] {
-            if !(v > 0.0 && v <= 1.0) {
-                return Err(FrankaError::InvalidParameter {
-                    name,
-                    value: v,
-                    reason: "must be in (0, 1]",
-                });
-            }
-        }
-        if !(config.sample_period_s > 0.0 && config.sample_period_s.is_finite()) {
-            return Err(FrankaError::InvalidParameter {
-                name: "sample_period_s",
-                value: config.sample_period_s,
-                reason: "must be > 0",
-            });
-        }
+        config.validate()?;
         for i in 0..7 {
             for (name, v) in [("dq_max", limits.dq_max[i]), ("ddq_max", limits.ddq_max[i])] {
                 if !(v > 0.0 && v.is_finite()) {
@@ -252,11 +273,12 @@ impl Trajectory {
                 t += pair[1].dwell_s;
             }
         }
-        if t / config.sample_period_s > 1e7 {
+        let samples = t / config.sample_period_s;
+        if samples.is_nan() || samples > MAX_TRAJECTORY_SAMPLES {
             return Err(FrankaError::InvalidParameter {
                 name: "sample_period_s",
                 value: config.sample_period_s,
-                reason: "gives more than 1e7 samples for this trajectory",
+                reason: "gives more than 100000 samples for this trajectory (the limit); use a longer period or faster scales",
             });
         }
         Ok(Self {
