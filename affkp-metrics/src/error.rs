@@ -89,6 +89,21 @@ pub enum MetricsError {
     /// Predictions for an image that the ground truth does not have.
     #[error("predictions name image {0:?}, which the ground truth does not contain")]
     UnknownImage(String),
+    /// More regions of one class in one image than the optimal matching
+    /// accepts (its work grows with the cube of the count).
+    #[error(
+        "{what} has {count} {affordance} regions; at most {max} regions of one class per image are supported"
+    )]
+    TooManyRegions {
+        /// Which image and set (`ground truth` or `predictions`).
+        what: String,
+        /// The class.
+        affordance: Affordance,
+        /// Its region count.
+        count: usize,
+        /// The limit, [`crate::MAX_REGIONS_PER_CLASS`].
+        max: usize,
+    },
     /// A file that could not be written.
     #[error("cannot write {path}: {reason}")]
     Write {

@@ -290,6 +290,11 @@ pub fn best_ordering_errors(
     best
 }
 
+/// Most regions of one class in one image (ground truth or predictions)
+/// that [`evaluate_keypoints`] matches: the optimal matching is cubic in
+/// the count, about a second at this limit. Real images hold a handful.
+pub const MAX_REGIONS_PER_CLASS: usize = 512;
+
 /// Evaluates keypoints of `pred` against `gt` (module docs give the rules).
 /// Predictions are tied to GT images by name; a GT image without
 /// predictions has all its regions missed.
@@ -391,6 +396,16 @@ pub fn evaluate_keypoints(gt: &[GtImage], pred: &[PredImage]) -> Result<Keypoint
                 .collect();
             if g.is_empty() || p.is_empty() {
                 continue;
+            }
+            for (n, set) in [(g.len(), "ground truth"), (p.len(), "predictions")] {
+                if n > MAX_REGIONS_PER_CLASS {
+                    return Err(MetricsError::TooManyRegions {
+                        what: format!("image {:?} in the {set}", img.name),
+                        affordance: class.affordance,
+                        count: n,
+                        max: MAX_REGIONS_PER_CLASS,
+                    });
+                }
             }
             let cost = Array2::from_shape_fn((g.len(), p.len()), |(i, j)| {
                 best_ordering_errors(&p[j].keypoints, &g[i].keypoints, g[i].symmetry).0

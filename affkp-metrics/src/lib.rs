@@ -102,8 +102,8 @@ pub use edt::{FeatureTransform, feature_transform};
 pub use error::{MetricsError, Result};
 pub use gaussian::{GAUSSIAN_SIGMA, GAUSSIAN_SIZE, gaussian_filter, gaussian_kernel_1d};
 pub use keypoint_metrics::{
-    ClassKeypoints, GtImage, GtRegion, GtSet, KeypointEvaluation, PckRule, PredImage, PredSet,
-    best_ordering_errors, curve_thresholds, evaluate_keypoints,
+    ClassKeypoints, GtImage, GtRegion, GtSet, KeypointEvaluation, MAX_REGIONS_PER_CLASS, PckRule,
+    PredImage, PredSet, best_ordering_errors, curve_thresholds, evaluate_keypoints,
 };
 pub use matching::optimal_assignment;
 #[cfg(feature = "plot")]

@@ -195,12 +195,19 @@ pub fn render_pck_curves(eval: &KeypointEvaluation, rule: PckRule, steps: usize)
 /// Writes [`render_pck_curves`] (100 steps) as a PNG file.
 ///
 /// # Errors
-/// [`MetricsError::Write`] when the file cannot be written.
+/// [`MetricsError::Write`] when the file cannot be written. The write is
+/// atomic (`affkp_core::write_atomic`): a previous file stays whole.
 pub fn write_pck_curves_png(eval: &KeypointEvaluation, rule: PckRule, path: &Path) -> Result<()> {
+    let err = |reason: String| MetricsError::Write {
+        path: path.to_owned(),
+        reason,
+    };
+    let mut png = Vec::new();
     render_pck_curves(eval, rule, 100)
-        .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| MetricsError::Write {
-            path: path.to_owned(),
-            reason: e.to_string(),
-        })
+        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| err(e.to_string()))?;
+    affkp_core::write_bytes(path, &png).map_err(|e| match e {
+        affkp_core::CoreError::Write { source, .. } => err(source.to_string()),
+        other => err(other.to_string()),
+    })
 }

@@ -285,24 +285,20 @@ fn pck_curve_is_monotone_and_ends_at_the_detection_rate() {
 }
 
 #[test]
-fn enormous_coordinates_do_not_hang_or_panic() {
-    // Finite keypoints whose distances overflow to infinity.
+fn enormous_coordinates_are_refused_not_turned_into_nan() {
+    // Finite keypoints whose distances would overflow to infinity are beyond
+    // affkp_core::MAX_COORDINATE_M: an error naming the coordinate, not a
+    // silent NaN or null.
     let a = quad(0.0, 1.0);
     let far = Keypoints::from_arrays([[1e300, -1e300, 1e300]; 4]);
     let (g, p) = one_image(
         vec![gt(G, a, 3), gt(G, shifted(&a, 3.0), 0)],
         vec![pred(G, far), pred(G, a)],
     );
-    let ev = evaluate_keypoints(&g, &p).unwrap();
-    let c = ev.class(G).unwrap();
-    assert_eq!(c.matched(), 2);
-    assert_eq!(c.errors[0], [0.0; 4]); // the exact prediction went to the first GT
-    assert_eq!(
-        c.pck(0.3, PckRule::Mean),
-        Some(0.5),
-        "{:?} d_aff {:?}",
-        c.errors,
-        c.d_aff
+    let e = evaluate_keypoints(&g, &p).unwrap_err().to_string();
+    assert!(
+        e.contains("predicted region 0") && e.contains("kp1.x"),
+        "{e}"
     );
     let r = GtRegion::from_region(&pred(G, a), Symmetry::Swap12);
     assert_eq!(
