@@ -26,7 +26,7 @@ use crate::sample::Sample;
 
 /// Which augmentations to apply, with their strengths.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Augment {
     /// Brightness, contrast and gain vary by up to this fraction (0 = off).
     pub color_jitter: f32,

@@ -16,7 +16,7 @@ use crate::sample::{GtRegion, Sample, parse_split};
 
 /// How to turn a sample into a training example.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct ExampleConfig {
     /// Point sampling and normals (its `seed` is replaced by one derived from
     /// the example's seed).
@@ -164,7 +164,7 @@ impl Dataset {
         let camera = CameraIntrinsics::from_json_file(root.join("camera.json"))?;
         let read = |name: &str| {
             let p = root.join(name);
-            let text = std::fs::read_to_string(&p).map_err(|e| DataError::io(&p, e))?;
+            let text = crate::error::read_text(&p)?;
             parse_split(&text, &p)
         };
         let ids = match split {
@@ -222,7 +222,7 @@ impl Dataset {
             len: self.ids.len(),
         })?;
         let p = crate::sample::SamplePaths::new(&self.root, id).keypoints;
-        let text = std::fs::read_to_string(&p).map_err(|e| DataError::io(&p, e))?;
+        let text = crate::error::read_text(&p)?;
         crate::sample::parse_keypoints_json(&text, &p)
     }
 

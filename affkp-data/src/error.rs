@@ -12,8 +12,9 @@ pub enum DataError {
     /// An error from affkp-core (images, camera, cloud sampling).
     #[error(transparent)]
     Core(#[from] CoreError),
-    /// A file that could not be read or written.
-    #[error("cannot access {path}: {source}")]
+    /// A file or folder that could not be read (write errors are
+    /// [`CoreError::Write`], through [`DataError::Core`]).
+    #[error("cannot read {path}: {source}")]
     Io {
         /// The file.
         path: PathBuf,
@@ -109,10 +110,36 @@ pub enum DataError {
     Generation(String),
 }
 
+/// Reads a text file of at most [`affkp_core::MAX_JSON_BYTES`].
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String> {
+    let bytes =
+        affkp_core::read_limited(path, affkp_core::MAX_JSON_BYTES).map_err(|e| match e {
+            CoreError::Io { path, source } => DataError::Io { path, source },
+            other => DataError::Core(other),
+        })?;
+    String::from_utf8(bytes).map_err(|_| {
+        DataError::io(
+            path,
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "the file is not UTF-8 text",
+            ),
+        )
+    })
+}
+
 /// Result alias of affkp-data.
 pub type Result<T, E = DataError> = std::result::Result<T, E>;
 
 impl DataError {
+    /// A write error naming `path`.
+    pub(crate) fn write(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        DataError::Core(CoreError::Write {
+            path: path.into(),
+            source,
+        })
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         DataError::Io {
             path: path.into(),

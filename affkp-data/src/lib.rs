@@ -106,7 +106,7 @@ pub use rng::mix;
 pub use sample::{GtRegion, Sample, SamplePaths, parse_keypoints_json, parse_split};
 pub use scene::{PlacedTool, Scene, SceneConfig, generate};
 pub use shape::{Convex, Hit, Solid};
-pub use synth::{SynthConfig, SynthSummary, sample_id, synthesize};
+pub use synth::{MAX_SCENES, SynthConfig, SynthSummary, sample_id, synthesize};
 pub use tool::{KeypointRule, Part, RegionSpec, Tool, ToolCategory};
 pub use umd::{
     SplitSide, UmdDataset, UmdFrame, parse_umd_split, read_umd_frame, read_umd_frame_with_keypoints,

@@ -351,7 +351,7 @@ pub fn umd_label_from_mat(bytes: &[u8], path: &Path) -> Result<LabelImage> {
 /// [`umd_label_from_mat`].
 pub fn read_umd_label(path: impl AsRef<Path>) -> Result<LabelImage> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| DataError::io(path, e))?;
+    let bytes = affkp_core::read_limited(path, affkp_core::MAX_DATA_BYTES)?;
     umd_label_from_mat(&bytes, path)
 }
 

@@ -29,7 +29,7 @@ use crate::shape::{PreparedSolid, first_hit};
 ///   than `edge_jump_m` (probability `edge_dropout`), at random
 ///   (`random_dropout`), and outside `range_m`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct DepthNoise {
     /// Apply the axial noise.
     pub axial: bool,

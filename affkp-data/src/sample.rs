@@ -206,8 +206,8 @@ impl Sample {
     /// Writes the sample's five files into `dir` (which must exist).
     ///
     /// # Errors
-    /// [`DataError::Core`] (I/O or encoding of an image) or
-    /// [`DataError::Io`] for the keypoint file.
+    /// [`DataError::Core`] (writing or encoding a file). Every file is
+    /// written atomically, so each is either whole or absent.
     pub fn write(&self, dir: &Path, id: &str) -> Result<()> {
         let p = SamplePaths::new(dir, id);
         self.rgb.write(&p.rgb)?;
@@ -221,7 +221,8 @@ impl Sample {
             path: p.keypoints.clone(),
             source,
         })?;
-        std::fs::write(&p.keypoints, json + "\n").map_err(|e| DataError::io(&p.keypoints, e))
+        affkp_core::write_bytes(&p.keypoints, (json + "\n").as_bytes())?;
+        Ok(())
     }
 
     /// Reads sample `id` from `dir`, taken by `camera`.
@@ -243,8 +244,7 @@ impl Sample {
         check_ids(&label, Affordance::COUNT as u8 - 1, &p.label)?;
         let instance = LabelImage::read_png(&p.instance)?;
         check_size(&p.instance, "instance image", instance.size(), size)?;
-        let text =
-            std::fs::read_to_string(&p.keypoints).map_err(|e| DataError::io(&p.keypoints, e))?;
+        let text = crate::error::read_text(&p.keypoints)?;
         let regions = parse_keypoints_json(&text, &p.keypoints)?;
         Ok(Sample {
             camera: *camera,

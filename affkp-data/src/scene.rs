@@ -16,7 +16,7 @@ use crate::tool::{Tool, ToolCategory};
 
 /// What a synthetic scene may contain and how it is seen.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SceneConfig {
     /// The camera (default: the UMD Kinect, 640x480).
     pub camera: CameraIntrinsics,

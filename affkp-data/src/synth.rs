@@ -14,7 +14,7 @@ use crate::scene::{SceneConfig, generate};
 
 /// A synthetic data set to write.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SynthConfig {
     /// The scenes' configuration.
     pub scene: SceneConfig,
@@ -46,6 +46,9 @@ pub struct SynthSummary {
     pub test: Vec<String>,
 }
 
+/// Most samples one data set may have: ids are six digits.
+pub const MAX_SCENES: usize = 1_000_000;
+
 /// The id of sample `i`: six digits, zero-padded.
 pub fn sample_id(i: usize) -> String {
     format!("{i:06}")
@@ -68,8 +71,13 @@ fn test_indices(n: usize, share: f64, seed: u64) -> Vec<bool> {
 /// parallel on rayon's pool; `progress` is called once per finished sample,
 /// from any thread. The result is the same for any number of threads.
 ///
+/// Every file is written atomically, and `train.txt` / `test.txt` (removed
+/// first when present) are written last: a folder holding both is a
+/// complete data set; after a failure it holds neither.
+///
 /// # Errors
-/// [`DataError::InvalidConfig`] for a bad configuration or test share;
+/// [`DataError::InvalidConfig`] for a bad configuration, test share or
+/// more than [`MAX_SCENES`] scenes;
 /// generation and file errors (the first one met).
 pub fn synthesize(
     out: &Path,
@@ -83,7 +91,25 @@ pub fn synthesize(
             config.test_share
         )));
     }
-    std::fs::create_dir_all(out).map_err(|e| DataError::io(out, e))?;
+    if config.scenes > MAX_SCENES {
+        return Err(DataError::InvalidConfig(format!(
+            "scenes = {} (at most {MAX_SCENES}: sample ids have six digits)",
+            config.scenes
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| DataError::write(out, e))?;
+    // The split lists are what makes the folder a data set: an old pair
+    // goes first and the new pair is written last, so a run that fails
+    // half-way leaves a folder without train.txt / test.txt, never lists
+    // that name samples of another run.
+    for name in ["train.txt", "test.txt"] {
+        let p = out.join(name);
+        match std::fs::remove_file(&p) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(DataError::write(&p, e)),
+        }
+    }
     config
         .scene
         .camera
@@ -102,7 +128,7 @@ pub fn synthesize(
     for (name, ids) in [("train.txt", &train_ids), ("test.txt", &test_ids)] {
         let p = out.join(name);
         let text: String = ids.iter().map(|id| format!("{id}\n")).collect();
-        std::fs::write(&p, text).map_err(|e| DataError::io(&p, e))?;
+        affkp_core::write_bytes(&p, text.as_bytes())?;
     }
     Ok(SynthSummary {
         train: train_ids,

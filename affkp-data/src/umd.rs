@@ -163,7 +163,7 @@ impl UmdDataset {
         {
             p = parent.join(file_name);
         }
-        let text = std::fs::read_to_string(&p).map_err(|e| DataError::io(&p, e))?;
+        let text = crate::error::read_text(&p)?;
         parse_umd_split(&text, &p)
     }
 
@@ -204,7 +204,7 @@ pub fn read_umd_frame_with_keypoints(
     search_px: usize,
 ) -> Result<(Sample, Vec<InvalidKeypoint>)> {
     let mut sample = read_umd_frame(frame, camera)?;
-    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| DataError::io(p, e));
+    let read = |p: &Path| crate::error::read_text(p);
     let kp2d = parse_keypoint_txt(&read(keypoint_txt)?, keypoint_txt)?;
     let sym = match sym_flags {
         Some(p) => parse_sym_flags(&read(p)?, p)?,

@@ -24,7 +24,7 @@ use crate::error::{FrameError, Result};
 /// JSON: `{"min_separation_m": 0.001, "min_angle_rad": 0.017453292519943295}`;
 /// a missing field takes its default.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct FrameTolerance {
     /// Smallest distance between the two keypoints of an axis pair, metres.
     pub min_separation_m: f64,
