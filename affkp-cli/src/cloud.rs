@@ -2,8 +2,12 @@
 
 use std::path::PathBuf;
 
-use affkp_core::{CameraIntrinsics, CloudConfig, DepthImage, PlyFormat, PointCloud, RgbImage};
+use affkp_core::{
+    CameraIntrinsics, CloudConfig, DepthImage, MAX_CLOUD_POINTS, PlyFormat, PointCloud, RgbImage,
+};
 use anyhow::{Context, Result};
+
+use crate::output::{check_count, print};
 
 /// Arguments of `affkp cloud`.
 #[derive(clap::Args)]
@@ -36,6 +40,12 @@ pub struct Args {
 
 /// Runs `affkp cloud`.
 pub fn run(args: Args) -> Result<()> {
+    check_count(
+        "--points",
+        args.points,
+        MAX_CLOUD_POINTS,
+        "PVN3D samples 12288; wrap padding repeats valid pixels up to the limit",
+    )?;
     let camera = CameraIntrinsics::from_json_file(&args.camera)?;
     let depth = DepthImage::read_png(&args.depth)?;
     let rgb = RgbImage::read(&args.rgb)?;
@@ -53,12 +63,8 @@ pub fn run(args: Args) -> Result<()> {
         PlyFormat::BinaryLittleEndian
     };
     cloud.write_ply(&args.out, format)?;
-    println!(
-        "{}",
-        serde_json::json!({
-            "points": cloud.len(),
-            "out": args.out.display().to_string(),
-        })
-    );
-    Ok(())
+    print(serde_json::json!({
+        "points": cloud.len(),
+        "out": args.out.display().to_string(),
+    }))
 }

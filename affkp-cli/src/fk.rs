@@ -57,17 +57,25 @@ impl From<FrameArg> for EndFrame {
     }
 }
 
-/// Reads and parses a JSON file.
+/// Reads and parses a JSON file (affkp-core's bounded reader: the error
+/// names the file and says what is wrong where).
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+    Ok(affkp_core::read_json(path)?)
 }
 
-/// Reads one joint vector (7 finite numbers).
-pub fn read_joints(path: &Path) -> Result<Joints> {
+/// Checks a joint vector: 7 finite numbers strictly within the robot's
+/// position limits ([`Robot::check_joints`], the check `plan` applies to
+/// its start too).
+pub fn checked_joints(robot: &Robot, q: &[f64]) -> Result<Joints> {
+    let q = joints_from_slice(q)?;
+    robot.check_joints(&q)?;
+    Ok(q)
+}
+
+/// Reads one joint vector (7 finite numbers within `robot`'s limits).
+pub fn read_joints(robot: &Robot, path: &Path) -> Result<Joints> {
     let v: Vec<f64> = read_json(path)?;
-    joints_from_slice(&v).with_context(|| format!("joint vector in {}", path.display()))
+    checked_joints(robot, &v).with_context(|| format!("joint vector in {}", path.display()))
 }
 
 /// Runs `affkp fk`.
@@ -76,10 +84,9 @@ pub fn run(args: Args) -> Result<()> {
     let qs: Vec<Vec<f64>> = read_json(&args.joints)?;
     let mut out = Vec::with_capacity(qs.len());
     for (i, q) in qs.iter().enumerate() {
-        let q = joints_from_slice(q)
+        let q = checked_joints(&robot, q)
             .with_context(|| format!("joint vector {i} in {}", args.joints.display()))?;
         out.push(to_row_major(&robot.fk(&q, args.frame.into())));
     }
-    println!("{}", serde_json::to_string(&out)?);
-    Ok(())
+    crate::output::print(serde_json::to_string(&out)?)
 }

@@ -50,9 +50,7 @@ enum Prefer {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {what} {}", path.display()))
+    crate::fk::read_json(path).with_context(|| format!("reading {what}"))
 }
 
 /// Runs `affkp frames`: prints a JSON array with one frame per region, in
@@ -106,6 +104,5 @@ pub fn run(args: Args) -> Result<()> {
             })
         })
         .collect::<Result<Vec<AffordanceFrame>>>()?;
-    println!("{}", serde_json::to_string_pretty(&frames)?);
-    Ok(())
+    crate::output::print(serde_json::to_string_pretty(&frames)?)
 }

@@ -44,7 +44,7 @@ enum Solver {
 pub fn run(args: Args) -> Result<()> {
     let robot = args.robot.robot();
     let start = match &args.start {
-        Some(p) => read_joints(p)?,
+        Some(p) => read_joints(&robot, p)?,
         None => Q_READY,
     };
     let poses: Vec<[[f64; 4]; 4]> = read_json(&args.poses)?;
@@ -66,6 +66,5 @@ pub fn run(args: Args) -> Result<()> {
             }
         })
         .collect();
-    println!("{}", serde_json::to_string(&out)?);
-    Ok(())
+    crate::output::print(serde_json::to_string(&out)?)
 }

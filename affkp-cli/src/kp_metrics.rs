@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use affkp_metrics::{
     GtSet, MetricsError, PckRule, PredSet, Report, evaluate_keypoints, write_pck_curves_png,
 };
-use anyhow::{Context, Result};
+use anyhow::Result;
 
 /// Arguments of `affkp kp-metrics`.
 #[derive(clap::Args)]
@@ -32,10 +32,12 @@ pub struct Args {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{} is not a valid {what} file", path.display()))
+    affkp_core::read_json(path).map_err(|e| match e {
+        affkp_core::CoreError::Json { path, source } => {
+            anyhow::anyhow!("{} is not a valid {what} file: {source}", path.display())
+        }
+        other => other.into(),
+    })
 }
 
 /// Runs `affkp kp-metrics`.
@@ -51,9 +53,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let report = Report::new().with_keypoints(&eval, args.threshold, args.rule);
     if args.markdown {
-        print!("{}", report.to_markdown());
+        crate::output::print_raw(report.to_markdown())
     } else {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        crate::output::print(serde_json::to_string_pretty(&report)?)
     }
-    Ok(())
 }

@@ -6,14 +6,16 @@
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
+mod arrays;
 mod cloud;
 mod fk;
 mod frames;
 mod ik;
 mod kp_metrics;
 mod meanshift;
+mod output;
 mod plan;
 mod show;
 mod synth;
@@ -56,7 +58,11 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `--bandwidth -1` is a value (to be checked), not an unknown flag.
+    let matches = Cli::command()
+        .mut_subcommands(|c| c.allow_negative_numbers(true))
+        .get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let result = match cli.command {
         Command::Cloud(args) => cloud::run(args),
         Command::Frames(args) => frames::run(args),
@@ -70,11 +76,5 @@ fn main() -> ExitCode {
         Command::Meanshift(args) => meanshift::run(args),
         Command::Vote(args) => vote::run(args),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    output::exit(result)
 }

@@ -1,14 +1,15 @@
 //! `affkp meanshift`: scikit-learn-compatible mean-shift clustering of an
 //! (N, D) `.npy` array.
 
-use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use affkp_vote::{Kernel, MeanShift};
+use affkp_vote::{Kernel, MAX_ITER, MeanShift};
 use anyhow::{Context, Result, bail};
 use ndarray::Array2;
-use ndarray_npy::{ReadNpyError, ReadNpyExt};
 use serde_json::json;
+
+use crate::arrays::read_f64_2d;
+use crate::output::{bad_flag, check_count, print};
 
 /// Arguments of `affkp meanshift`.
 #[derive(clap::Args)]
@@ -43,29 +44,6 @@ enum KernelArg {
     Gaussian,
 }
 
-/// Reads an (N, D) float64 or float32 array as float64.
-pub(crate) fn read_f64_2d(path: &Path) -> Result<Array2<f64>> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    match Array2::<f64>::read_npy(Cursor::new(&bytes)) {
-        Ok(a) => return Ok(a),
-        Err(ReadNpyError::WrongDescriptor(_)) => {}
-        Err(e) => {
-            return Err(e)
-                .with_context(|| format!("cannot read {} as a 2-D .npy array", path.display()));
-        }
-    }
-    match Array2::<f32>::read_npy(Cursor::new(&bytes)) {
-        Ok(a) => Ok(a.mapv(f64::from)),
-        Err(ReadNpyError::WrongDescriptor(_)) => bail!(
-            "{}: unsupported dtype (expected float64 or float32)",
-            path.display()
-        ),
-        Err(e) => {
-            Err(e).with_context(|| format!("cannot read {} as a 2-D .npy array", path.display()))
-        }
-    }
-}
-
 fn rows<const D: usize>(a: &Array2<f64>) -> Vec<[f64; D]> {
     a.outer_iter()
         .map(|r| std::array::from_fn(|k| r[k]))
@@ -94,7 +72,20 @@ fn cluster<const D: usize>(ms: &MeanShift, a: &Array2<f64>) -> Result<serde_json
 /// `labels` are -1 for unassigned points; the extra `sizes` (points labelled
 /// per centre) and `n_iter` follow.
 pub fn run(args: Args) -> Result<()> {
-    let a = read_f64_2d(&args.points)?;
+    if !(args.bandwidth.is_finite() && args.bandwidth > 0.0) {
+        return Err(bad_flag(
+            "--bandwidth",
+            args.bandwidth,
+            "must be a finite number > 0",
+        ));
+    }
+    check_count(
+        "--max-iter",
+        args.max_iter,
+        MAX_ITER,
+        "every seed's work is bounded",
+    )?;
+    let a = read_f64_2d(&args.points, "an (N, 3) float64 or float32 array")?;
     if a.nrows() == 0 {
         bail!("{}: the array has no rows", args.points.display());
     }
@@ -122,6 +113,5 @@ pub fn run(args: Args) -> Result<()> {
         ),
     }
     .with_context(|| format!("mean shift of {}", args.points.display()))?;
-    println!("{out}");
-    Ok(())
+    print(out)
 }

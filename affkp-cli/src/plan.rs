@@ -11,7 +11,7 @@
 
 use std::path::PathBuf;
 
-use affkp_franka::{PlanConfig, Q_READY, Task, parse_frames, plan_task, to_row_major};
+use affkp_franka::{PlanConfig, Q_READY, Task, TaskFrame, plan_task, to_row_major};
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
@@ -66,11 +66,17 @@ pub fn run(args: Args) -> Result<()> {
         TaskArg::Wrap => Task::Wrap,
     };
     let start = match &args.start {
-        Some(p) => read_joints(p)?,
+        Some(p) => read_joints(&robot, p)?,
         None => Q_READY,
     };
     let mut config: PlanConfig = match &args.config {
-        Some(p) => read_json(p)?,
+        Some(p) => {
+            let config: PlanConfig = read_json(p)?;
+            config
+                .validate()
+                .with_context(|| format!("plan config {}", p.display()))?;
+            config
+        }
         None => PlanConfig::default(),
     };
     if let Some(t) = &args.cut_target {
@@ -85,10 +91,7 @@ pub fn run(args: Args) -> Result<()> {
         );
         config.task.cut_target = Some([v[0], v[1], v[2]]);
     }
-    let text = std::fs::read_to_string(&args.frames)
-        .with_context(|| format!("reading {}", args.frames.display()))?;
-    let frames =
-        parse_frames(&text).with_context(|| format!("parsing {}", args.frames.display()))?;
+    let frames: Vec<TaskFrame> = read_json(&args.frames)?;
     let plan = plan_task(&robot, task, &frames, &start, &config)?;
 
     let times = plan.trajectory.waypoint_times();
@@ -133,7 +136,7 @@ pub fn run(args: Args) -> Result<()> {
         "max_pos_err_m": plan.waypoints.iter().map(|w| w.pos_err_m).fold(0.0, f64::max),
         "max_rot_err_rad": plan.waypoints.iter().map(|w| w.rot_err_rad).fold(0.0, f64::max),
     });
-    eprintln!(
+    crate::output::note(format_args!(
         "{task} on {}: {} waypoints, {:.2} s, {} samples, peak {:.0} % of velocity and {:.0} % of acceleration limits",
         robot.kind(),
         plan.waypoints.len(),
@@ -141,7 +144,7 @@ pub fn run(args: Args) -> Result<()> {
         samples.len(),
         v_ratio * 100.0,
         a_ratio * 100.0
-    );
+    ));
     let out = json!({
         "task": task.name(),
         "robot": robot.kind().name(),
@@ -150,6 +153,5 @@ pub fn run(args: Args) -> Result<()> {
         "trajectory": trajectory,
         "summary": summary,
     });
-    println!("{}", serde_json::to_string(&out)?);
-    Ok(())
+    crate::output::print(serde_json::to_string(&out)?)
 }

@@ -34,12 +34,8 @@ pub fn run(args: Args) -> Result<()> {
     let camera = CameraIntrinsics::from_json_file(dir.join("camera.json"))?;
     let sample = Sample::read(&dir, id, &camera)
         .with_context(|| format!("reading sample {}", args.sample.display()))?;
-    draw_sample(&sample)
-        .write(&args.out)
-        .with_context(|| format!("writing {}", args.out.display()))?;
-    println!(
-        "{}",
-        serde_json::json!({"out": args.out.display().to_string(), "regions": sample.regions.len()})
-    );
-    Ok(())
+    draw_sample(&sample).write(&args.out)?;
+    crate::output::print(
+        serde_json::json!({"out": args.out.display().to_string(), "regions": sample.regions.len()}),
+    )
 }

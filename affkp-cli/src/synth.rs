@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use affkp_data::{SceneConfig, SynthConfig, synthesize};
+use affkp_core::{MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
+use affkp_data::{MAX_SCENES, SceneConfig, SynthConfig, synthesize};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -32,7 +33,37 @@ pub struct Args {
 /// Runs `affkp synth`: generates the scenes in parallel with a progress bar
 /// on stderr and prints `{"out", "train", "test"}` (sample counts) as JSON.
 pub fn run(args: Args) -> Result<()> {
-    let scene = SceneConfig::with_size(args.width, args.height).context("image size")?;
+    crate::output::check_count(
+        "--scenes",
+        args.scenes,
+        MAX_SCENES,
+        "sample ids have six digits",
+    )?;
+    for (flag, v) in [("--width", args.width), ("--height", args.height)] {
+        if v == 0 || v > MAX_IMAGE_SIDE {
+            return Err(crate::output::bad_flag(
+                flag,
+                v,
+                format!("must be in 1..={MAX_IMAGE_SIDE} pixels"),
+            ));
+        }
+    }
+    let pixels = u64::from(args.width) * u64::from(args.height);
+    if pixels > MAX_IMAGE_PIXELS {
+        return Err(crate::output::bad_flag(
+            "--width x --height",
+            format!("{}x{}", args.width, args.height),
+            format!("at most {MAX_IMAGE_PIXELS} pixels in all"),
+        ));
+    }
+    if !(0.0..=1.0).contains(&args.test_share) {
+        return Err(crate::output::bad_flag(
+            "--test-share",
+            args.test_share,
+            "the test share must be in [0, 1]",
+        ));
+    }
+    let scene = SceneConfig::with_size(args.width, args.height)?;
     let config = SynthConfig {
         scene,
         scenes: args.scenes,
@@ -44,14 +75,18 @@ pub fn run(args: Args) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} scenes, {per_sec}, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let summary = synthesize(&args.out, &config, &|| bar.inc(1))
-        .with_context(|| format!("writing the data set to {}", args.out.display()))?;
+    let summary = synthesize(&args.out, &config, &|| bar.inc(1)).with_context(|| {
+        bar.abandon();
+        format!(
+            "writing the data set to {} (incomplete: it has no train.txt / test.txt, which are written last)",
+            args.out.display()
+        )
+    })?;
     bar.finish_and_clear();
     let report = serde_json::json!({
         "out": args.out.display().to_string(),
         "train": summary.train.len(),
         "test": summary.test.len(),
     });
-    println!("{report}");
-    Ok(())
+    crate::output::print(report)
 }

@@ -1,13 +1,13 @@
 //! `affkp wfb`: the weighted F-measure of one foreground map against one
 //! ground-truth mask, both `.npy`.
 
-use std::io::Cursor;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use affkp_metrics::wfb;
-use anyhow::{Context, Result, bail};
-use ndarray::Array2;
-use ndarray_npy::{ReadNpyError, ReadNpyExt};
+use anyhow::{Context, Result};
+
+use crate::arrays::{Map, read_map, read_mask};
+use crate::output::print;
 
 /// Arguments of `affkp wfb`.
 #[derive(clap::Args)]
@@ -18,62 +18,6 @@ pub struct Args {
     /// Ground-truth mask (H, W): bool, or uint8 with nonzero = foreground.
     #[arg(long)]
     gt: PathBuf,
-}
-
-/// A foreground map in one of the accepted dtypes.
-enum Map {
-    F64(Array2<f64>),
-    F32(Array2<f32>),
-    U8(Array2<u8>),
-}
-
-/// Tries `T`; `Ok(None)` when the file holds another dtype.
-fn try_read<T: ndarray_npy::ReadableElement>(
-    bytes: &[u8],
-    path: &Path,
-) -> Result<Option<Array2<T>>> {
-    match Array2::<T>::read_npy(Cursor::new(bytes)) {
-        Ok(a) => Ok(Some(a)),
-        Err(ReadNpyError::WrongDescriptor(_)) => Ok(None),
-        Err(e) => {
-            Err(e).with_context(|| format!("cannot read {} as a 2-D .npy array", path.display()))
-        }
-    }
-}
-
-fn read_bytes(path: &Path) -> Result<Vec<u8>> {
-    std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
-}
-
-fn read_map(path: &Path) -> Result<Map> {
-    let bytes = read_bytes(path)?;
-    if let Some(a) = try_read::<f64>(&bytes, path)? {
-        return Ok(Map::F64(a));
-    }
-    if let Some(a) = try_read::<f32>(&bytes, path)? {
-        return Ok(Map::F32(a));
-    }
-    if let Some(a) = try_read::<u8>(&bytes, path)? {
-        return Ok(Map::U8(a));
-    }
-    bail!(
-        "{}: unsupported dtype (expected float64, float32 or uint8)",
-        path.display()
-    )
-}
-
-fn read_mask(path: &Path) -> Result<Array2<bool>> {
-    let bytes = read_bytes(path)?;
-    if let Some(a) = try_read::<bool>(&bytes, path)? {
-        return Ok(a);
-    }
-    if let Some(a) = try_read::<u8>(&bytes, path)? {
-        return Ok(a.mapv(|v| v != 0));
-    }
-    bail!(
-        "{}: unsupported dtype (expected bool or uint8)",
-        path.display()
-    )
 }
 
 /// Runs `affkp wfb`: prints the score as a bare number, or `none` when the
@@ -94,8 +38,7 @@ pub fn run(args: Args) -> Result<()> {
         )
     })?;
     match score {
-        Some(q) => println!("{q}"),
-        None => println!("none"),
+        Some(q) => print(q),
+        None => print("none"),
     }
-    Ok(())
 }

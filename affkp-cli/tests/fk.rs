@@ -16,7 +16,7 @@ fn fk_prints_row_major_flange_and_tcp_poses() {
     std::fs::write(
         &q,
         json!([
-            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, -0.3, 0.0, -2.0, 0.0, 2.0, 0.0],
             [
                 0.0,
                 -pi / 4.0,
@@ -56,16 +56,15 @@ fn fk_prints_row_major_flange_and_tcp_poses() {
             [m(1, 3, 0), m(1, 3, 1), m(1, 3, 2), m(1, 3, 3)],
             [0.0, 0.0, 0.0, 1.0]
         );
-        if frame == "flange" {
-            // q = 0: flange at (0.088, 0, 0.926), R = diag(1, -1, -1).
-            assert!((m(0, 0, 3) - 0.088).abs() < 1e-12 && (m(0, 2, 3) - 0.926).abs() < 1e-12);
-            assert!(
-                (m(0, 0, 0) - 1.0).abs() < 1e-12
-                    && (m(0, 1, 1) + 1.0).abs() < 1e-12
-                    && (m(0, 2, 2) + 1.0).abs() < 1e-12
-            );
-        }
+        // The first pose lies in the x-z plane (q1 = q3 = q5 = 0).
+        assert!(m(0, 1, 3).abs() < 1e-12);
     }
+    // q = 0 (the DH reference pose, checked in affkp-franka's tests) has q4
+    // outside its limits: fk refuses it, as plan and ik --start do.
+    std::fs::write(&q, json!([[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]]).to_string()).unwrap();
+    let out = affkp().args(["fk", "--joints"]).arg(&q).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("joint 4 = 0 rad is outside its limits"));
 }
 
 #[test]
