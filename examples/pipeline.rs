@@ -185,10 +185,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         )
     });
     let regions = regions?;
-    std::fs::write(
-        out.join("regions.json"),
-        serde_json::to_string_pretty(&regions)? + "\n",
-    )?;
+    affkp::write_json(out.join("regions.json"), &regions)?;
     println!(
         "4 voting    {} regions in {vote_ms:.2} ms (median of 5) -> regions.json",
         regions.len()
@@ -257,10 +254,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             Err(e) => println!("              no frame for a {} region: {e}", r.affordance),
         }
     }
-    std::fs::write(
-        out.join("frames.json"),
-        serde_json::to_string_pretty(&frames)? + "\n",
-    )?;
+    affkp::write_json(out.join("frames.json"), &frames)?;
     println!(
         "6 frames    {} frames in the robot base (camera at {:.2?} m) -> frames.json",
         frames.len(),
@@ -296,7 +290,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                     })).collect::<Vec<_>>(),
                     "trajectory": samples.iter().map(|s| serde_json::json!({"time": s.t, "q": s.q, "dq": s.dq})).collect::<Vec<_>>(),
                 });
-                std::fs::write(out.join(&file), serde_json::to_string(&json)? + "\n")?;
+                affkp::write_bytes(
+                    out.join(&file),
+                    (serde_json::to_string(&json)? + "\n").as_bytes(),
+                )?;
                 println!(
                     "7 robot     {:<7} {} waypoints, {:.2} s of motion, {} samples {} the limits, planned in {:.1} ms -> {file}",
                     task.name(),
