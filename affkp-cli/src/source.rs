@@ -1,7 +1,7 @@
 //! Data folders for `train` and `eval`: our layout (what `affkp synth`
 //! writes) or the UMD part-affordance layout, behind one list of samples.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use affkp_core::CameraIntrinsics;
 use affkp_data::{
@@ -143,9 +143,4 @@ impl Sources {
             }
         }
     }
-}
-
-/// Whether `dir` looks like a model folder.
-pub fn is_model_dir(dir: &Path) -> bool {
-    dir.join(affkp_model::CONFIG_FILE).is_file()
 }

@@ -151,7 +151,7 @@ pub fn three_nn(known: &[[f32; 3]], query: &[[f32; 3]]) -> (Vec<u32>, Vec<f32>) 
                 .query(q)
                 .nearest_n::<SquaredEuclidean<f32>>(k)
                 .execute();
-            let found: Vec<(u32, f32)> = nn.iter().map(|m| (m.item as u32, m.distance)).collect();
+            let found: Vec<(u32, f32)> = nn.iter().map(|m| (m.item, m.distance)).collect();
             fill_weights(&found, ir, wr);
         });
     (idx, w)

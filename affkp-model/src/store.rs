@@ -103,10 +103,15 @@ pub fn save_model(dir: &Path, config: &FakpConfig, net: &FakpNet) -> Result<()> 
     let mut store = BurnpackStore::from_file(&tmp)
         .auto_extension(false)
         .overwrite(true);
-    net.save_into(&mut store).map_err(|e| ModelError::Weights {
-        path: weights.clone(),
-        reason: e.to_string(),
-    })?;
+    // `valid()` first: batch norm's running statistics are updated lazily
+    // during training and only settled when read; saving the raw training
+    // module could write stale ones.
+    net.valid()
+        .save_into(&mut store)
+        .map_err(|e| ModelError::Weights {
+            path: weights.clone(),
+            reason: e.to_string(),
+        })?;
     std::fs::rename(&tmp, &weights).map_err(|e| ModelError::io(&weights, e))?;
     let text = serde_json::to_string_pretty(config).map_err(|e| ModelError::Json {
         path: dir.join(CONFIG_FILE),
@@ -131,8 +136,8 @@ pub fn load_weights(net: &mut FakpNet, path: &Path) -> Result<()> {
     }
     let bytes = std::fs::read(path).map_err(|e| ModelError::io(path, e))?;
     let mut store = BurnpackStore::from_bytes(Some(burn::tensor::Bytes::from_bytes_vec(bytes)))
-        .allow_partial(false)
-        .validate(true);
+        .allow_partial(true)
+        .validate(false);
     // burn's readers are not guaranteed panic-free on corrupt input; a
     // corrupt file must still come back as an error.
     let result =
@@ -141,8 +146,11 @@ pub fn load_weights(net: &mut FakpNet, path: &Path) -> Result<()> {
         Ok(r) => r.map_err(|e| err(e.to_string()))?,
         Err(_) => return Err(err("the file is corrupt (the reader failed)".into())),
     };
-    if !result.errors.is_empty() {
-        return Err(err(format!("{:?}", result.errors)));
+    if let Some(first) = result.errors.first() {
+        return Err(err(format!(
+            "{} tensors do not fit the network (e.g. {first:?}): the weights were trained for another config",
+            result.errors.len()
+        )));
     }
     if !result.missing.is_empty() {
         return Err(err(format!(

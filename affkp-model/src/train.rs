@@ -9,7 +9,6 @@ use affkp_data::TrainingExample;
 use burn::module::Module;
 use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::store::{BurnpackStore, ModuleSnapshot};
 use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
@@ -265,19 +264,6 @@ impl Trainer {
     /// As [`crate::save_model`].
     pub fn save_model(&self, dir: &Path) -> Result<()> {
         crate::store::save_model(dir, &self.config, &self.net)
-    }
-
-    /// Saves the weights with `BurnpackStore` into memory, for tests.
-    #[doc(hidden)]
-    pub fn weights_bytes(&self) -> Result<Vec<u8>> {
-        let mut store = BurnpackStore::from_bytes(None);
-        self.net
-            .save_into(&mut store)
-            .map_err(|e| ModelError::Batch(e.to_string()))?;
-        let b = store
-            .get_bytes()
-            .map_err(|e| ModelError::Batch(e.to_string()))?;
-        Ok(b.to_vec())
     }
 }
 

@@ -1,0 +1,99 @@
+//! PointNet++'s index computations against brute-force references.
+
+use affkp_model::geometry::{ball_query, farthest_point_sample, three_nn, three_nn_brute};
+use proptest::prelude::*;
+
+fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
+/// FPS by its definition, O(n * count), ties to the lower index.
+fn fps_reference(p: &[[f32; 3]], count: usize) -> Vec<u32> {
+    let mut chosen = vec![0usize];
+    while chosen.len() < count.min(p.len()) {
+        let mut best = (-1.0f32, 0usize);
+        for (i, &q) in p.iter().enumerate() {
+            let d = chosen
+                .iter()
+                .map(|&c| d2(q, p[c]))
+                .fold(f32::INFINITY, f32::min);
+            if d > best.0 {
+                best = (d, i);
+            }
+        }
+        chosen.push(best.1);
+    }
+    chosen.into_iter().map(|i| i as u32).collect()
+}
+
+fn cloud() -> impl Strategy<Value = Vec<[f32; 3]>> {
+    prop::collection::vec(prop::array::uniform3(-1.0f32..1.0), 1..300)
+}
+
+proptest! {
+    #[test]
+    fn fps_matches_its_definition(p in cloud(), count in 1usize..64) {
+        prop_assert_eq!(farthest_point_sample(&p, count), fps_reference(&p, count));
+    }
+
+    #[test]
+    fn ball_query_takes_the_first_points_in_reach(p in cloud(), r in 0.05f32..1.0, k in 1usize..20) {
+        let centres: Vec<[f32; 3]> = p.iter().step_by(7).copied().collect();
+        let idx = ball_query(&p, &centres, r, k);
+        prop_assert_eq!(idx.len(), centres.len() * k);
+        for (j, c) in centres.iter().enumerate() {
+            let inside: Vec<u32> = (0..p.len() as u32).filter(|&i| d2(p[i as usize], *c) <= r * r).collect();
+            let row = &idx[j * k..(j + 1) * k];
+            let m = inside.len().min(k);
+            prop_assert_eq!(&row[..m], &inside[..m]);
+            // Padding repeats the first one found.
+            prop_assert!(row[m..].iter().all(|&x| x == inside[0]));
+        }
+    }
+
+    #[test]
+    fn three_nn_finds_the_nearest_and_weights_sum_to_one(known in cloud(), query in cloud()) {
+        let (idx, w) = three_nn(&known, &query);
+        let (bidx, bw) = three_nn_brute(&known, &query);
+        for q in 0..query.len() {
+            let mut got: Vec<f32> = idx[3 * q..3 * q + 3].iter().map(|&i| d2(known[i as usize], query[q])).collect();
+            let mut want: Vec<f32> = bidx[3 * q..3 * q + 3].iter().map(|&i| d2(known[i as usize], query[q])).collect();
+            got.sort_by(f32::total_cmp);
+            want.sort_by(f32::total_cmp);
+            for (a, b) in got.iter().zip(&want) {
+                prop_assert!((a - b).abs() <= 1e-6 * (1.0 + b));
+            }
+            let s: f32 = w[3 * q..3 * q + 3].iter().sum();
+            prop_assert!((s - 1.0).abs() < 1e-5);
+            let sb: f32 = bw[3 * q..3 * q + 3].iter().sum();
+            prop_assert!((sb - 1.0).abs() < 1e-5);
+            // The nearest neighbour gets the largest weight.
+            prop_assert!(w[3 * q] + 1e-6 >= w[3 * q + 1] && w[3 * q + 1] + 1e-6 >= w[3 * q + 2]);
+        }
+    }
+}
+
+#[test]
+fn three_nn_weights_by_hand() {
+    // Query at the origin; known points at distances 1, 2 and 4.
+    let known = [
+        [1.0, 0.0, 0.0],
+        [0.0, 2.0, 0.0],
+        [0.0, 0.0, 4.0],
+        [9.0, 9.0, 9.0],
+    ];
+    let (idx, w) = three_nn(&known, &[[0.0, 0.0, 0.0]]);
+    assert_eq!(idx, vec![0, 1, 2]);
+    // 1/1 : 1/2 : 1/4 normalised = 4/7, 2/7, 1/7.
+    for (got, want) in w.iter().zip([4.0 / 7.0, 2.0 / 7.0, 1.0 / 7.0]) {
+        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+}
+
+#[test]
+fn fps_of_a_line_takes_the_ends_first() {
+    let p: Vec<[f32; 3]> = (0..11).map(|i| [i as f32, 0.0, 0.0]).collect();
+    assert_eq!(farthest_point_sample(&p, 3), vec![0, 10, 5]);
+    assert!(farthest_point_sample(&[], 3).is_empty());
+    assert_eq!(farthest_point_sample(&p[..2], 5), vec![0, 1]);
+}

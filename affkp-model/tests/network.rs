@@ -1,0 +1,362 @@
+//! FAKP-Net: shapes, gradients, training, model folders, the ground-truth
+//! stand-in through voting.
+
+mod common;
+
+use affkp_model::burn::module::Module;
+use affkp_model::{
+    AffordanceNetwork, FakpConfig, FakpModel, FakpNet, GroundTruthNetwork, ModelError,
+    NetworkInput, Trainer, default_device, load_model,
+};
+use affkp_vote::{PointClasses, VoteConfig, vote};
+use common::{example, tiny};
+
+fn data<const D: usize>(t: affkp_model::burn::tensor::Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap()
+}
+
+#[test]
+fn small_config_gives_the_contracts_shapes_and_probabilities_sum_to_one() {
+    let c = tiny(512);
+    let ex = example(1, 160, 120, 512);
+    let net = FakpNet::new(&c, &default_device()).unwrap();
+    let model = FakpModel::new(c, &net, default_device());
+    let p = model.predict(&NetworkInput::from_example(&ex)).unwrap();
+    assert_eq!(p.probabilities.dim(), (512, 7));
+    assert_eq!(p.offsets.dim(), (512, 4, 3));
+    for row in p.probabilities.rows() {
+        assert!((row.sum() - 1.0).abs() < 1e-5);
+        assert!(row.iter().all(|&x| (0.0..=1.0).contains(&x)));
+    }
+}
+
+#[test]
+fn paper_config_has_pvn3d_sizes_and_runs_with_fewer_points() {
+    let mut c = FakpConfig::paper();
+    assert_eq!(c.point_feature_width(), 1792);
+    assert_eq!(c.num_points, 12_288);
+    assert_eq!(
+        c.sa.iter().map(|s| s.out_channels()).collect::<Vec<_>>(),
+        vec![96, 256, 512, 1024]
+    );
+    assert_eq!(affkp_model::feature_map_size(&c), (480, 640));
+    c.num_points = 1024;
+    let ex = example(2, 640, 480, 1024);
+    let net = FakpNet::new(&c, &default_device()).unwrap();
+    // ResNet34 + PSP + 3 up stages + PointNet++ + fusion + heads.
+    assert!(net.num_params() > 21_000_000, "{}", net.num_params());
+    let model = FakpModel::new(c, &net, default_device());
+    let p = model.predict(&NetworkInput::from_example(&ex)).unwrap();
+    assert_eq!(p.probabilities.dim(), (1024, 7));
+    assert_eq!(p.offsets.dim(), (1024, 4, 3));
+}
+
+#[test]
+fn ablations_build_without_the_other_branch() {
+    let ex = example(3, 160, 120, 256);
+    for (rgb, geometry) in [(true, false), (false, true)] {
+        let mut c = tiny(256);
+        c.rgb = rgb;
+        c.geometry = geometry;
+        let net = FakpNet::new(&c, &default_device()).unwrap();
+        assert_eq!(net.rgb.is_some(), rgb);
+        assert_eq!(net.geometry.is_some(), geometry);
+        assert!(net.fusion.is_none());
+        let p = FakpModel::new(c, &net, default_device())
+            .predict(&NetworkInput::from_example(&ex))
+            .unwrap();
+        assert_eq!(p.probabilities.dim(), (256, 7));
+    }
+    let mut c = tiny(256);
+    c.rgb = false;
+    c.geometry = false;
+    assert!(matches!(
+        FakpNet::new(&c, &default_device()),
+        Err(ModelError::InvalidConfig(_))
+    ));
+}
+
+#[test]
+fn one_step_changes_every_part() {
+    let c = tiny(256);
+    let ex = example(4, 160, 120, 256);
+    let mut tr = Trainer::new(&c, 7).unwrap();
+    let snapshot = |n: &FakpNet| {
+        let rgb = n.rgb.as_ref().unwrap();
+        let geo = n.geometry.as_ref().unwrap();
+        let fus = n.fusion.as_ref().unwrap();
+        vec![
+            ("rgb.resnet.conv1", data(rgb.resnet.conv1.weight.val())),
+            ("rgb.psp", data(rgb.psp[0].conv.weight.val())),
+            ("rgb.head", data(rgb.head.weight.val())),
+            (
+                "geometry.sa0",
+                data(geo.sa[0].scales[0].layers[0].linear.weight.val()),
+            ),
+            (
+                "geometry.fp_last",
+                data(geo.fp.last().unwrap().layers[0].linear.weight.val()),
+            ),
+            ("fusion.rgb_local", data(fus.rgb_local.weight.val())),
+            ("fusion.geo_local", data(fus.geo_local.weight.val())),
+            ("fusion.global", data(fus.global[0].weight.val())),
+            ("seg.out", data(n.seg.out.weight.val())),
+            ("kp.out", data(n.kp.out.weight.val())),
+        ]
+    };
+    let before = snapshot(tr.net());
+    tr.step(&[&ex], 1e-3).unwrap();
+    let after = snapshot(tr.net());
+    for ((name, b), (_, a)) in before.iter().zip(&after) {
+        let changed = b.iter().zip(a).filter(|(x, y)| x != y).count();
+        assert!(
+            changed > b.len() / 2,
+            "{name}: only {changed} of {} weights changed",
+            b.len()
+        );
+    }
+}
+
+#[test]
+fn training_on_two_examples_lowers_the_loss_clearly() {
+    let c = tiny(512);
+    let exs = [example(5, 160, 120, 512), example(6, 160, 120, 512)];
+    let mut tr = Trainer::new(&c, 11).unwrap();
+    let mut losses = Vec::new();
+    for k in 0..40 {
+        let l = tr.step(&[&exs[k % 2]], 2e-3).unwrap();
+        losses.push(l.total);
+    }
+    let first = (losses[0] + losses[1]) / 2.0;
+    let last = losses[36..].iter().sum::<f64>() / 4.0;
+    assert!(
+        last < first / 3.0,
+        "loss {first:.4} -> {last:.4}: {losses:?}"
+    );
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let c = tiny(256);
+    let ex = example(8, 160, 120, 256);
+    let run = || {
+        let mut tr = Trainer::new(&c, 3).unwrap();
+        (0..3)
+            .map(|_| tr.step(&[&ex], 1e-3).unwrap().total)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn save_and_load_give_bit_identical_predictions() {
+    let c = tiny(256);
+    let ex = example(9, 160, 120, 256);
+    let mut tr = Trainer::new(&c, 5).unwrap();
+    tr.step(&[&ex], 1e-3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    tr.save_model(dir.path()).unwrap();
+    let input = NetworkInput::from_example(&ex);
+    let want = tr.model().predict(&input).unwrap();
+    let got = load_model(dir.path()).unwrap().predict(&input).unwrap();
+    let d = want
+        .probabilities
+        .iter()
+        .zip(got.probabilities.iter())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    let d2 = want
+        .offsets
+        .iter()
+        .zip(got.offsets.iter())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0f32, f32::max);
+    assert_eq!(want, got, "max differences {d} {d2}");
+    let cfg = affkp_model::read_config(&dir.path().join("config.json")).unwrap();
+    assert_eq!(cfg, c);
+}
+
+#[test]
+fn trainer_state_resumes_the_same_steps() {
+    let c = tiny(256);
+    let ex = example(10, 160, 120, 256);
+    let mut a = Trainer::new(&c, 2).unwrap();
+    a.step(&[&ex], 1e-3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    a.save_state(dir.path()).unwrap();
+    let mut b = Trainer::new(&c, 99).unwrap();
+    b.load_state(dir.path()).unwrap();
+    a.device().seed(4);
+    let la = a.step(&[&ex], 1e-3).unwrap();
+    b.device().seed(4);
+    let lb = b.step(&[&ex], 1e-3).unwrap();
+    assert_eq!(la, lb);
+    // The second step used the restored Adam moments: a fresh optimiser
+    // would have stepped differently (its first step is lr * sign(g)).
+    let input = NetworkInput::from_example(&ex);
+    assert_eq!(
+        a.model().predict(&input).unwrap(),
+        b.model().predict(&input).unwrap()
+    );
+    let mut fresh = Trainer::new(&c, 99).unwrap();
+    fresh.load_weights(&dir.path().join("model.bpk")).unwrap();
+    fresh.device().seed(4);
+    fresh.step(&[&ex], 1e-3).unwrap();
+    assert_ne!(
+        a.model().predict(&input).unwrap(),
+        fresh.model().predict(&input).unwrap()
+    );
+}
+
+#[test]
+fn bad_model_folders_are_clear_errors() {
+    let c = tiny(256);
+    let tr = Trainer::new(&c, 1).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let err = |p: &std::path::Path| load_model(p).err().expect("must fail").to_string();
+
+    assert!(err(&dir.path().join("nope")).contains("not a model folder"));
+    tr.save_model(dir.path()).unwrap();
+    let weights = dir.path().join("model.bpk");
+    let bytes = std::fs::read(&weights).unwrap();
+
+    // Truncated weights.
+    std::fs::write(&weights, &bytes[..bytes.len() / 2]).unwrap();
+    assert!(err(dir.path()).contains("model.bpk"), "{}", err(dir.path()));
+    // Missing weights.
+    std::fs::remove_file(&weights).unwrap();
+    assert!(err(dir.path()).contains("no such file"));
+    std::fs::write(&weights, &bytes).unwrap();
+    assert!(load_model(dir.path()).is_ok());
+
+    // Weights of another config.
+    let mut other = c.clone();
+    other.seg_head = vec![32, 16];
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_string(&other).unwrap(),
+    )
+    .unwrap();
+    let e = err(dir.path());
+    assert!(e.contains("another config") && e.contains("seg.mlp"), "{e}");
+
+    // A config of another version, with other fields.
+    std::fs::write(
+        dir.path().join("config.json"),
+        r#"{"version": 2, "layers": 7}"#,
+    )
+    .unwrap();
+    assert!(err(dir.path()).contains("version 2"));
+    // Not JSON.
+    std::fs::write(dir.path().join("config.json"), "{").unwrap();
+    assert!(err(dir.path()).contains("config.json"));
+}
+
+#[test]
+fn config_round_trips_through_json() {
+    for c in [FakpConfig::paper(), FakpConfig::small()] {
+        let text = serde_json::to_string(&c).unwrap();
+        let back = affkp_model::parse_config(&text, std::path::Path::new("c.json")).unwrap();
+        assert_eq!(back, c);
+    }
+    assert!(FakpConfig::preset("medium").is_err());
+}
+
+#[test]
+fn ground_truth_network_through_vote_reproduces_the_keypoints() {
+    let ex = example(12, 320, 240, 4096);
+    let input = NetworkInput::from_example(&ex);
+    let p = GroundTruthNetwork::new(ex.sample.clone())
+        .predict(&input)
+        .unwrap();
+    assert_eq!(p.labels(), ex.labels.to_vec());
+    let regions = vote(
+        input.points.view(),
+        PointClasses::Probabilities(p.probabilities.view()),
+        p.offsets.view(),
+        &VoteConfig::default(),
+    )
+    .unwrap();
+    let mut checked = 0;
+    for (k, gt) in ex.sample.regions.iter().enumerate() {
+        if ex.region.iter().filter(|&&r| r == k as i32).count() < 40 {
+            continue;
+        }
+        let best = regions
+            .iter()
+            .filter(|r| r.affordance == gt.affordance)
+            .map(|r| {
+                (0..4)
+                    .map(|j| (r.keypoints.0[j] - gt.keypoints.0[j]).norm())
+                    .fold(0.0, f64::max)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            best < 1e-4,
+            "{:?}: keypoints {best} m from the truth",
+            gt.affordance
+        );
+        checked += 1;
+    }
+    assert!(checked >= 2, "only {checked} regions checked");
+    // Label flips and noise are seeded and change the answer.
+    let noisy = GroundTruthNetwork::new(ex.sample.clone())
+        .with_offset_noise(0.003, 1)
+        .with_label_flips(0.1, 1)
+        .predict(&input)
+        .unwrap();
+    let flipped = noisy
+        .labels()
+        .iter()
+        .zip(ex.labels.iter())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!((200..=640).contains(&flipped), "{flipped} of 4096 flipped");
+    assert_ne!(noisy.offsets, p.offsets);
+    assert_eq!(
+        noisy,
+        GroundTruthNetwork::new(ex.sample.clone())
+            .with_offset_noise(0.003, 1)
+            .with_label_flips(0.1, 1)
+            .predict(&input)
+            .unwrap()
+    );
+}
+
+#[test]
+fn inputs_from_a_cloud_and_bad_inputs() {
+    use affkp_core::{CloudConfig, PointCloud};
+    let ex = example(13, 160, 120, 256);
+    let s = &ex.sample;
+    let cloud = PointCloud::from_depth(
+        &s.depth,
+        Some(&s.rgb),
+        &s.camera,
+        &CloudConfig {
+            num_points: Some(300),
+            min_valid: 50,
+            ..CloudConfig::default()
+        },
+    )
+    .unwrap();
+    let input = NetworkInput::from_cloud(&cloud, &s.rgb).unwrap();
+    assert_eq!(input.len(), 300);
+    assert!(input.colors.iter().all(|&c| (0.0..=1.0).contains(&c)));
+    let bare = PointCloud::new(cloud.points().to_vec());
+    assert!(matches!(
+        NetworkInput::from_cloud(&bare, &s.rgb),
+        Err(ModelError::MissingPixels)
+    ));
+    let mut bad = input.clone();
+    bad.points[[7, 1]] = f32::NAN;
+    assert!(matches!(
+        bad.validate(),
+        Err(ModelError::NonFinite { row: 7, .. })
+    ));
+    let mut bad = input.clone();
+    bad.pixels[[3, 0]] = 10_000;
+    assert!(matches!(
+        bad.validate(),
+        Err(ModelError::PixelOutOfImage { index: 3, .. })
+    ));
+}
