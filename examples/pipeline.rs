@@ -1,100 +1,123 @@
-//! The affkp pipeline, end to end, on its embedded default scene.
+//! The affkp pipeline, end to end, with the shipped FAKP-Net.
 //!
 //! ```text
-//! cargo run --release --example pipeline [-- [--seed S] [--out DIR]]
+//! cargo run --release --example pipeline [-- [--seed S] [--out DIR] [--model DIR]
+//!     [--network fakp|ground-truth] [--timings] [--extrinsic T.json]
+//!     [--rgb RGB --depth DEPTH --camera CAMERA.json]]
 //! ```
 //!
-//! 1. **Scene** (affkp-data): a reproducible table-top scene of UMD-like
-//!    tools (by default a knife, a mug and a bowl), ray-cast to an RGB
-//!    image, a Kinect-noise depth image and ground truth; written as
-//!    `rgb.png`, `depth.png`, `label.png`, `camera.json` and a picture of the
-//!    labels with numbered keypoints, `labels.png`.
-//! 2. **Cloud** (affkp-core): 12,288 points with normals sampled from the
-//!    files just written, as PVN3D does; written as `cloud.ply`.
-//! 3. **Network**: no trained FAKP-Net ships yet (affkp-model), so its
-//!    output is stood in for by the ground truth: each point's true label and
-//!    its true offsets to the four keypoints plus 3 mm of seeded noise.
-//! 4. **Voting** (affkp-vote): instances and four keypoints per region by
-//!    mean shift; written as `regions.json`.
-//! 5. **Metrics** (affkp-metrics): NMSE and PCK3D@0.3 against the truth.
-//! 6. **Frames** (affkp-frames): an SE(3) frame per region, moved into the
-//!    robot base (the Panda stands 0.5 m behind the table point the camera
-//!    looks at); written as `frames.json`.
-//! 7. **Robot** (affkp-franka): the paper's tasks that the scene allows
-//!    (wrap-grasp the mug, cut with the knife, ...) as joint trajectories
-//!    within the Panda's limits; written as `plan_<task>.json`.
+//! 1. **Scene** (affkp-data): by default a seeded table-top scene (a knife,
+//!    a mug and a bowl) ray-cast to RGB, Kinect-noise depth and ground
+//!    truth, written as `rgb.png`, `depth.png`, `label.png`, `camera.json`
+//!    and `labels.png` (the truth drawn). With `--rgb --depth --camera` the
+//!    user's own registered frame is used instead (no truth then).
+//! 2. **Cloud** (affkp-core): points with normals sampled from the depth
+//!    image, as PVN3D does.
+//! 3. **Network** (affkp-model): the shipped model `models/fakp-small`
+//!    (or `--model DIR`) predicts per-point class probabilities and offsets;
+//!    `--network ground-truth` answers from the scene's truth instead.
+//! 4. **Voting** (affkp-vote): regions and four keypoints each, voted on
+//!    that same cloud from the predicted probabilities; `regions.json`.
+//! 5. **Metrics** (affkp-metrics, synthetic scene only): keypoint errors,
+//!    NMSE / PCK@0.3 and wFb against the truth.
+//! 6. **Frames** (affkp-frames): one SE(3) frame per region, moved into the
+//!    Panda's base; `frames.json`. The camera placement: for the synthetic
+//!    scene, its true pose with the Panda 0.5 m behind the table point the
+//!    camera looks at; for user images, `default_base_from_camera`
+//!    (camera 0.5 m in front of the base, 0.6 m up, looking down 60°);
+//!    `--extrinsic T.json` (4x4 row-major, camera in base) overrides both.
+//! 7. **Robot** (affkp-franka): the paper's tasks the detected affordances
+//!    allow (wrap-grasp a cup or mug, cut with a knife held by its handle)
+//!    as joint trajectories within the limits; `plan_<task>.json`.
+//!
+//! Besides those files: `overlay.png` (predicted labels, numbered keypoints,
+//! frame axes x black / y green / z blue, legend), `result.json` (regions,
+//! frames and trajectories in one file) and `cloud.ply` (points coloured by
+//! predicted label, keypoints marked).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use affkp::data::{GtRegion, Scene, SceneConfig, ToolCategory, draw_sample, training_example};
-use affkp::frames::{
-    AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
-};
+use affkp::data::{GtRegion, Sample, Scene, SceneConfig, ToolCategory, draw_sample};
+use affkp::frames::isometry_from_rows;
 use affkp::franka::{PlanConfig, Q_READY, Robot, Task, TaskFrame, parse_frames, plan_task};
-use affkp::metrics::{GtImage, PckRule, PredImage, Report, evaluate_keypoints};
-use affkp::nalgebra::{Isometry3, Point3, Translation3};
-use affkp::ndarray::{Array2, Array3};
-use affkp::vote::{PointClasses, VoteConfig, vote};
-use affkp::{CameraIntrinsics, CloudConfig, DepthImage, PlyFormat, PointCloud, Region, RgbImage};
-use rand::rngs::StdRng;
-use rand::{RngExt, SeedableRng};
+use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
+use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
+use affkp::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base, labelled_cloud};
+use affkp::{CameraIntrinsics, DepthImage, PlyFormat, Region, RgbImage};
 
 /// The embedded default: a scene with a knife, a mug and a bowl.
 const DEFAULT_SEED: u64 = 7;
 
+/// The camera placement for user images without `--extrinsic`: 0.5 m in
+/// front of the Panda's base (x), 0.6 m up (z), looking along +x and 60°
+/// down (optical z), image x to the robot's right (-y).
+fn default_base_from_camera() -> Isometry3<f64> {
+    // Camera axes in the base: z (optical) forward and down, x to -y, y = z cross x.
+    let down = 60f64.to_radians();
+    let z = Vector3::new(down.cos(), 0.0, -down.sin());
+    let x = Vector3::new(0.0, -1.0, 0.0);
+    let y = z.cross(&x);
+    let r = affkp::nalgebra::Rotation3::from_matrix_unchecked(affkp::nalgebra::Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.6), UnitQuaternion::from_rotation_matrix(&r))
+}
+
+const USAGE: &str = "usage: pipeline [--seed S] [--out DIR] [--model DIR] [--network fakp|ground-truth] \
+[--timings] [--extrinsic T.json] [--rgb RGB --depth DEPTH --camera CAMERA.json]";
+
+#[derive(Default)]
 struct Options {
     seed: u64,
     out: PathBuf,
+    model: Option<PathBuf>,
+    ground_truth: bool,
+    timings: bool,
+    extrinsic: Option<PathBuf>,
+    rgb: Option<PathBuf>,
+    depth: Option<PathBuf>,
+    camera: Option<PathBuf>,
 }
 
 fn options() -> Result<Options, String> {
     let mut o = Options {
         seed: DEFAULT_SEED,
         out: PathBuf::from("out/pipeline"),
+        ..Options::default()
     };
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
-        let mut value = || args.next().ok_or(format!("{a} needs a value"));
+        let mut value = || args.next().ok_or(format!("{a} needs a value; {USAGE}"));
         match a.as_str() {
             "--seed" => o.seed = value()?.parse().map_err(|e| format!("--seed: {e}"))?,
             "--out" => o.out = PathBuf::from(value()?),
-            "-h" | "--help" => {
-                return Err("usage: pipeline [--seed S] [--out DIR]".into());
-            }
-            other => {
-                return Err(format!(
-                    "unknown argument {other:?}; usage: pipeline [--seed S] [--out DIR]"
-                ));
-            }
+            "--model" => o.model = Some(PathBuf::from(value()?)),
+            "--network" => match value()?.as_str() {
+                "fakp" => o.ground_truth = false,
+                "ground-truth" => o.ground_truth = true,
+                other => return Err(format!("--network {other:?}: allowed: fakp, ground-truth")),
+            },
+            "--timings" => o.timings = true,
+            "--extrinsic" => o.extrinsic = Some(PathBuf::from(value()?)),
+            "--rgb" => o.rgb = Some(PathBuf::from(value()?)),
+            "--depth" => o.depth = Some(PathBuf::from(value()?)),
+            "--camera" => o.camera = Some(PathBuf::from(value()?)),
+            "-h" | "--help" => return Err(USAGE.into()),
+            other => return Err(format!("unknown argument {other:?}; {USAGE}")),
         }
+    }
+    let user = [&o.rgb, &o.depth, &o.camera].iter().filter(|x| x.is_some()).count();
+    if user != 0 && user != 3 {
+        return Err("--rgb, --depth and --camera go together".into());
+    }
+    if user == 3 && o.ground_truth {
+        return Err("--network ground-truth needs the synthetic scene (it has no truth for user images)".into());
     }
     Ok(o)
 }
 
-/// A normal deviate (Box-Muller).
-fn gaussian(rng: &mut StdRng, sigma: f64) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
-    let u2: f64 = rng.random();
-    sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
-}
-
-/// Runs `f` five times and returns its last result with the median time in
-/// milliseconds (the first call also pays for page faults and cold caches).
-fn timed<T>(mut f: impl FnMut() -> T) -> (T, f64) {
-    let mut times = Vec::with_capacity(5);
-    let mut out = None;
-    for _ in 0..5 {
-        let t = Instant::now();
-        out = Some(f());
-        times.push(ms(t));
-    }
-    times.sort_by(f64::total_cmp);
-    (out.expect("five runs"), times[2])
 }
 
 fn main() {
@@ -104,161 +127,160 @@ fn main() {
     }
 }
 
+/// The frame to be processed, with its truth when synthetic.
+struct Frame {
+    rgb: RgbImage,
+    depth: DepthImage,
+    camera: CameraIntrinsics,
+    truth: Option<Sample>,
+    base_from_camera: Isometry3<f64>,
+}
+
 fn run() -> Result<(), Box<dyn std::error::Error>> {
     let opt = options()?;
     let out = &opt.out;
     std::fs::create_dir_all(out)?;
-    println!(
-        "affkp pipeline, scene seed {}, writing to {}",
-        opt.seed,
-        out.display()
-    );
+    let t_all = Instant::now();
 
-    // 1. Scene.
-    let config = SceneConfig {
-        categories: vec![ToolCategory::Knife, ToolCategory::Mug, ToolCategory::Bowl],
-        min_tools: 3,
-        max_tools: 3,
-        ..SceneConfig::default()
-    };
+    // 1. The frame.
     let t = Instant::now();
-    let scene = Scene::random(&config, opt.seed)?;
-    let sample = scene.render(&config.noise, opt.seed);
-    let render_ms = ms(t);
-    sample.rgb.write(out.join("rgb.png"))?;
-    sample.depth.write_png(out.join("depth.png"))?;
-    sample.label.write_png(out.join("label.png"))?;
-    sample.camera.write_json_file(out.join("camera.json"))?;
-    draw_sample(&sample).write(out.join("labels.png"))?;
-    let tools: Vec<&str> = scene.tools.iter().map(|t| t.tool.category.name()).collect();
-    println!(
-        "1 scene     {} ({} ground-truth regions), rendered in {render_ms:.1} ms",
-        tools.join(", "),
-        sample.regions.len()
-    );
-
-    // 2. Cloud, from the files alone (what a user with a real frame does).
-    let camera = CameraIntrinsics::from_json_file(out.join("camera.json"))?;
-    let depth = DepthImage::read_png(out.join("depth.png"))?;
-    let rgb = RgbImage::read(out.join("rgb.png"))?;
-    let (cloud, cloud_ms) =
-        timed(|| PointCloud::from_depth(&depth, Some(&rgb), &camera, &CloudConfig::default()));
-    let cloud = cloud?;
-    cloud.write_ply(out.join("cloud.ply"), PlyFormat::BinaryLittleEndian)?;
-    let with_normal = cloud
-        .normals()
-        .unwrap_or_default()
-        .iter()
-        .filter(|n| n.norm() > 0.5)
-        .count();
-    println!(
-        "2 cloud     {} points ({with_normal} with a normal) in {cloud_ms:.2} ms (median of 5) -> cloud.ply",
-        cloud.len()
-    );
-
-    // 3. The stand-in network: labels and offsets of the same sampling
-    // (affkp-data builds it with affkp-core's sampler and the same seed rule).
-    let ex = training_example(&sample, &Default::default(), opt.seed)?;
-    let n = ex.points.nrows();
-    let points: Array2<f64> = ex.points.mapv(f64::from);
-    let mut rng = StdRng::seed_from_u64(opt.seed);
-    let offsets = Array3::from_shape_fn((n, 4, 3), |(i, j, k)| {
-        let o = f64::from(ex.offsets[[i, j, k]]);
-        if ex.region[i] >= 0 {
-            o + gaussian(&mut rng, 0.003)
-        } else {
-            o
+    let mut frame = match (&opt.rgb, &opt.depth, &opt.camera) {
+        (Some(rgb), Some(depth), Some(camera)) => {
+            println!("affkp pipeline on {}, writing to {}", rgb.display(), out.display());
+            Frame {
+                rgb: RgbImage::read(rgb)?,
+                depth: DepthImage::read_png(depth)?,
+                camera: CameraIntrinsics::from_json_file(camera)?,
+                truth: None,
+                base_from_camera: default_base_from_camera(),
+            }
         }
-    });
-    let labels = ex.labels.to_vec();
-    println!(
-        "3 network   ground truth + 3 mm offset noise stands in for FAKP-Net (affkp-model to come)"
-    );
+        _ => {
+            println!("affkp pipeline, scene seed {}, writing to {}", opt.seed, out.display());
+            let config = SceneConfig {
+                categories: vec![ToolCategory::Knife, ToolCategory::Mug, ToolCategory::Bowl],
+                min_tools: 3,
+                max_tools: 3,
+                ..SceneConfig::default()
+            };
+            let scene = Scene::random(&config, opt.seed)?;
+            let sample = scene.render(&config.noise, opt.seed);
+            sample.rgb.write(out.join("rgb.png"))?;
+            sample.depth.write_png(out.join("depth.png"))?;
+            sample.label.write_png(out.join("label.png"))?;
+            sample.camera.write_json_file(out.join("camera.json"))?;
+            draw_sample(&sample).write(out.join("labels.png"))?;
+            let tools: Vec<&str> = scene.tools.iter().map(|t| t.tool.category.name()).collect();
+            println!(
+                "1 scene     {} ({} ground-truth regions), rendered in {:.1} ms",
+                tools.join(", "),
+                sample.regions.len(),
+                ms(t)
+            );
+            // The Panda stands 0.5 m behind the table point the camera looks at.
+            let world_from_base = Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
+            Frame {
+                rgb: sample.rgb.clone(),
+                depth: sample.depth.clone(),
+                camera: sample.camera,
+                base_from_camera: world_from_base.inverse() * scene.camera_from_world.inverse(),
+                truth: Some(sample),
+            }
+        }
+    };
+    if let Some(p) = &opt.extrinsic {
+        let rows: [[f64; 4]; 4] = affkp::read_json(p)?;
+        frame.base_from_camera = isometry_from_rows(&rows)?;
+    }
 
-    // 4. Voting.
-    let (regions, vote_ms) = timed(|| {
-        vote(
-            points.view(),
-            PointClasses::Labels(&labels),
-            offsets.view(),
-            &VoteConfig::default(),
-        )
-    });
-    let regions = regions?;
-    affkp::write_json(out.join("regions.json"), &regions)?;
+    // 2-4. Cloud, network, voting, frames.
+    let t = Instant::now();
+    let (net, points): (Box<dyn AffordanceNetwork>, usize) = if opt.ground_truth {
+        let truth = frame.truth.clone().ok_or("no truth")?;
+        (Box::new(GroundTruthNetwork::new(truth)), 12_288)
+    } else {
+        let dir = opt.model.clone().unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small"));
+        let m = FakpModel::load(&dir).map_err(|e| format!("the model {}: {e}", dir.display()))?;
+        let n = m.config().num_points;
+        (Box::new(m), n)
+    };
+    let load_ms = ms(t);
+    let config = DetectConfig {
+        num_points: points,
+        seed: opt.seed,
+        ..DetectConfig::default()
+    };
+    let d = detect(net.as_ref(), &frame.rgb, &frame.depth, &frame.camera, &config)?;
+    let labels = d.label_image()?;
+    labelled_cloud(&d)?.write_ply(out.join("cloud.ply"), PlyFormat::BinaryLittleEndian)?;
     println!(
-        "4 voting    {} regions in {vote_ms:.2} ms (median of 5) -> regions.json",
-        regions.len()
+        "2 cloud     {} points with normals in {:.1} ms -> cloud.ply (coloured by predicted label)",
+        d.cloud.len(),
+        d.timings.cloud_ms
     );
-    for r in &regions {
-        let err = nearest_truth(&sample.regions, r).map(|(_, e)| e);
+    println!(
+        "3 network   {} in {:.0} ms (loaded in {load_ms:.0} ms)",
+        if opt.ground_truth { "the ground truth".to_string() } else { format!("FAKP-Net {}", net.name()) },
+        d.timings.network_ms
+    );
+    affkp::write_json(out.join("regions.json"), &d.regions)?;
+    println!("4 voting    {} regions in {:.1} ms -> regions.json", d.regions.len(), d.timings.voting_ms);
+    for r in &d.regions {
+        let err = frame
+            .truth
+            .as_ref()
+            .and_then(|s| nearest_truth(&s.regions, r))
+            .map(|(_, e)| e);
         println!(
             "              {:<10} {:>4} points, score {:.2}, keypoints {} from the truth",
             r.affordance.name(),
-            r.points,
+            r.members.len(),
             r.score,
             err.map_or("-".into(), |e| format!("{:.1} mm", e * 1e3)),
         );
     }
+    let overlay = draw_overlay(&frame.rgb, &labels, &d.regions, &d.frames, &frame.camera);
+    overlay.write(out.join("overlay.png"))?;
 
-    // 5. Metrics.
-    let gt = vec![GtImage {
-        name: "scene".into(),
-        regions: sample
-            .regions
-            .iter()
-            .map(|g| affkp::metrics::GtRegion {
-                affordance: g.affordance,
-                keypoints: g.keypoints,
-                symmetry: g.symmetry,
-            })
-            .collect(),
-    }];
-    let pred = vec![PredImage {
-        name: "scene".into(),
-        regions: regions.clone(),
-    }];
-    let eval = evaluate_keypoints(&gt, &pred)?;
-    let report = Report::new().with_keypoints(&eval, 0.3, PckRule::Mean);
-    println!(
-        "5 metrics   {} regions matched, {} missed (too few points or hidden)",
-        eval.matched(),
-        eval.missed()
-    );
-    // The keypoint table (Table II's layout); wFb needs a segmentation the
-    // stand-in network does not make.
-    let markdown = report.to_markdown();
-    for line in markdown
-        .lines()
-        .skip_while(|l| !l.starts_with("| Affordance | grasp"))
-    {
-        println!("              {line}");
-    }
-
-    // 6. Frames, into the robot base.
-    let world_from_base =
-        Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
-    let base_from_camera = world_from_base.inverse() * scene.camera_from_world.inverse();
-    let camera_in_base = base_from_camera * Point3::origin();
-    let mut frames: Vec<AffordanceFrame> = Vec::new();
-    for r in &regions {
-        // Symmetric keypoint pairs: the ordering whose approach faces the camera.
-        match preferred_frame(
-            r.affordance,
-            &r.keypoints,
-            natural_symmetry(r.affordance),
-            &Preference::default(),
-            &FrameTolerance::default(),
-        ) {
-            Ok(f) => frames.push(f.transformed(&base_from_camera)),
-            Err(e) => println!("              no frame for a {} region: {e}", r.affordance),
+    // 5. Metrics against the truth.
+    if let Some(sample) = &frame.truth {
+        let gt = vec![GtImage {
+            name: "scene".into(),
+            regions: sample
+                .regions
+                .iter()
+                .map(|g| affkp::metrics::GtRegion {
+                    affordance: g.affordance,
+                    keypoints: g.keypoints,
+                    symmetry: g.symmetry,
+                })
+                .collect(),
+        }];
+        let pred = vec![PredImage {
+            name: "scene".into(),
+            regions: d.regions.clone(),
+        }];
+        let eval = evaluate_keypoints(&gt, &pred)?;
+        let mut wfb = WfbAccumulator::new();
+        let (w, h) = frame.rgb.size();
+        let dense = d.prediction.dense_probabilities(d.input.pixels.view(), w, h)?;
+        wfb.add_probabilities(dense.view().permuted_axes([1, 2, 0]), sample.label.as_array().view())?;
+        let report = Report::new().with_wfb(&wfb).with_keypoints(&eval, 0.3, PckRule::Mean);
+        println!("5 metrics   {} regions matched, {} missed", eval.matched(), eval.missed());
+        for line in report.to_markdown().lines() {
+            println!("              {line}");
         }
     }
+
+    // 6. Frames in the robot base.
+    let frames = frames_in_base(&d.frames, &frame.base_from_camera);
     affkp::write_json(out.join("frames.json"), &frames)?;
+    let camera_in_base = frame.base_from_camera * Point3::origin();
     println!(
-        "6 frames    {} frames in the robot base (camera at {:.2?} m) -> frames.json",
+        "6 frames    {} frames in the robot base (camera at {:.2?} m) in {:.2} ms -> frames.json, overlay.png",
         frames.len(),
-        camera_in_base.coords.as_slice()
+        camera_in_base.coords.as_slice(),
+        d.timings.frames_ms
     );
     for f in &frames {
         let o = f.origin();
@@ -268,14 +290,18 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             o.x,
             o.y,
             o.z,
-            f.width_m
-                .map_or(String::new(), |w| format!(", width {:.1} mm", w * 1e3))
+            f.width_m.map_or(String::new(), |w| format!(", width {:.1} mm", w * 1e3))
         );
+    }
+    for (a, why) in &d.frame_errors {
+        println!("              no frame for a {a} region: {why}");
     }
 
     // 7. Robot tasks.
+    let t_plan = Instant::now();
     let robot = Robot::panda();
     let task_frames = parse_frames(&serde_json::to_string(&frames)?)?;
+    let mut plans = Vec::new();
     for (task, frames) in tasks(&task_frames) {
         let t = Instant::now();
         match plan_task(&robot, task, &frames, &Q_READY, &PlanConfig::default()) {
@@ -285,15 +311,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 let file = format!("plan_{}.json", task.name());
                 let json = serde_json::json!({
                     "task": task.name(),
+                    "duration_s": plan.trajectory.duration(),
                     "waypoints": plan.waypoints.iter().zip(plan.trajectory.waypoint_times()).map(|(w, t)| serde_json::json!({
                         "name": w.waypoint.name, "time": t, "q": w.q,
                     })).collect::<Vec<_>>(),
                     "trajectory": samples.iter().map(|s| serde_json::json!({"time": s.t, "q": s.q, "dq": s.dq})).collect::<Vec<_>>(),
                 });
-                affkp::write_bytes(
-                    out.join(&file),
-                    (serde_json::to_string(&json)? + "\n").as_bytes(),
-                )?;
+                affkp::write_json(out.join(&file), &json)?;
                 println!(
                     "7 robot     {:<7} {} waypoints, {:.2} s of motion, {} samples {} the limits, planned in {:.1} ms -> {file}",
                     task.name(),
@@ -303,9 +327,36 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                     if inside { "within" } else { "OUTSIDE" },
                     ms(t)
                 );
+                plans.push(json);
             }
             Err(e) => println!("7 robot     {:<7} not planned: {e}", task.name()),
         }
+    }
+    if plans.is_empty() {
+        println!("7 robot     no task: the detected affordances allow none of wrap-grasp or cut");
+    }
+    let plan_ms = ms(t_plan);
+    let result = serde_json::json!({
+        "regions": d.regions,
+        "frames": frames,
+        "frame": "base",
+        "tasks": plans,
+    });
+    affkp::write_json(out.join("result.json"), &result)?;
+    if opt.timings {
+        let tm = d.timings;
+        println!(
+            "timings     cloud {:.1} ms, network {:.1} ms, voting {:.1} ms, frames {:.2} ms, IK and planning {:.1} ms; \
+             perception {:.1} ms = {:.1} frames/s; whole run {:.0} ms",
+            tm.cloud_ms,
+            tm.network_ms,
+            tm.voting_ms,
+            tm.frames_ms,
+            plan_ms,
+            tm.cloud_ms + tm.network_ms + tm.voting_ms + tm.frames_ms,
+            1e3 / (tm.cloud_ms + tm.network_ms + tm.voting_ms + tm.frames_ms),
+            ms(t_all)
+        );
     }
     Ok(())
 }

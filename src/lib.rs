@@ -27,6 +27,8 @@
 //! # Ok::<(), affkp::CoreError>(())
 //! ```
 
+pub mod pipeline;
+
 pub use affkp_core::*;
 pub use affkp_data as data;
 pub use affkp_frames as frames;

@@ -10,6 +10,8 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 mod arrays;
 mod cloud;
+mod detect;
+mod eval;
 mod evaluate;
 mod fk;
 mod frames;
@@ -61,6 +63,10 @@ enum Command {
     Vote(vote::Args),
     /// Train FAKP-Net (resumable, with a validation pass, metrics.jsonl and the best model folder).
     Train(train::Args),
+    /// Detect regions, keypoints and frames in one RGB-D frame with FAKP-Net (regions.json, frames.json, overlay.png).
+    Detect(detect::Args),
+    /// Score a network on a data split: the paper's Tables I and II (report.json, pck.png).
+    Eval(eval::Args),
     /// Draw a training run's metrics.jsonl (loss, validation PCK and wFb per epoch) as PNG.
     PlotMetrics(plot_metrics::Args),
 }
@@ -84,6 +90,8 @@ fn main() -> ExitCode {
         Command::Meanshift(args) => meanshift::run(args),
         Command::Vote(args) => vote::run(args),
         Command::Train(args) => train::run(args),
+        Command::Detect(args) => detect::run(args),
+        Command::Eval(args) => eval::run(args),
         Command::PlotMetrics(args) => plot_metrics::run(args),
     };
     output::exit(result)

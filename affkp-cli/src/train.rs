@@ -105,6 +105,9 @@ struct State {
     checkpoint: String,
     /// The best validation PCK so far and its epoch.
     best_pck: Option<f64>,
+    /// The best epoch's validation wFb (breaks PCK ties).
+    #[serde(default)]
+    best_wfb: Option<f64>,
     best_epoch: Option<u64>,
     /// The run's seed; each epoch's RNG (order, augmentation, dropout) is
     /// `mix(seed, epoch)`, so it is fully restored from these two numbers.
@@ -271,6 +274,7 @@ pub fn run(args: Args) -> Result<()> {
             step: 0,
             checkpoint: String::new(),
             best_pck: None,
+            best_wfb: None,
             best_epoch: None,
             seed: args.seed,
             rng_epoch_seed: mix(args.seed, 0),
@@ -402,7 +406,10 @@ pub fn run(args: Args) -> Result<()> {
             std::fs::remove_dir_all(&ckpt_dir).ok();
         }
         trainer.save_state(&ckpt_dir)?;
+        // Best by validation PCK; equal PCK (e.g. 0 early on) by wFb.
+        let wfb = report.wfb.mean();
         let improved = match (pck, state.best_pck) {
+            (Some(p), Some(b)) if p == b => wfb.unwrap_or(0.0) > state.best_wfb.unwrap_or(0.0),
             (Some(p), Some(b)) => p > b,
             (Some(_), None) => true,
             (None, _) => state.best_pck.is_none(),
@@ -419,6 +426,7 @@ pub fn run(args: Args) -> Result<()> {
             std::fs::rename(&fresh, &best)?;
             std::fs::remove_dir_all(&old).ok();
             state.best_pck = pck;
+            state.best_wfb = wfb;
             state.best_epoch = Some(epoch);
         }
         let seconds = t_epoch.elapsed().as_secs_f64();

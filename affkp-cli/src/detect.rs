@@ -1,0 +1,102 @@
+//! `affkp detect`: regions, frames and an overlay picture from one RGB-D
+//! frame, with the shipped model or a model folder.
+
+use std::path::{Path, PathBuf};
+
+use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base};
+use affkp_core::{CameraIntrinsics, DepthImage, RgbImage, write_json};
+use affkp_frames::isometry_from_rows;
+use affkp_model::FakpModel;
+use anyhow::{Context, Result, bail};
+
+/// Arguments of `affkp detect`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// RGB image (8-bit PNG or JPEG), registered to the depth image.
+    #[arg(long)]
+    rgb: PathBuf,
+    /// Depth image (16-bit PNG, millimetres, 0 = no depth).
+    #[arg(long)]
+    depth: PathBuf,
+    /// Camera intrinsics JSON (`fx, fy, cx, cy, width, height`).
+    #[arg(long)]
+    camera: PathBuf,
+    /// A model folder (config.json + model.bpk); default: the shipped `models/fakp-small`.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// A 4x4 row-major pose (JSON) of the camera in the robot base: frames are written in the base.
+    #[arg(long)]
+    extrinsic: Option<PathBuf>,
+    /// Output folder: regions.json, frames.json, overlay.png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of the point sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// The shipped model folder: `$AFFKP_MODEL`, else `models/fakp-small` of
+/// this source tree.
+pub fn default_model_dir() -> PathBuf {
+    std::env::var_os("AFFKP_MODEL").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small"),
+        PathBuf::from,
+    )
+}
+
+/// Loads `--model` or the shipped model, naming the folder on failure.
+pub fn load(model: Option<&Path>) -> Result<FakpModel> {
+    let dir = model.map_or_else(default_model_dir, Path::to_path_buf);
+    FakpModel::load(&dir).with_context(|| format!("--model {}: not a usable model folder", dir.display()))
+}
+
+/// Runs `affkp detect`.
+pub fn run(args: Args) -> Result<()> {
+    let camera = CameraIntrinsics::from_json_file(&args.camera).with_context(|| format!("--camera {}", args.camera.display()))?;
+    let rgb = RgbImage::read(&args.rgb).with_context(|| format!("--rgb {}", args.rgb.display()))?;
+    let depth = DepthImage::read_png(&args.depth).with_context(|| format!("--depth {}", args.depth.display()))?;
+    if rgb.size() != depth.size() {
+        bail!(
+            "--rgb is {}x{} but --depth is {}x{}: the images must be registered, of one size",
+            rgb.width(),
+            rgb.height(),
+            depth.width(),
+            depth.height()
+        );
+    }
+    let base_from_camera = match &args.extrinsic {
+        Some(p) => {
+            let rows: [[f64; 4]; 4] =
+                affkp_core::read_json(p).with_context(|| format!("--extrinsic {}: a 4x4 row-major matrix", p.display()))?;
+            Some(isometry_from_rows(&rows).with_context(|| format!("--extrinsic {}", p.display()))?)
+        }
+        None => None,
+    };
+    let model = load(args.model.as_deref())?;
+    let config = DetectConfig {
+        num_points: model.config().num_points,
+        seed: args.seed,
+        ..DetectConfig::default()
+    };
+    let d = detect(&model, &rgb, &depth, &camera, &config)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let labels = d.label_image()?;
+    let overlay = draw_overlay(&rgb, &labels, &d.regions, &d.frames, &camera);
+    let frames = match &base_from_camera {
+        Some(t) => frames_in_base(&d.frames, t),
+        None => d.frames.clone(),
+    };
+    write_json(args.out.join("regions.json"), &d.regions)?;
+    write_json(args.out.join("frames.json"), &frames)?;
+    overlay.write(args.out.join("overlay.png"))?;
+    crate::output::print(serde_json::json!({
+        "out": args.out.display().to_string(),
+        "regions": d.regions.len(),
+        "frames": frames.len(),
+        "frame": if base_from_camera.is_some() { "base" } else { "camera" },
+        "timings_ms": {
+            "cloud": d.timings.cloud_ms, "network": d.timings.network_ms,
+            "voting": d.timings.voting_ms, "frames": d.timings.frames_ms,
+        },
+    }))
+}

@@ -1,0 +1,103 @@
+//! `affkp eval`: the network and voting on every sample of a split, scored
+//! as the paper's Table I (wFb per class) and Table II (NMSE, PCK@0.3).
+
+use std::path::PathBuf;
+
+use affkp_metrics::{PckRule, write_pck_curves_png};
+use affkp_model::{AffordanceNetwork, GroundTruthNetwork};
+use affkp_vote::VoteConfig;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::evaluate::Evaluation;
+use crate::source::{SplitArg, Sources};
+
+/// Which network answers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum NetworkArg {
+    /// FAKP-Net from --model (default: the shipped model).
+    Fakp,
+    /// The ground truth (one-hot labels, exact offsets): checks the evaluation itself.
+    GroundTruth,
+}
+
+/// Arguments of `affkp eval`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A data folder (our layout or UMD's); repeat for several.
+    #[arg(long, required = true)]
+    data: Vec<PathBuf>,
+    /// The split to score.
+    #[arg(long, value_enum, default_value_t = SplitArg::Test)]
+    split: SplitArg,
+    /// A model folder; default: the shipped `models/fakp-small`.
+    #[arg(long, conflicts_with = "network")]
+    model: Option<PathBuf>,
+    /// `ground-truth` to score the truth itself.
+    #[arg(long, value_enum)]
+    network: Option<NetworkArg>,
+    /// Points per image for the ground-truth network (a model uses its own count).
+    #[arg(long, default_value_t = 12_288)]
+    points: usize,
+    /// Score at most this many samples (0 = all).
+    #[arg(long, default_value_t = 0)]
+    limit: usize,
+    /// Output folder: report.json, report.md, pck.png.
+    #[arg(long, default_value = "out/eval")]
+    out: PathBuf,
+}
+
+/// Runs `affkp eval`.
+pub fn run(args: Args) -> Result<()> {
+    crate::output::check_count("--points", args.points, 1 << 22, "points per image")?;
+    let sources = Sources::open(&args.data, args.split)?;
+    let mut items = sources.items.clone();
+    if args.limit > 0 {
+        items.truncate(args.limit);
+    }
+    if items.is_empty() {
+        bail!("the {:?} split of the data folders holds no samples", args.split);
+    }
+    let model = match args.network {
+        Some(NetworkArg::GroundTruth) => None,
+        _ => Some(crate::detect::load(args.model.as_deref())?),
+    };
+    let points = model.as_ref().map_or(args.points, |m| m.config().num_points);
+    let bar = ProgressBar::new(items.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut eval = Evaluation::new();
+    let vote = VoteConfig::default();
+    for item in &items {
+        let name = sources.name(item);
+        let sample = sources.read(item).with_context(|| format!("reading {name}"))?;
+        let truth;
+        let net: &dyn AffordanceNetwork = match &model {
+            Some(m) => m,
+            None => {
+                truth = GroundTruthNetwork::new(sample.clone());
+                &truth
+            }
+        };
+        eval.add(&name, &sample, net, points, &vote)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for (name, why) in &eval.skipped {
+        crate::output::note(format!("skipped {name}: {why}"));
+    }
+    let (report, kp) = eval.report(0.3)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    let markdown = report.to_markdown();
+    affkp_core::write_json(args.out.join("report.json"), &report.to_json())?;
+    affkp_core::write_bytes(args.out.join("report.md"), markdown.as_bytes())?;
+    write_pck_curves_png(&kp, PckRule::Mean, &args.out.join("pck.png"))?;
+    crate::output::print(format!(
+        "{} samples scored ({} skipped) with {}\n\n{markdown}",
+        eval.gt.len(),
+        eval.skipped.len(),
+        model.as_ref().map_or("the ground truth".to_string(), |m| m.config().name.clone())
+    ))
+}

@@ -1,0 +1,394 @@
+//! The perception pipeline in one call: an RGB-D frame through a network,
+//! voting and frames ([`detect`]), and its pictures: the overlay of labels,
+//! numbered keypoints and frame axes ([`draw_overlay`]) and a point cloud
+//! coloured by label ([`labelled_cloud`]).
+
+use std::time::Instant;
+
+use affkp_core::{Affordance, CameraIntrinsics, CloudConfig, DepthImage, LabelImage, PointCloud, Region, RgbImage};
+use affkp_frames::{AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame};
+use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
+use affkp_vote::{PointClasses, VoteConfig, vote};
+use nalgebra::{Isometry3, Point3, Vector3};
+
+/// What can go wrong in [`detect`].
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// Images, camera or cloud (e.g. too few valid depth pixels).
+    #[error(transparent)]
+    Core(#[from] affkp_core::CoreError),
+    /// The network.
+    #[error(transparent)]
+    Model(#[from] affkp_model::ModelError),
+    /// Voting.
+    #[error(transparent)]
+    Vote(#[from] affkp_vote::VoteError),
+}
+
+/// Parameters of [`detect`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectConfig {
+    /// Points sampled from the depth image (the network's `num_points`).
+    pub num_points: usize,
+    /// Seed of the point sampling.
+    pub seed: u64,
+    /// Voting parameters.
+    pub vote: VoteConfig,
+}
+
+impl Default for DetectConfig {
+    /// 4,096 points (the shipped `small` model), seed 0, default voting.
+    fn default() -> Self {
+        DetectConfig {
+            num_points: 4096,
+            seed: 0,
+            vote: VoteConfig::default(),
+        }
+    }
+}
+
+/// Milliseconds per stage of [`detect`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Depth to cloud with normals.
+    pub cloud_ms: f64,
+    /// The network.
+    pub network_ms: f64,
+    /// Clustering and mean-shift voting.
+    pub voting_ms: f64,
+    /// Keypoints to frames.
+    pub frames_ms: f64,
+}
+
+/// Everything [`detect`] found in one frame, in the camera frame.
+#[derive(Clone, Debug)]
+pub struct Detection {
+    /// The sampled cloud (with normals, colours and pixels).
+    pub cloud: PointCloud,
+    /// What the network saw.
+    pub input: NetworkInput,
+    /// What it predicted per point.
+    pub prediction: Prediction,
+    /// Regions with four keypoints each.
+    pub regions: Vec<Region>,
+    /// One frame per region whose keypoints give one (camera frame).
+    pub frames: Vec<AffordanceFrame>,
+    /// Regions without a frame and why (degenerate keypoints).
+    pub frame_errors: Vec<(Affordance, String)>,
+    /// Time per stage.
+    pub timings: Timings,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Runs the pipeline on one registered RGB-D frame: samples the cloud
+/// (PVN3D's sampling, with normals), runs `net`, votes regions on that same
+/// cloud from the predicted probabilities and offsets, and turns each
+/// region into a frame (symmetric keypoint pairs ordered so the approach
+/// faces the camera).
+///
+/// # Errors
+/// [`PipelineError`] from the cloud (sizes, too few valid pixels), the
+/// network or voting.
+pub fn detect(
+    net: &dyn AffordanceNetwork,
+    rgb: &RgbImage,
+    depth: &DepthImage,
+    camera: &CameraIntrinsics,
+    config: &DetectConfig,
+) -> Result<Detection, PipelineError> {
+    let mut timings = Timings::default();
+    let t = Instant::now();
+    let cloud_cfg = CloudConfig {
+        num_points: Some(config.num_points),
+        seed: config.seed,
+        ..CloudConfig::default()
+    };
+    let cloud = PointCloud::from_depth(depth, Some(rgb), camera, &cloud_cfg)?;
+    timings.cloud_ms = ms(t);
+    let t = Instant::now();
+    let input = NetworkInput::from_cloud(&cloud, rgb)?;
+    let prediction = net.predict(&input)?;
+    timings.network_ms = ms(t);
+    let t = Instant::now();
+    let regions = vote(
+        input.points.view(),
+        PointClasses::Probabilities(prediction.probabilities.view()),
+        prediction.offsets.view(),
+        &config.vote,
+    )?;
+    timings.voting_ms = ms(t);
+    let t = Instant::now();
+    let mut frames = Vec::new();
+    let mut frame_errors = Vec::new();
+    for r in &regions {
+        match preferred_frame(
+            r.affordance,
+            &r.keypoints,
+            natural_symmetry(r.affordance),
+            &Preference::default(),
+            &FrameTolerance::default(),
+        ) {
+            Ok(f) => frames.push(f),
+            Err(e) => frame_errors.push((r.affordance, e.to_string())),
+        }
+    }
+    timings.frames_ms = ms(t);
+    Ok(Detection {
+        cloud,
+        input,
+        prediction,
+        regions,
+        frames,
+        frame_errors,
+        timings,
+    })
+}
+
+impl Detection {
+    /// The per-pixel label image: each pixel the most probable class of the
+    /// nearest sampled point ([`Prediction::dense_probabilities`]).
+    ///
+    /// # Errors
+    /// As [`Prediction::dense_probabilities`].
+    pub fn label_image(&self) -> Result<LabelImage, PipelineError> {
+        let (w, h) = self.input.rgb.size();
+        let dense = self.prediction.dense_probabilities(self.input.pixels.view(), w, h)?;
+        let mut labels = vec![0u8; w * h];
+        for (k, l) in labels.iter_mut().enumerate() {
+            let (v, u) = (k / w, k % w);
+            let mut best = 0;
+            for c in 1..7 {
+                if dense[[c, v, u]] > dense[[best, v, u]] {
+                    best = c;
+                }
+            }
+            *l = best as u8;
+        }
+        Ok(LabelImage::from_vec(w, h, labels)?)
+    }
+}
+
+/// The cloud with each point coloured by its predicted label (the paper's
+/// colours) and each region's keypoints marked by a small cross of black
+/// points (kp1) to light grey (kp4), 5 mm across.
+pub fn labelled_cloud(d: &Detection) -> Result<PointCloud, PipelineError> {
+    let labels = d.prediction.labels();
+    let mut points: Vec<Point3<f64>> = d.cloud.points().to_vec();
+    let mut normals: Vec<Vector3<f64>> = d
+        .cloud
+        .normals()
+        .map_or_else(|| vec![Vector3::zeros(); points.len()], <[_]>::to_vec);
+    let mut colors: Vec<[u8; 3]> = labels
+        .iter()
+        .map(|&l| Affordance::from_id(l).map_or([0, 0, 0], |a| a.color()))
+        .collect();
+    for r in &d.regions {
+        for (j, kp) in r.keypoints.0.iter().enumerate() {
+            let g = (j * 60) as u8;
+            for off in [
+                Vector3::zeros(),
+                Vector3::x(),
+                -Vector3::x(),
+                Vector3::y(),
+                -Vector3::y(),
+                Vector3::z(),
+                -Vector3::z(),
+            ] {
+                points.push(kp + off * 0.0025);
+                normals.push(Vector3::zeros());
+                colors.push([g, g, g]);
+            }
+        }
+    }
+    Ok(PointCloud::new(points).with_normals(normals)?.with_colors(colors)?)
+}
+
+/// 3x5 glyphs (rows top to bottom, bit 2 = left column) for the overlay's
+/// legend: letters, digits and '-'.
+fn glyph(c: char) -> Option<[u8; 5]> {
+    Some(match c.to_ascii_uppercase() {
+        'A' => [2, 5, 7, 5, 5],
+        'B' => [6, 5, 6, 5, 6],
+        'C' => [7, 4, 4, 4, 7],
+        'D' => [6, 5, 5, 5, 6],
+        'E' => [7, 4, 6, 4, 7],
+        'F' => [7, 4, 6, 4, 4],
+        'G' => [7, 4, 5, 5, 7],
+        'H' => [5, 5, 7, 5, 5],
+        'I' => [7, 2, 2, 2, 7],
+        'K' => [5, 5, 6, 5, 5],
+        'L' => [4, 4, 4, 4, 7],
+        'M' => [5, 7, 7, 5, 5],
+        'N' => [6, 5, 5, 5, 5],
+        'O' | '0' => [7, 5, 5, 5, 7],
+        'P' => [7, 5, 7, 4, 4],
+        'R' => [7, 5, 6, 5, 5],
+        'S' | '5' => [7, 4, 7, 1, 7],
+        'T' => [7, 2, 2, 2, 2],
+        'U' => [5, 5, 5, 5, 7],
+        'W' => [5, 5, 7, 7, 5],
+        'X' => [5, 5, 2, 5, 5],
+        'Y' => [5, 5, 2, 2, 2],
+        'Z' => [7, 1, 2, 4, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 7, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '-' => [0, 0, 7, 0, 0],
+        ' ' => [0; 5],
+        _ => return None,
+    })
+}
+
+/// A drawing surface over an RGB buffer (row-major `[v][u][3]`).
+struct Canvas {
+    w: usize,
+    h: usize,
+    px: Vec<u8>,
+}
+
+impl Canvas {
+    fn put(&mut self, u: i64, v: i64, c: [u8; 3]) {
+        if u >= 0 && v >= 0 && (u as usize) < self.w && (v as usize) < self.h {
+            let k = 3 * (v as usize * self.w + u as usize);
+            self.px[k..k + 3].copy_from_slice(&c);
+        }
+    }
+
+    fn disc(&mut self, u: f64, v: f64, r: i64, c: [u8; 3]) {
+        let (uc, vc) = (u.round() as i64, v.round() as i64);
+        for dv in -r..=r {
+            for du in -r..=r {
+                if du * du + dv * dv <= r * r {
+                    self.put(uc + du, vc + dv, c);
+                }
+            }
+        }
+    }
+
+    fn line(&mut self, a: (f64, f64), b: (f64, f64), r: i64, c: [u8; 3]) {
+        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 4000);
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            self.disc(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), r, c);
+        }
+    }
+
+    fn rect(&mut self, u0: i64, v0: i64, u1: i64, v1: i64, c: [u8; 3]) {
+        for v in v0..=v1 {
+            for u in u0..=u1 {
+                self.put(u, v, c);
+            }
+        }
+    }
+
+    fn text(&mut self, u: i64, v: i64, s: i64, text: &str, c: [u8; 3]) {
+        let mut x = u;
+        for ch in text.chars() {
+            if let Some(g) = glyph(ch) {
+                for (row, bits) in g.iter().enumerate() {
+                    for col in 0..3 {
+                        if bits >> (2 - col) & 1 == 1 {
+                            self.rect(x + col * s, v + row as i64 * s, x + col * s + s - 1, v + row as i64 * s + s - 1, c);
+                        }
+                    }
+                }
+            }
+            x += 4 * s;
+        }
+    }
+}
+
+/// The paper's Fig. 4 for a detection: predicted labels in the paper's
+/// colours (background white, grasp red, cut green, scoop blue, contain
+/// yellow, pound cyan, wrap-grasp purple) blended over the RGB image,
+/// each region's keypoints as numbered dots, each frame's axes drawn 5 cm
+/// long as the paper does (x black, y green, z blue), and a legend of the
+/// affordances present.
+///
+/// `frames` must be in the camera frame (as [`Detection::frames`]).
+pub fn draw_overlay(
+    rgb: &RgbImage,
+    labels: &LabelImage,
+    regions: &[Region],
+    frames: &[AffordanceFrame],
+    camera: &CameraIntrinsics,
+) -> RgbImage {
+    let (w, h) = rgb.size();
+    let mut cv = Canvas {
+        w,
+        h,
+        px: rgb.as_array().iter().copied().collect(),
+    };
+    let mut present = [false; 7];
+    for v in 0..h {
+        for u in 0..w {
+            let l = labels.get(u, v).unwrap_or(0);
+            if l == 0 {
+                continue;
+            }
+            present[l as usize] = true;
+            if let Ok(a) = Affordance::from_id(l) {
+                let c = a.color();
+                let k = 3 * (v * w + u);
+                for (x, &ci) in cv.px[k..k + 3].iter_mut().zip(&c) {
+                    *x = ((u16::from(*x) + 2 * u16::from(ci)) / 3) as u8;
+                }
+            }
+        }
+    }
+    let project = |p: &Point3<f64>| camera.project(p).map(|q| (q.x, q.y));
+    for f in frames {
+        let o = f.origin();
+        if let Some(po) = project(&o) {
+            for (axis, color) in [
+                (f.x_axis(), [0, 0, 0]),
+                (f.y_axis(), [0, 160, 0]),
+                (f.z_axis(), [0, 0, 230]),
+            ] {
+                if let Some(pe) = project(&(o + axis.into_inner() * 0.05)) {
+                    cv.line(po, pe, 1, color);
+                }
+            }
+        }
+    }
+    for r in regions {
+        let c = r.affordance.color();
+        for (j, kp) in r.keypoints.0.iter().enumerate() {
+            if let Some((u, v)) = project(kp) {
+                cv.disc(u, v, 4, [0, 0, 0]);
+                cv.disc(u, v, 3, c);
+                cv.text(u.round() as i64 + 6, v.round() as i64 - 5, 2, &(j + 1).to_string(), [0, 0, 0]);
+            }
+        }
+    }
+    // Legend.
+    let names: Vec<Affordance> = Affordance::FOREGROUND
+        .iter()
+        .copied()
+        .filter(|a| present[a.id() as usize] || regions.iter().any(|r| r.affordance == *a))
+        .collect();
+    let rows = names.len() as i64 + 1;
+    cv.rect(4, 4, 130, 8 + 14 * rows, [255, 255, 255]);
+    for (k, a) in names.iter().enumerate() {
+        let y = 8 + 14 * k as i64;
+        cv.rect(8, y, 18, y + 10, a.color());
+        cv.text(24, y, 2, a.name(), [0, 0, 0]);
+    }
+    let y = 8 + 14 * names.len() as i64;
+    for (k, (name, c)) in [("x", [0, 0, 0]), ("y", [0, 160, 0]), ("z", [0, 0, 230])].iter().enumerate() {
+        let x = 8 + 40 * k as i64;
+        cv.rect(x, y + 4, x + 14, y + 6, *c);
+        cv.text(x + 18, y, 2, name, *c);
+    }
+    RgbImage::from_vec(w, h, cv.px).expect("the buffer keeps the image's size")
+}
+
+/// `base_from_camera` applied to every frame (camera frame to robot base).
+pub fn frames_in_base(frames: &[AffordanceFrame], base_from_camera: &Isometry3<f64>) -> Vec<AffordanceFrame> {
+    frames.iter().map(|f| f.transformed(base_from_camera)).collect()
+}
