@@ -141,6 +141,27 @@ impl fmt::Display for Affordance {
     }
 }
 
+/// An affordance equals its canonical name ([`Affordance::name`], e.g.
+/// `"wrap-grasp"`), exactly; other spellings compare unequal.
+///
+/// ```
+/// use affkp_core::Affordance;
+/// assert!(Affordance::WrapGrasp == "wrap-grasp");
+/// assert!(Affordance::WrapGrasp != "wrap_grasp");
+/// ```
+impl PartialEq<str> for Affordance {
+    fn eq(&self, other: &str) -> bool {
+        self.name() == other
+    }
+}
+
+/// As `PartialEq<str>`.
+impl PartialEq<&str> for Affordance {
+    fn eq(&self, other: &&str) -> bool {
+        self.name() == *other
+    }
+}
+
 impl FromStr for Affordance {
     type Err = CoreError;
 

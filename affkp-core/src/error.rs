@@ -158,6 +158,14 @@ pub enum CoreError {
         /// Its height.
         height: u64,
     },
+    /// A matrix or quaternion that is not a rigid transform within
+    /// [`crate::RIGID_TOLERANCE`].
+    #[error("not a rigid transform: {reason}")]
+    NotRigid {
+        /// What is wrong (orthonormality, determinant, bottom row, norm),
+        /// with the offending value.
+        reason: String,
+    },
     /// More points asked for than [`crate::MAX_CLOUD_POINTS`].
     #[error("num_points = {requested} is more than the {max} points a cloud may have")]
     TooManyPoints {

@@ -40,6 +40,7 @@ mod normals;
 mod npy;
 mod ply;
 mod region;
+mod rigid;
 
 pub use affordance::Affordance;
 pub use camera::CameraIntrinsics;
@@ -58,6 +59,10 @@ pub use normals::{NormalConfig, normal_map};
 pub use npy::{MAX_NPY_DIMS, MAX_NPY_HEADER_BYTES, Npy, NpyData, parse_npy, read_npy};
 pub use ply::PlyFormat;
 pub use region::Region;
+pub use rigid::{
+    RIGID_TOLERANCE, isometry_from_matrix, isometry_from_rows, isometry_to_rows,
+    quaternion_from_xyzw, rotation_from_matrix, rotation_from_rows,
+};
 
 pub use nalgebra;
 pub use ndarray;

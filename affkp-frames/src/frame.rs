@@ -3,7 +3,7 @@
 
 use affkp_core::Affordance;
 use nalgebra::{
-    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
+    Isometry3, Matrix3, Point3, Translation3, Unit, Vector3,
 };
 use serde::{Deserialize, Serialize};
 
@@ -99,6 +99,12 @@ impl AffordanceFrame {
         Unit::new_unchecked(self.pose.rotation * e)
     }
 
+    /// The x, y, z axes as plain vectors (the columns of
+    /// [`Self::rotation_matrix`]).
+    pub fn axes(&self) -> [Vector3<f64>; 3] {
+        [Axis::X, Axis::Y, Axis::Z].map(|a| self.axis(a).into_inner())
+    }
+
     /// The x axis: the part's principal axis.
     pub fn x_axis(&self) -> Unit<Vector3<f64>> {
         self.axis(Axis::X)
@@ -155,8 +161,8 @@ impl AffordanceFrame {
     }
 
     /// A hand pose at the frame's origin in the Franka Hand TCP convention
-    /// (`franka_ros` `franka_hand.xacro`: the TCP's z points out of the
-    /// flange toward the object, the fingers close along its y):
+    /// ([`crate::hand`]: the TCP's z points out of the flange toward the
+    /// object, the fingers close along its y):
     /// `z_tcp = -approach direction`, `y_tcp = y` (the frame's task axis,
     /// e.g. the grasp's kp3 -> kp4 closing direction, paper Sec. VI),
     /// `x_tcp = y_tcp x z_tcp`.
@@ -178,13 +184,10 @@ impl AffordanceFrame {
     /// assert!((z_tcp - (-f.z_axis().into_inner())).norm() < 1e-12);
     /// ```
     pub fn tcp_pose(&self) -> Isometry3<f64> {
-        let z = -self.approach_direction().into_inner();
-        let y = self.y_axis().into_inner();
-        let x = y.cross(&z);
-        let r = Rotation3::from_basis_unchecked(&[x, y, z]);
-        Isometry3::from_parts(
-            self.pose.translation,
-            UnitQuaternion::from_rotation_matrix(&r),
+        crate::hand::hand_pose_of_axes(
+            &self.origin(),
+            &self.y_axis().into_inner(),
+            &-self.approach_direction().into_inner(),
         )
     }
 

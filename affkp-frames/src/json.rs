@@ -7,23 +7,30 @@
 //! `"contact": [x,y,z]`, `"direction": [x,y,z]` (unit),
 //! `"opening_center": [x,y,z]`, `"opening_size_m": [long, short]`.
 //!
-//! Read: unknown fields are ignored. At least one of `rotation` and
+//! Read: unknown fields are ignored; `affordance` must be one of the six
+//! foreground names exactly (`"wrap-grasp"` with a hyphen; `"wrap_grasp"`
+//! is an error naming the valid ones). At least one of `rotation` and
 //! `quaternion` must be present; when both are, the quaternion gives the
 //! pose (it is what [`AffordanceFrame`] stores, so a written frame reads
 //! back to within the float parser's last bit) and the rotation must agree
 //! with it within
 //! [`RIGID_TOLERANCE`] radians. `rotation` must be a rotation within
 //! [`RIGID_TOLERANCE`] (see [`rotation_from_rows`]); `quaternion` must have
-//! a norm within [`RIGID_TOLERANCE`] of 1 and is renormalised; `direction`
-//! is renormalised and must not be zero.
+//! a norm within [`RIGID_TOLERANCE`] of 1 and is renormalised (both read by
+//! affkp-core, the one rigid-transform reader of affkp); `direction`
+//! is renormalised and must not be zero; `origin`, `contact` and
+//! `opening_center` must lie within [`MAX_COORDINATE_M`] of the parent's
+//! origin; `width_m` must be >= 0 and `opening_size_m` > 0 (a frame from
+//! [`frame_from`](crate::frame_from) always has both).
 
 use affkp_core::Affordance;
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, Unit, UnitQuaternion};
+use nalgebra::{Isometry3, Point3, Translation3, Unit, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
 use crate::error::FrameError;
 use crate::frame::AffordanceFrame;
-use crate::pose::{RIGID_TOLERANCE, rotation_from_rows};
+use crate::pose::{RIGID_TOLERANCE, not_rigid, rotation_from_rows};
+use crate::rules::MAX_COORDINATE_M;
 
 /// The on-disk form of an [`AffordanceFrame`] (field for field the JSON
 /// object). Public only so that serde can name it; use
@@ -78,12 +85,26 @@ impl From<AffordanceFrame> for FrameJson {
 }
 
 fn finite_point(what: &str, v: [f64; 3]) -> Result<Point3<f64>, FrameError> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(Point3::from(v))
-    } else {
-        Err(FrameError::NotRigid {
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(FrameError::NotRigid {
             reason: format!("{what} {v:?} is not finite"),
-        })
+        });
+    }
+    if let Some(&x) = v.iter().find(|x| x.abs() > MAX_COORDINATE_M) {
+        return Err(FrameError::InvalidParameter {
+            name: coordinate_name(what),
+            value: x,
+            expected: "a coordinate within 1e4 m",
+        });
+    }
+    Ok(Point3::from(v))
+}
+
+fn coordinate_name(what: &str) -> &'static str {
+    match what {
+        "origin" => "origin",
+        "contact" => "contact",
+        _ => "opening_center",
     }
 }
 
@@ -113,7 +134,16 @@ impl TryFrom<FrameJson> for AffordanceFrame {
         };
         let direction = match j.direction {
             Some(d) => {
-                let v = finite_point("direction", d)?.coords;
+                if !d.iter().all(|x| x.is_finite()) {
+                    return Err(FrameError::NotRigid {
+                        reason: format!("direction {d:?} is not finite"),
+                    });
+                }
+                // Scaled by its largest component first, so that a huge
+                // (finite) vector normalises instead of overflowing to inf.
+                let v = nalgebra::Vector3::from(d);
+                let m = v.amax();
+                let v = if m > 0.0 { v / m } else { v };
                 Some(Unit::try_new(v, 1e-12).ok_or_else(|| FrameError::NotRigid {
                     reason: format!("direction {d:?} has no length"),
                 })?)
@@ -129,12 +159,12 @@ impl TryFrom<FrameJson> for AffordanceFrame {
         }
         if let Some(s) = j
             .opening_size_m
-            .and_then(|s| s.into_iter().find(|v| !(v.is_finite() && *v >= 0.0)))
+            .and_then(|s| s.into_iter().find(|v| !(v.is_finite() && *v > 0.0)))
         {
             return Err(FrameError::InvalidParameter {
                 name: "opening_size_m",
                 value: s,
-                expected: "finite and >= 0",
+                expected: "finite and > 0",
             });
         }
         Ok(AffordanceFrame {
@@ -153,12 +183,5 @@ impl TryFrom<FrameJson> for AffordanceFrame {
 }
 
 fn quaternion_from_xyzw(q: [f64; 4]) -> Result<UnitQuaternion<f64>, FrameError> {
-    let raw = Quaternion::new(q[3], q[0], q[1], q[2]);
-    let n = raw.norm();
-    if !(n.is_finite() && (n - 1.0).abs() <= RIGID_TOLERANCE) {
-        return Err(FrameError::NotRigid {
-            reason: format!("quaternion {q:?} has norm {n}, expected 1"),
-        });
-    }
-    Ok(UnitQuaternion::from_quaternion(raw))
+    affkp_core::quaternion_from_xyzw(&q).map_err(not_rigid)
 }

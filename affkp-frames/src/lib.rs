@@ -50,6 +50,7 @@
 mod axis;
 mod error;
 mod frame;
+pub mod hand;
 pub mod json;
 mod pose;
 pub mod prefer;
@@ -59,6 +60,7 @@ mod tolerance;
 pub use axis::Axis;
 pub use error::{FrameError, Result};
 pub use frame::{AffordanceFrame, approach_axis};
+pub use hand::hand_pose;
 pub use pose::{RIGID_TOLERANCE, isometry_from_rows, isometry_to_rows, rotation_from_rows};
 pub use prefer::{Preference, TIE_TOLERANCE, natural_symmetry, preferred_frame};
 pub use rules::{MAX_COORDINATE_M, frame_from, frame_from_with};

@@ -1,53 +1,40 @@
 //! Rigid transforms as the row-major matrices of the interchange formats
-//! (DESIGN.md, "A pose": `[[...],[...],[...],[0,0,0,1]]`; "A frame":
-//! `rotation` row-major).
+//! (a pose is `[[r00, r01, r02, x], [r10, r11, r12, y], [r20, r21, r22, z],
+//! [0, 0, 0, 1]]`; a frame's `rotation` is the 3x3 block, row-major).
+//!
+//! These are affkp-core's readers ([`affkp_core::isometry_from_rows`] and
+//! friends, one tolerance for every crate and command) with their errors
+//! as [`FrameError::NotRigid`].
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
+use affkp_core::CoreError;
+use nalgebra::{Isometry3, UnitQuaternion};
 
 use crate::error::{FrameError, Result};
 
-/// How far a matrix read from a file may be from a rotation: the largest
-/// entry of `R^T R - I`, and of the bottom row's difference from
-/// `[0, 0, 0, 1]`. Loose enough for matrices printed with four or more
-/// decimals (hand-eye calibration files), tight enough to catch a scaled,
-/// sheared or transposed-with-translation matrix.
-pub const RIGID_TOLERANCE: f64 = 1e-4;
+pub use affkp_core::{RIGID_TOLERANCE, isometry_to_rows};
+
+pub(crate) fn not_rigid(e: CoreError) -> FrameError {
+    match e {
+        CoreError::NotRigid { reason } => FrameError::NotRigid { reason },
+        other => FrameError::NotRigid {
+            reason: other.to_string(),
+        },
+    }
+}
 
 /// The rotation whose matrix has rows `rows`, projected onto the nearest
-/// unit quaternion.
+/// unit quaternion ([`affkp_core::rotation_from_rows`]).
 ///
 /// # Errors
 /// [`FrameError::NotRigid`] when an entry is not finite, the matrix is not
 /// orthonormal within [`RIGID_TOLERANCE`], or it is a reflection
 /// (determinant < 0).
 pub fn rotation_from_rows(rows: &[[f64; 3]; 3]) -> Result<UnitQuaternion<f64>> {
-    let m = Matrix3::from_fn(|r, c| rows[r][c]);
-    if let Some(v) = m.iter().find(|v| !v.is_finite()) {
-        return Err(FrameError::NotRigid {
-            reason: format!("rotation entry {v} is not finite"),
-        });
-    }
-    let err = (m.transpose() * m - Matrix3::identity()).amax();
-    if err > RIGID_TOLERANCE {
-        return Err(FrameError::NotRigid {
-            reason: format!(
-                "rotation is not orthonormal: max |R^T R - I| = {err:e} > {RIGID_TOLERANCE:e}"
-            ),
-        });
-    }
-    let det = m.determinant();
-    if det < 0.0 {
-        return Err(FrameError::NotRigid {
-            reason: format!("rotation has determinant {det} (a reflection, not right-handed)"),
-        });
-    }
-    let mut q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m));
-    q.renormalize();
-    Ok(q)
+    affkp_core::rotation_from_rows(rows).map_err(not_rigid)
 }
 
 /// The rigid transform of a 4x4 row-major matrix (e.g. `base_T_camera`
-/// from a hand-eye calibration).
+/// from a hand-eye calibration; [`affkp_core::isometry_from_rows`]).
 ///
 /// # Errors
 /// [`FrameError::NotRigid`] when an entry is not finite, the bottom row is
@@ -71,38 +58,13 @@ pub fn rotation_from_rows(rows: &[[f64; 3]; 3]) -> Result<UnitQuaternion<f64>> {
 ///     [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]).is_err());
 /// ```
 pub fn isometry_from_rows(rows: &[[f64; 4]; 4]) -> Result<Isometry3<f64>> {
-    if let Some(v) = rows.iter().flatten().find(|v| !v.is_finite()) {
-        return Err(FrameError::NotRigid {
-            reason: format!("matrix entry {v} is not finite"),
-        });
-    }
-    let bottom = rows[3];
-    let off = [0.0, 0.0, 0.0, 1.0]
-        .iter()
-        .zip(bottom.iter())
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    if off > RIGID_TOLERANCE {
-        return Err(FrameError::NotRigid {
-            reason: format!("bottom row is {bottom:?}, expected [0, 0, 0, 1]"),
-        });
-    }
-    let r = [0, 1, 2].map(|i| [rows[i][0], rows[i][1], rows[i][2]]);
-    let q = rotation_from_rows(&r)?;
-    let t = Translation3::new(rows[0][3], rows[1][3], rows[2][3]);
-    Ok(Isometry3::from_parts(t, q))
-}
-
-/// The 4x4 row-major matrix of a rigid transform.
-pub fn isometry_to_rows(pose: &Isometry3<f64>) -> [[f64; 4]; 4] {
-    let m = pose.to_homogeneous();
-    [0, 1, 2, 3].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]])
+    affkp_core::isometry_from_rows(rows).map_err(not_rigid)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector3;
+    use nalgebra::{Translation3, Vector3};
 
     #[test]
     fn round_trip_of_a_general_transform() {

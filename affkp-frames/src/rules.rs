@@ -43,9 +43,10 @@ use crate::error::{FrameError, Result};
 use crate::frame::AffordanceFrame;
 use crate::tolerance::FrameTolerance;
 
-/// Largest accepted keypoint coordinate magnitude, metres. Larger values are
-/// unit errors and would overflow the squared norms of the rules.
-pub const MAX_COORDINATE_M: f64 = 1e6;
+/// Largest accepted keypoint coordinate magnitude, metres (affkp-core's
+/// bound, 1e4 m, shared by every reader). Larger values are unit errors and
+/// would overflow the squared norms of the rules.
+pub const MAX_COORDINATE_M: f64 = affkp_core::MAX_COORDINATE_M;
 
 /// The frame of a region with the default [`FrameTolerance`], by the
 /// paper's rule for `affordance` (see the [module docs](self)).

@@ -103,6 +103,18 @@ pub enum FrankaError {
 /// Result alias of affkp-franka.
 pub type Result<T> = std::result::Result<T, FrankaError>;
 
+impl From<affkp_core::CoreError> for FrankaError {
+    fn from(e: affkp_core::CoreError) -> Self {
+        match e {
+            affkp_core::CoreError::NonFinite { what, value } => FrankaError::NonFinite { what, value },
+            affkp_core::CoreError::NotRigid { reason } => FrankaError::NotRigid { reason },
+            other => FrankaError::NotRigid {
+                reason: other.to_string(),
+            },
+        }
+    }
+}
+
 /// Returns an error when `value` is NaN or infinite.
 pub(crate) fn check_finite(what: &'static str, value: f64) -> Result<()> {
     if value.is_finite() {

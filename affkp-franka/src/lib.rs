@@ -71,8 +71,9 @@ pub use plan::{
     plan_task, plan_waypoints, solve_near,
 };
 pub use task::{
-    FRANKA_HAND_MAX_WIDTH_M, Gripper, MAX_CONTACT_DISTANCE_M, MAX_DWELL_S, MAX_TASK_DISTANCE_M,
-    Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
+    FRANKA_HAND_MAX_WIDTH_M, GRIPPER_OPEN_MARGIN_M, Gripper, HandTurn, MAX_CONTACT_DISTANCE_M,
+    MAX_DWELL_S, MAX_TASK_DISTANCE_M, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
+    task_waypoints_with_hand,
 };
 pub use task_frame::{TaskFrame, parse_frames};
 pub use trajectory::{
@@ -80,4 +81,6 @@ pub use trajectory::{
     TrajectorySample,
 };
 
+pub use affkp_core::Affordance;
+pub use affkp_frames::AffordanceFrame;
 pub use nalgebra;

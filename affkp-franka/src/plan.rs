@@ -10,9 +10,10 @@ use crate::ik_numeric::NumericIk;
 use crate::limits::Joints;
 use crate::robot::{EndFrame, Robot};
 use crate::task::{
-    Gripper, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints, task_waypoints_with_hand,
+    Gripper, HandTurn, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
+    task_waypoints_with_hand,
 };
-use crate::task_frame::TaskFrame;
+use affkp_frames::AffordanceFrame;
 use crate::trajectory::{JointWaypoint, Trajectory, TrajectoryConfig};
 
 /// Everything a plan needs besides the robot and the frames.
@@ -420,7 +421,7 @@ pub fn plan_waypoints(
 pub fn plan_task(
     robot: &Robot,
     task: Task,
-    frames: &[TaskFrame],
+    frames: &[AffordanceFrame],
     start: &Joints,
     cfg: &PlanConfig,
 ) -> Result<Plan> {
@@ -431,7 +432,7 @@ pub fn plan_task(
         Err(first) => {
             // The same grasps with the hand turned by a half turn: another
             // arm posture, the same grasp for a parallel gripper.
-            let flipped = task_waypoints_with_hand(task, frames, &cfg.task, true)?;
+            let flipped = task_waypoints_with_hand(task, frames, &cfg.task, HandTurn::HalfTurn)?;
             plan_waypoints(robot, task, &flipped, start, cfg).map_err(|_| first)
         }
     }

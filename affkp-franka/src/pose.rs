@@ -4,54 +4,28 @@
 //! libfranka stores `O_T_EE` column-major (`robot_state.h`: "Pose is
 //! represented as a 4x4 matrix in column-major format"); the affkp
 //! interchange format is a row-major `[[..4],[..4],[..4],[0,0,0,1]]`
-//! (DESIGN.md "A pose"). Mixing them up transposes the rotation and loses the
-//! translation, one of the IK complaints in REFERENCE.md section 6.
+//! (`[[r00, r01, r02, x], [r10, r11, r12, y], [r20, r21, r22, z], [0, 0, 0, 1]]`).
+//! Mixing them up transposes the rotation and moves the translation into
+//! the last row, which the reader catches.
 
-use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
 
 use crate::error::{FrankaError, Result};
 use crate::robot::Rt;
 
-/// Tolerance on orthonormality and the last row when reading a matrix.
-pub const RIGID_TOLERANCE: f64 = 1e-6;
+pub use affkp_core::RIGID_TOLERANCE;
 
-/// Validates a homogeneous matrix and turns it into an isometry. The
-/// rotation block must be orthonormal with determinant +1 (to
-/// [`RIGID_TOLERANCE`]), the last row `[0, 0, 0, 1]`, every entry finite.
-/// The rotation is re-orthonormalised through a quaternion.
+/// Validates a homogeneous matrix and turns it into an isometry, with
+/// affkp-core's reader ([`affkp_core::isometry_from_matrix`], the one
+/// reader of every affkp crate and command): the rotation block must be
+/// orthonormal with determinant +1 (to [`RIGID_TOLERANCE`]), the last row
+/// `[0, 0, 0, 1]`, every entry finite. The rotation is re-orthonormalised
+/// through a quaternion.
 ///
 /// # Errors
 /// [`FrankaError::NonFinite`] or [`FrankaError::NotRigid`] saying which test failed.
 pub fn isometry_from_matrix(m: &Matrix4<f64>) -> Result<Isometry3<f64>> {
-    for &v in m.iter() {
-        crate::error::check_finite("pose entry", v)?;
-    }
-    let last = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]];
-    if (last[0].abs() + last[1].abs() + last[2].abs() + (last[3] - 1.0).abs()) > RIGID_TOLERANCE {
-        return Err(FrankaError::NotRigid {
-            reason: format!(
-                "last row is {last:?}, expected [0, 0, 0, 1] (row/column-major mix-up?)"
-            ),
-        });
-    }
-    let r: Matrix3<f64> = m.fixed_view::<3, 3>(0, 0).into_owned();
-    let err = (r.transpose() * r - Matrix3::identity()).abs().max();
-    if err > RIGID_TOLERANCE {
-        return Err(FrankaError::NotRigid {
-            reason: format!("rotation block is not orthonormal (max |R^T R - I| = {err:.3e})"),
-        });
-    }
-    let det = r.determinant();
-    if det < 0.0 {
-        return Err(FrankaError::NotRigid {
-            reason: format!("rotation block has determinant {det:.6} (a reflection)"),
-        });
-    }
-    let rot = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
-    Ok(Isometry3::from_parts(
-        Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]),
-        rot,
-    ))
+    affkp_core::isometry_from_matrix(m).map_err(FrankaError::from)
 }
 
 /// A row-major 4x4 (`rows[i][j]` = row i, column j) to an isometry.

@@ -20,11 +20,13 @@
 use std::fmt;
 use std::str::FromStr;
 
-use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use affkp_core::Affordance;
+use affkp_frames::AffordanceFrame;
+
 use crate::error::{FrankaError, Result};
-use crate::task_frame::TaskFrame;
 
 /// One of the paper's four tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -170,17 +172,18 @@ pub struct TcpWaypoint {
     pub dwell_s: f64,
 }
 
-fn find<'a>(task: Task, frames: &'a [TaskFrame], affordance: &str) -> Result<&'a TaskFrame> {
+fn find(task: Task, frames: &[AffordanceFrame], affordance: Affordance) -> Result<&AffordanceFrame> {
     frames
         .iter()
         .find(|f| f.affordance == affordance)
         .ok_or_else(|| FrankaError::TaskInput {
             task: task.name(),
             reason: format!(
-                "needs a {affordance:?} frame, found [{}]",
+                "needs a {:?} frame, found [{}]",
+                affordance.name(),
                 frames
                     .iter()
-                    .map(|f| f.affordance.as_str())
+                    .map(|f| f.affordance.name())
                     .collect::<Vec<_>>()
                     .join(", ")
             ),
@@ -189,16 +192,16 @@ fn find<'a>(task: Task, frames: &'a [TaskFrame], affordance: &str) -> Result<&'a
 
 fn nearest_grasp<'a>(
     task: Task,
-    frames: &'a [TaskFrame],
-    tool: &TaskFrame,
-) -> Result<&'a TaskFrame> {
-    find(task, frames, "grasp")?;
-    let d = |f: &TaskFrame| (f.pose.translation.vector - tool.pose.translation.vector).norm();
+    frames: &'a [AffordanceFrame],
+    tool: &AffordanceFrame,
+) -> Result<&'a AffordanceFrame> {
+    let first = find(task, frames, Affordance::Grasp)?;
+    let d = |f: &AffordanceFrame| (f.pose.translation.vector - tool.pose.translation.vector).norm();
     Ok(frames
         .iter()
-        .filter(|f| f.affordance == "grasp")
+        .filter(|f| f.affordance == Affordance::Grasp)
         .min_by(|a, b| d(a).total_cmp(&d(b)))
-        .expect("checked above"))
+        .unwrap_or(first))
 }
 
 /// Horizontal direction from the base to `p` (x when `p` is above the base).
@@ -211,10 +214,9 @@ fn radial(p: &Vector3<f64>) -> Vector3<f64> {
     }
 }
 
-/// A TCP pose at `origin` closing along `closing` and approaching along
-/// `approach` (both unit, not parallel). Of the two gripper orientations
-/// (the hand is symmetric under a half turn about its z) the one whose x is
-/// nearer `prefer_x` is returned.
+/// A Franka Hand TCP pose by affkp-frames' rule ([`affkp_frames::hand_pose`]:
+/// z along `approach`, closing along y, the half turn whose x is nearer
+/// `prefer_x`), with its error as this task's.
 fn hand_pose(
     task: Task,
     origin: &Vector3<f64>,
@@ -222,43 +224,30 @@ fn hand_pose(
     approach: &Vector3<f64>,
     prefer_x: &Vector3<f64>,
 ) -> Result<Isometry3<f64>> {
-    let z = approach.normalize();
-    let y = closing - z * closing.dot(&z);
-    if y.norm() < 1e-6 {
-        return Err(FrankaError::TaskInput {
+    affkp_frames::hand_pose(&Point3::from(*origin), closing, approach, Some(prefer_x)).map_err(
+        |_| FrankaError::TaskInput {
             task: task.name(),
             reason: "closing axis is parallel to the approach axis".to_string(),
-        });
-    }
-    let mut y = y.normalize();
-    let mut x = y.cross(&z);
-    if x.dot(prefer_x) < 0.0 {
-        x = -x;
-        y = -y;
-    }
-    let r = Rotation3::from_basis_unchecked(&[x, y, z]);
-    Ok(Isometry3::from_parts(
-        Translation3::from(*origin),
-        UnitQuaternion::from_rotation_matrix(&r),
-    ))
+        },
+    )
 }
 
 /// Top-down grasp of a `grasp` frame: close along its y, approach along its
 /// z turned to point down.
-fn top_grasp(task: Task, f: &TaskFrame) -> Result<Isometry3<f64>> {
+fn top_grasp(task: Task, f: &AffordanceFrame) -> Result<Isometry3<f64>> {
     let [_, y, z] = f.axes();
     let approach = if z.z <= 0.0 { z } else { -z };
     let o = f.pose.translation.vector;
     hand_pose(task, &o, &y, &approach, &radial(&o))
 }
 
-fn width(task: Task, f: &TaskFrame, cfg: &TaskConfig, required: bool) -> Result<f64> {
+fn width(task: Task, f: &AffordanceFrame, cfg: &TaskConfig, required: bool) -> Result<f64> {
     let w = match f.width_m {
         Some(w) => w,
         None if required => {
             return Err(FrankaError::TaskInput {
                 task: task.name(),
-                reason: format!("the {:?} frame has no width_m", f.affordance),
+                reason: format!("the {:?} frame has no width_m", f.affordance.name()),
             });
         }
         None => cfg.default_width_m,
@@ -297,6 +286,15 @@ fn wp(
 
 /// The Franka Hand's largest opening (m).
 pub const FRANKA_HAND_MAX_WIDTH_M: f64 = 0.08;
+
+/// How much wider than the object the gripper opens before a grasp (m),
+/// capped at [`TaskConfig::max_gripper_width_m`].
+pub const GRIPPER_OPEN_MARGIN_M: f64 = 0.02;
+
+/// The opening before grasping an object of width `w`.
+fn pre_grasp_opening(w: f64, cfg: &TaskConfig) -> f64 {
+    (w + GRIPPER_OPEN_MARGIN_M).min(cfg.max_gripper_width_m)
+}
 
 /// Longest distance any task offset may span (m): the Panda reaches 0.855 m.
 pub const MAX_TASK_DISTANCE_M: f64 = 1.0;
@@ -382,7 +380,7 @@ pub(crate) fn check_config(cfg: &TaskConfig) -> Result<()> {
 /// Pre-grasp, grasp (close) and lift of a top-down grasp.
 fn pick(grasp: &Isometry3<f64>, w: f64, cfg: &TaskConfig) -> Vec<TcpWaypoint> {
     let z = grasp.rotation * Vector3::z();
-    let open = (w + 0.02).min(cfg.max_gripper_width_m);
+    let open = pre_grasp_opening(w, cfg);
     vec![
         wp(
             "pre-grasp",
@@ -408,6 +406,32 @@ fn pick(grasp: &Isometry3<f64>, w: f64, cfg: &TaskConfig) -> Vec<TcpWaypoint> {
     ]
 }
 
+/// Which of the hand's two orientations a task's grasps use: the Franka
+/// Hand is symmetric under a half turn about its TCP z axis, so both grasp
+/// the same way; the arm's posture differs, which can bring a grasp into
+/// the joint limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HandTurn {
+    /// The orientation the task's rule picks (x toward the base's radial
+    /// direction for top grasps, x up for the wrap grasp).
+    #[default]
+    Natural,
+    /// The natural orientation turned by a half turn about the TCP z axis.
+    HalfTurn,
+}
+
+impl HandTurn {
+    fn apply(self, g: Isometry3<f64>) -> Isometry3<f64> {
+        match self {
+            HandTurn::Natural => g,
+            HandTurn::HalfTurn => {
+                g * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+            }
+        }
+    }
+}
+
 /// The TCP waypoints of `task` from frames in the robot base frame.
 ///
 /// # Errors
@@ -415,205 +439,215 @@ fn pick(grasp: &Isometry3<f64>, w: f64, cfg: &TaskConfig) -> Vec<TcpWaypoint> {
 /// wider than the gripper); [`FrankaError::InvalidParameter`] for a bad config.
 pub fn task_waypoints(
     task: Task,
-    frames: &[TaskFrame],
+    frames: &[AffordanceFrame],
     cfg: &TaskConfig,
 ) -> Result<Vec<TcpWaypoint>> {
-    task_waypoints_with_hand(task, frames, cfg, false)
+    task_waypoints_with_hand(task, frames, cfg, HandTurn::Natural)
 }
 
-/// As [`task_waypoints`], with the hand turned by a half turn about its z
-/// axis when `flipped` (the parallel gripper grasps the same way; the arm
-/// posture differs, which can bring a grasp into the joint limits).
+/// As [`task_waypoints`], with the hand in the given orientation.
 ///
 /// # Errors
 /// As [`task_waypoints`].
 pub fn task_waypoints_with_hand(
     task: Task,
-    frames: &[TaskFrame],
+    frames: &[AffordanceFrame],
     cfg: &TaskConfig,
-    flipped: bool,
+    hand: HandTurn,
 ) -> Result<Vec<TcpWaypoint>> {
     check_config(cfg)?;
-    let flip = |g: Isometry3<f64>| {
-        if flipped {
-            g * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
-        } else {
-            g
-        }
-    };
-    let up = Vector3::z();
     match task {
-        Task::Tomato => {
-            let g = find(task, frames, "grasp")?;
-            let c = find(task, frames, "contain")?;
-            let grasp = flip(top_grasp(task, g)?);
-            let w = width(task, g, cfg, false)?;
-            let mut out = pick(&grasp, w, cfg);
-            let center = c.opening_center.unwrap_or_else(|| c.origin());
-            let release = Isometry3::from_parts(
-                Translation3::from(center.coords + up * cfg.release_height_m),
-                grasp.rotation,
-            );
-            out.push(wp(
-                "release",
-                release,
-                Motion::Joint,
-                Some(Gripper::Open {
-                    width_m: cfg.max_gripper_width_m,
-                }),
-                cfg.gripper_dwell_s,
-            ));
-            out.push(wp(
-                "retreat",
-                shifted(&release, up * cfg.retreat_m),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            Ok(out)
-        }
-        Task::Cut => {
-            let c = find(task, frames, "cut")?;
-            let g = nearest_grasp(task, frames, c)?;
-            let contact = c.contact.ok_or_else(|| FrankaError::TaskInput {
-                task: task.name(),
-                reason: "the cut frame has no contact point".to_string(),
-            })?;
-            let reach = (contact - c.origin()).norm();
-            if reach.is_nan() || reach > MAX_CONTACT_DISTANCE_M {
-                return Err(FrankaError::TaskInput {
-                    task: task.name(),
-                    reason: format!(
-                        "the cut frame's contact point is {reach:.3} m from its origin (at most {MAX_CONTACT_DISTANCE_M} m: a knife's blade)"
-                    ),
-                });
-            }
-            let d = c.direction.unwrap_or_else(|| c.axes()[1]);
-            let grasp = flip(top_grasp(task, g)?);
-            let w = width(task, g, cfg, false)?;
-            let mut out = pick(&grasp, w, cfg);
-            // The knife is rigid in the hand: after the lift the contact
-            // point has moved by the lift too.
-            let lifted = shifted(&grasp, up * cfg.lift_m);
-            let contact_lifted: Point3<f64> = contact + up * cfg.lift_m;
-            let (start, stroke) = match cfg.cut_target {
-                Some(t) => {
-                    let t = Vector3::from(t);
-                    (
-                        shifted(&lifted, t - d * cfg.approach_m - contact_lifted.coords),
-                        cfg.approach_m + cfg.cut_depth_m,
-                    )
-                }
-                None => (lifted, cfg.cut_depth_m),
-            };
-            out.push(wp("cut-start", start, Motion::Joint, None, 0.0));
-            out.push(wp(
-                "cut-end",
-                shifted(&start, d * stroke),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            out.push(wp(
-                "retreat",
-                shifted(&start, up * cfg.retreat_m),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            Ok(out)
-        }
-        Task::Scoop => {
-            let s = find(task, frames, "scoop")?;
-            let c = find(task, frames, "contain")?;
-            let g = nearest_grasp(task, frames, s)?;
-            let grasp = flip(top_grasp(task, g)?);
-            let w = width(task, g, cfg, false)?;
-            let mut out = pick(&grasp, w, cfg);
-            // The spoon is rigid in the hand: tcp_T_scoop stays fixed.
-            let tcp_t_scoop = grasp.inverse() * s.pose;
-            let ys = s.axes()[1];
-            let yc = c.axes()[1];
-            let yc = if ys.dot(&yc) >= 0.0 { yc } else { -yc };
-            let align =
-                UnitQuaternion::rotation_between(&ys, &yc).unwrap_or_else(UnitQuaternion::identity);
-            let rot = align * s.pose.rotation;
-            let center = c.opening_center.unwrap_or_else(|| c.origin()).coords;
-            let half = yc * (cfg.scoop_sweep_m * 0.5);
-            let scoop_at = |p: Vector3<f64>| {
-                Isometry3::from_parts(Translation3::from(p), rot) * tcp_t_scoop.inverse()
-            };
-            out.push(wp(
-                "above-contain",
-                scoop_at(center - half + up * cfg.approach_m),
-                Motion::Joint,
-                None,
-                0.0,
-            ));
-            out.push(wp(
-                "enter",
-                scoop_at(center - half - up * cfg.scoop_depth_m),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            out.push(wp(
-                "sweep",
-                scoop_at(center + half - up * cfg.scoop_depth_m),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            out.push(wp(
-                "leave",
-                scoop_at(center + half + up * cfg.approach_m),
-                Motion::Linear,
-                None,
-                0.0,
-            ));
-            Ok(out)
-        }
-        Task::Wrap => {
-            let f = find(task, frames, "wrap-grasp")?;
-            let w = width(task, f, cfg, true)?;
-            let [_, y, z] = f.axes();
-            let o = f.pose.translation.vector;
-            // Approach from the robot's side: TCP z along the frame's z turned
-            // away from the base (tilted down, below); the hand's x up (the
-            // wrist pitched from its q_ready posture).
-            let r = radial(&o);
-            let horizontal = if z.dot(&r) >= 0.0 { z } else { -z };
-            // Tilted down by wrap_tilt_rad about the closing axis: a level
-            // hand needs q6 near 0, at the Panda's limit and beyond the FR3's.
-            let side = horizontal - y * horizontal.dot(&y);
-            let approach = (side.normalize() * cfg.wrap_tilt_rad.cos()
-                - up * cfg.wrap_tilt_rad.sin())
-            .normalize();
-            let grasp = flip(hand_pose(task, &o, &y, &approach, &up)?);
-            let open = (w + 0.02).min(cfg.max_gripper_width_m);
-            Ok(vec![
-                wp(
-                    "pre-grasp",
-                    shifted(&grasp, -approach * cfg.approach_m),
-                    Motion::Joint,
-                    Some(Gripper::Open { width_m: open }),
-                    cfg.gripper_dwell_s,
-                ),
-                wp(
-                    "grasp",
-                    grasp,
-                    Motion::Linear,
-                    Some(Gripper::Grasp { width_m: w }),
-                    cfg.gripper_dwell_s,
-                ),
-                wp(
-                    "lift",
-                    shifted(&grasp, up * cfg.lift_m),
-                    Motion::Linear,
-                    None,
-                    cfg.hold_s,
-                ),
-            ])
-        }
+        Task::Tomato => tomato(frames, cfg, hand),
+        Task::Cut => cut(frames, cfg, hand),
+        Task::Scoop => scoop(frames, cfg, hand),
+        Task::Wrap => wrap(frames, cfg, hand),
     }
+}
+
+const UP: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+
+/// Tomato into a bowl: pick the `grasp` frame from above, release above the
+/// contain opening, retreat upward.
+fn tomato(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
+    let task = Task::Tomato;
+    let g = find(task, frames, Affordance::Grasp)?;
+    let c = find(task, frames, Affordance::Contain)?;
+    let grasp = hand.apply(top_grasp(task, g)?);
+    let w = width(task, g, cfg, false)?;
+    let mut out = pick(&grasp, w, cfg);
+    let center = c.opening_center.unwrap_or_else(|| c.origin());
+    let release = Isometry3::from_parts(
+        Translation3::from(center.coords + UP * cfg.release_height_m),
+        grasp.rotation,
+    );
+    out.push(wp(
+        "release",
+        release,
+        Motion::Joint,
+        Some(Gripper::Open {
+            width_m: cfg.max_gripper_width_m,
+        }),
+        cfg.gripper_dwell_s,
+    ));
+    out.push(wp(
+        "retreat",
+        shifted(&release, UP * cfg.retreat_m),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    Ok(out)
+}
+
+/// Cut: pick the knife by its nearest `grasp` frame, move the blade's
+/// contact point along the cutting direction.
+fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
+    let task = Task::Cut;
+    let c = find(task, frames, Affordance::Cut)?;
+    let g = nearest_grasp(task, frames, c)?;
+    let contact = c.contact.ok_or_else(|| FrankaError::TaskInput {
+        task: task.name(),
+        reason: "the cut frame has no contact point".to_string(),
+    })?;
+    let reach = (contact - c.origin()).norm();
+    if reach.is_nan() || reach > MAX_CONTACT_DISTANCE_M {
+        return Err(FrankaError::TaskInput {
+            task: task.name(),
+            reason: format!(
+                "the cut frame's contact point is {reach:.3} m from its origin (at most {MAX_CONTACT_DISTANCE_M} m: a knife's blade)"
+            ),
+        });
+    }
+    let d = c.direction.map_or_else(|| c.axes()[1], |d| d.into_inner());
+    let grasp = hand.apply(top_grasp(task, g)?);
+    let w = width(task, g, cfg, false)?;
+    let mut out = pick(&grasp, w, cfg);
+    // The knife is rigid in the hand: after the lift the contact
+    // point has moved by the lift too.
+    let lifted = shifted(&grasp, UP * cfg.lift_m);
+    let contact_lifted: Point3<f64> = contact + UP * cfg.lift_m;
+    let (start, stroke) = match cfg.cut_target {
+        Some(t) => {
+            let t = Vector3::from(t);
+            (
+                shifted(&lifted, t - d * cfg.approach_m - contact_lifted.coords),
+                cfg.approach_m + cfg.cut_depth_m,
+            )
+        }
+        None => (lifted, cfg.cut_depth_m),
+    };
+    out.push(wp("cut-start", start, Motion::Joint, None, 0.0));
+    out.push(wp(
+        "cut-end",
+        shifted(&start, d * stroke),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    out.push(wp(
+        "retreat",
+        shifted(&start, UP * cfg.retreat_m),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    Ok(out)
+}
+
+/// Scoop: pick the spoon by its nearest `grasp` frame, align the scoop's y
+/// with the contain's y, enter the bowl, sweep and leave.
+fn scoop(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
+    let task = Task::Scoop;
+    let s = find(task, frames, Affordance::Scoop)?;
+    let c = find(task, frames, Affordance::Contain)?;
+    let g = nearest_grasp(task, frames, s)?;
+    let grasp = hand.apply(top_grasp(task, g)?);
+    let w = width(task, g, cfg, false)?;
+    let mut out = pick(&grasp, w, cfg);
+    // The spoon is rigid in the hand: tcp_T_scoop stays fixed.
+    let tcp_t_scoop = grasp.inverse() * s.pose;
+    let ys = s.axes()[1];
+    let yc = c.axes()[1];
+    let yc = if ys.dot(&yc) >= 0.0 { yc } else { -yc };
+    let align = UnitQuaternion::rotation_between(&ys, &yc).unwrap_or_else(UnitQuaternion::identity);
+    let rot = align * s.pose.rotation;
+    let center = c.opening_center.unwrap_or_else(|| c.origin()).coords;
+    let half = yc * (cfg.scoop_sweep_m * 0.5);
+    let scoop_at =
+        |p: Vector3<f64>| Isometry3::from_parts(Translation3::from(p), rot) * tcp_t_scoop.inverse();
+    out.push(wp(
+        "above-contain",
+        scoop_at(center - half + UP * cfg.approach_m),
+        Motion::Joint,
+        None,
+        0.0,
+    ));
+    out.push(wp(
+        "enter",
+        scoop_at(center - half - UP * cfg.scoop_depth_m),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    out.push(wp(
+        "sweep",
+        scoop_at(center + half - UP * cfg.scoop_depth_m),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    out.push(wp(
+        "leave",
+        scoop_at(center + half + UP * cfg.approach_m),
+        Motion::Linear,
+        None,
+        0.0,
+    ));
+    Ok(out)
+}
+
+/// Wrap-grasp a cup from the robot's side, tilted down, close to the width
+/// kp1-kp2, lift and hold.
+fn wrap(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
+    let task = Task::Wrap;
+    let f = find(task, frames, Affordance::WrapGrasp)?;
+    let w = width(task, f, cfg, true)?;
+    let [_, y, z] = f.axes();
+    let o = f.pose.translation.vector;
+    // Approach from the robot's side: TCP z along the frame's z turned
+    // away from the base (tilted down, below); the hand's x up (the
+    // wrist pitched from its q_ready posture).
+    let r = radial(&o);
+    let horizontal = if z.dot(&r) >= 0.0 { z } else { -z };
+    // Tilted down by wrap_tilt_rad about the closing axis: a level
+    // hand needs q6 near 0, at the Panda's limit and beyond the FR3's.
+    let side = horizontal - y * horizontal.dot(&y);
+    let approach =
+        (side.normalize() * cfg.wrap_tilt_rad.cos() - UP * cfg.wrap_tilt_rad.sin()).normalize();
+    let grasp = hand.apply(hand_pose(task, &o, &y, &approach, &UP)?);
+    Ok(vec![
+        wp(
+            "pre-grasp",
+            shifted(&grasp, -approach * cfg.approach_m),
+            Motion::Joint,
+            Some(Gripper::Open {
+                width_m: pre_grasp_opening(w, cfg),
+            }),
+            cfg.gripper_dwell_s,
+        ),
+        wp(
+            "grasp",
+            grasp,
+            Motion::Linear,
+            Some(Gripper::Grasp { width_m: w }),
+            cfg.gripper_dwell_s,
+        ),
+        wp(
+            "lift",
+            shifted(&grasp, UP * cfg.lift_m),
+            Motion::Linear,
+            None,
+            cfg.hold_s,
+        ),
+    ])
 }

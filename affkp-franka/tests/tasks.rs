@@ -1,7 +1,7 @@
 //! The four tasks on hand-built scenes in front of the robot.
 
 use affkp_franka::nalgebra::{
-    Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
 };
 use affkp_franka::{
     EndFrame, FrankaError, Gripper, PlanConfig, Q_READY, Robot, Task, TaskConfig, TaskFrame,
@@ -12,7 +12,7 @@ fn frame(affordance: &str, origin: [f64; 3], x: [f64; 3], y: [f64; 3]) -> TaskFr
     let (x, y) = (Vector3::from(x), Vector3::from(y));
     let r = Rotation3::from_basis_unchecked(&[x, y, x.cross(&y)]);
     TaskFrame::new(
-        affordance,
+        affordance.parse().unwrap(),
         Isometry3::from_parts(
             Translation3::from(Vector3::from(origin)),
             UnitQuaternion::from_rotation_matrix(&r),
@@ -26,7 +26,7 @@ fn knife() -> Vec<TaskFrame> {
     g.width_m = Some(0.02);
     let mut c = frame("cut", [0.5, 0.12, 0.03], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]);
     c.contact = Some(Point3::new(0.5, 0.12, 0.01));
-    c.direction = Some(Vector3::new(0.0, 0.0, -1.0));
+    c.direction = Some(Unit::new_normalize(Vector3::new(0.0, 0.0, -1.0)));
     vec![g, c]
 }
 
@@ -264,7 +264,7 @@ fn frames_json_is_parsed_and_unknown_fields_ignored() {
        "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]], "quaternion": [0, -0.7071, 0, 0.7071],
        "width_m": 0.07, "score": 0.93, "keypoints": [[0,0,0],[0,0,0],[0,0,0],[0,0,0]]},
       {"affordance": "cut", "origin": [0.5, 0.12, 0.03], "rotation": [[0,0,-1],[1,0,0],[0,-1,0]],
-       "quaternion": [0.5, -0.5, 0.5, 0.5], "contact": [0.5, 0.12, 0.01], "direction": [0, 0, -2]}
+       "quaternion": [-0.5, -0.5, 0.5, 0.5], "contact": [0.5, 0.12, 0.01], "direction": [0, 0, -2]}
     ]"#;
     let frames = parse_frames(json).unwrap();
     assert_eq!(frames.len(), 2);
@@ -276,7 +276,10 @@ fn frames_json_is_parsed_and_unknown_fields_ignored() {
             && (y - Vector3::y()).norm() < 1e-12
             && (z + Vector3::x()).norm() < 1e-12
     );
-    assert_eq!(frames[1].direction, Some(Vector3::new(0.0, 0.0, -1.0)));
+    assert_eq!(
+        frames[1].direction.map(|d| d.into_inner()),
+        Some(Vector3::new(0.0, 0.0, -1.0))
+    );
     assert_eq!(frames[1].contact, Some(Point3::new(0.5, 0.12, 0.01)));
     // Not orthonormal, or missing origin: errors.
     assert!(
