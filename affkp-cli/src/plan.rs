@@ -11,9 +11,8 @@
 
 use std::path::PathBuf;
 
-use affkp_franka::{PlanConfig, Q_READY, Task, TaskFrame, plan_task, to_row_major};
+use affkp_franka::{AffordanceFrame, PlanConfig, Q_READY, Task, plan_task};
 use anyhow::{Context, Result};
-use serde_json::{Value, json};
 
 use crate::fk::{RobotArg, read_joints, read_json};
 
@@ -91,67 +90,20 @@ pub fn run(args: Args) -> Result<()> {
         );
         config.task.cut_target = Some([v[0], v[1], v[2]]);
     }
-    let frames: Vec<TaskFrame> = read_json(&args.frames)?;
+    let frames: Vec<AffordanceFrame> = read_json(&args.frames)?;
     let plan = plan_task(&robot, task, &frames, &start, &config)?;
 
-    let times = plan.trajectory.waypoint_times();
-    let waypoints: Vec<Value> = plan
-        .waypoints
-        .iter()
-        .enumerate()
-        .map(|(i, w)| {
-            json!({
-                "name": w.waypoint.name,
-                "time": times[i + 1],
-                "tcp": to_row_major(&w.waypoint.pose),
-                "q": w.q,
-                "gripper": w.waypoint.gripper,
-                "dwell_s": w.waypoint.dwell_s,
-            })
-        })
-        .collect();
-    let samples = plan.trajectory.samples();
-    let l = robot.limits();
-    let (mut v_ratio, mut a_ratio) = (0.0f64, 0.0f64);
-    for s in &samples {
-        let (lo, up) = l.velocity_bounds(&s.q);
-        for i in 0..7 {
-            let bound = if s.dq[i] >= 0.0 { up[i] } else { -lo[i] };
-            if s.dq[i] != 0.0 {
-                v_ratio = v_ratio.max(s.dq[i].abs() / bound);
-            }
-            a_ratio = a_ratio.max(s.ddq[i].abs() / l.ddq_max[i]);
-        }
-    }
-    let trajectory: Vec<Value> = samples
-        .iter()
-        .map(|s| json!({"time": s.t, "q": s.q, "dq": s.dq}))
-        .collect();
-    let summary = json!({
-        "waypoints": plan.waypoints.len(),
-        "samples": samples.len(),
-        "duration_s": plan.trajectory.duration(),
-        "max_velocity_fraction": v_ratio,
-        "max_acceleration_fraction": a_ratio,
-        "max_pos_err_m": plan.waypoints.iter().map(|w| w.pos_err_m).fold(0.0, f64::max),
-        "max_rot_err_rad": plan.waypoints.iter().map(|w| w.rot_err_rad).fold(0.0, f64::max),
-    });
+    // The document is derived once, in affkp-franka (`PlanReport`).
+    let report = plan.report(&robot);
+    let summary = &report.summary;
     crate::output::note(format_args!(
         "{task} on {}: {} waypoints, {:.2} s, {} samples, peak {:.0} % of velocity and {:.0} % of acceleration limits",
         robot.kind(),
-        plan.waypoints.len(),
-        plan.trajectory.duration(),
-        samples.len(),
-        v_ratio * 100.0,
-        a_ratio * 100.0
+        summary.waypoints,
+        summary.duration_s,
+        summary.samples,
+        summary.max_velocity_fraction * 100.0,
+        summary.max_acceleration_fraction * 100.0
     ));
-    let out = json!({
-        "task": task.name(),
-        "robot": robot.kind().name(),
-        "start": plan.start,
-        "waypoints": waypoints,
-        "trajectory": trajectory,
-        "summary": summary,
-    });
-    crate::output::print(serde_json::to_string(&out)?)
+    crate::output::print(serde_json::to_string(&report)?)
 }

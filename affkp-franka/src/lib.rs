@@ -48,6 +48,7 @@ mod ik_numeric;
 mod limits;
 mod plan;
 mod pose;
+pub mod report;
 mod robot;
 mod task;
 mod task_frame;
@@ -70,6 +71,7 @@ pub use plan::{
     Continuity, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint, ik_candidates,
     plan_task, plan_waypoints, solve_near,
 };
+pub use report::{PlanReport, PlanSummary, SampleReport, WaypointReport};
 pub use task::{
     FRANKA_HAND_MAX_WIDTH_M, GRIPPER_OPEN_MARGIN_M, Gripper, HandTurn, MAX_CONTACT_DISTANCE_M,
     MAX_DWELL_S, MAX_TASK_DISTANCE_M, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
