@@ -9,6 +9,16 @@ use crate::camera::CameraIntrinsics;
 use crate::error::{CoreError, Result};
 
 /// A depth image in millimetres (`u16`), 0 meaning "no depth".
+///
+/// Depth must be registered to the colour image (pixel `(u, v)` of both
+/// sees the same ray, as RealSense's `align` / Azure Kinect's
+/// `depth_image_to_color_camera` give it) and is back-projected with the
+/// pinhole model of [`CameraIntrinsics`]: lens distortion is not
+/// modelled, so undistort images from a lens with noticeable distortion
+/// first. Sensors that write other units are read with
+/// [`DepthImage::from_scaled`] (e.g. the RealSense D405's 0.1 mm units,
+/// `depth_scale_m = 1e-4`) or [`DepthImage::from_metres`] (float metres),
+/// both rounding to the nearest millimetre.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DepthImage {
     data: Array2<u16>,
@@ -129,6 +139,84 @@ macro_rules! single_channel_image {
 
 single_channel_image!(DepthImage, u16, "depth", "millimetres");
 single_channel_image!(LabelImage, u8, "label", "ids");
+
+/// The usual depth unit (1 mm), the scale of a 16-bit depth PNG.
+pub const DEFAULT_DEPTH_SCALE_M: f64 = 0.001;
+
+impl DepthImage {
+    /// A depth image from raw sensor units of `depth_scale_m` metres each
+    /// (row-major, `width * height` values, 0 = no depth), rounded to the
+    /// nearest millimetre: `1e-3` for millimetre PNGs, `1e-4` for a
+    /// RealSense D405 (its `depth_units`).
+    ///
+    /// ```
+    /// use affkp_core::DepthImage;
+    /// let d405 = DepthImage::from_scaled(2, 1, &[8000, 0], 1e-4)?;
+    /// assert_eq!(d405.as_slice(), &[800, 0]);
+    /// # Ok::<(), affkp_core::CoreError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfRange`] for a scale that is not finite and in
+    /// (0, 1] m, or a depth beyond 65.535 m (the largest millimetre
+    /// value); [`CoreError::LengthMismatch`] when `raw` has not
+    /// `width * height` values.
+    pub fn from_scaled(
+        width: usize,
+        height: usize,
+        raw: &[u16],
+        depth_scale_m: f64,
+    ) -> Result<Self> {
+        if !(depth_scale_m.is_finite() && depth_scale_m > 0.0 && depth_scale_m <= 1.0) {
+            return Err(CoreError::OutOfRange {
+                what: "depth_scale_m",
+                value: depth_scale_m,
+                allowed: "(0, 1] m",
+            });
+        }
+        let mm = raw
+            .iter()
+            .map(|&z| to_mm(f64::from(z) * depth_scale_m))
+            .collect::<Result<Vec<u16>>>()?;
+        Self::from_vec(width, height, mm)
+    }
+
+    /// A depth image from float metres (row-major, `width * height`
+    /// values), as many tools write it (`.npy`, 32-bit TIFF or EXR):
+    /// NaN, infinite, zero or negative values mean "no depth"; the rest is
+    /// rounded to the nearest millimetre.
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfRange`] for a depth beyond 65.535 m;
+    /// [`CoreError::LengthMismatch`] when `metres` has not `width * height`
+    /// values.
+    pub fn from_metres(width: usize, height: usize, metres: &[f32]) -> Result<Self> {
+        let mm = metres
+            .iter()
+            .map(|&z| {
+                let z = f64::from(z);
+                if z.is_finite() && z > 0.0 {
+                    to_mm(z)
+                } else {
+                    Ok(0)
+                }
+            })
+            .collect::<Result<Vec<u16>>>()?;
+        Self::from_vec(width, height, mm)
+    }
+}
+
+fn to_mm(z_m: f64) -> Result<u16> {
+    let mm = (z_m * 1000.0).round();
+    if mm > f64::from(u16::MAX) {
+        return Err(CoreError::OutOfRange {
+            what: "depth (m)",
+            value: z_m,
+            allowed: "at most 65.535 m",
+        });
+    }
+    Ok(mm as u16)
+}
 
 impl RgbImage {
     /// Wraps a `(height, width, 3)` array.

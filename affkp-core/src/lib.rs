@@ -49,7 +49,7 @@ pub use error::{CoreError, Result};
 pub use files::{
     MAX_DATA_BYTES, MAX_JSON_BYTES, read_json, read_limited, write_atomic, write_bytes, write_json,
 };
-pub use image::{DepthImage, LabelImage, RgbImage};
+pub use image::{DEFAULT_DEPTH_SCALE_M, DepthImage, LabelImage, RgbImage};
 pub use keypoints::{Keypoints, Symmetry};
 pub use limits::{
     FOCAL_RANGE_PX, MAX_CLOUD_POINTS, MAX_COORDINATE_M, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
@@ -58,7 +58,7 @@ pub use limits::{
 pub use normals::{NormalConfig, normal_map};
 pub use npy::{MAX_NPY_DIMS, MAX_NPY_HEADER_BYTES, Npy, NpyData, parse_npy, read_npy};
 pub use ply::PlyFormat;
-pub use region::Region;
+pub use region::{GtRegion, Region};
 pub use rigid::{
     RIGID_TOLERANCE, isometry_from_matrix, isometry_from_rows, isometry_to_rows,
     quaternion_from_xyzw, rotation_from_matrix, rotation_from_rows,

@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::affordance::Affordance;
-use crate::keypoints::Keypoints;
+use crate::keypoints::{Keypoints, Symmetry};
 
 /// One detected (or ground-truth) affordance region.
 ///
@@ -61,6 +61,46 @@ impl Region {
             score,
             points: members.len(),
             members,
+        }
+    }
+}
+
+/// The ground truth of one affordance region: its label, its true
+/// keypoints and which keypoint pairs may swap. The one ground-truth type
+/// of affkp: data-set readers (affkp-data) produce it and the keypoint
+/// metrics (affkp-metrics) consume it.
+///
+/// JSON: `{"affordance": "grasp", "keypoints": [[x,y,z] x4], "symmetry": 2}`
+/// (metres, camera frame; `symmetry` is [`Symmetry`]'s flag, 0 when left
+/// out). Unknown fields are ignored, so a data set's richer region
+/// (instance id, pixel count, tool) reads as one.
+///
+/// ```
+/// use affkp_core::{Affordance, GtRegion, Symmetry};
+/// let g: GtRegion = serde_json::from_str(
+///     r#"{"affordance": "grasp", "keypoints": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], "points": 812}"#,
+/// ).unwrap();
+/// assert_eq!((g.affordance, g.symmetry), (Affordance::Grasp, Symmetry::None));
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GtRegion {
+    /// The region's affordance (not background).
+    pub affordance: Affordance,
+    /// The true keypoints kp1..kp4, metres.
+    pub keypoints: Keypoints,
+    /// Allowed swaps of kp1/kp2 and kp3/kp4.
+    #[serde(default)]
+    pub symmetry: Symmetry,
+}
+
+impl GtRegion {
+    /// The GT region of a [`Region`] (its label and keypoints) with the
+    /// given symmetry.
+    pub fn from_region(region: &Region, symmetry: Symmetry) -> Self {
+        GtRegion {
+            affordance: region.affordance,
+            keypoints: region.keypoints,
+            symmetry,
         }
     }
 }

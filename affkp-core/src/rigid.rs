@@ -175,7 +175,13 @@ mod tests {
         half[1][1] = -1.0;
         half[2][2] = -1.0;
         let expected = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
-        assert!(isometry_from_rows(&half).unwrap().rotation.angle_to(&expected) < 1e-12);
+        assert!(
+            isometry_from_rows(&half)
+                .unwrap()
+                .rotation
+                .angle_to(&expected)
+                < 1e-12
+        );
     }
 
     #[test]

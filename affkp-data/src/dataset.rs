@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::augment::Augment;
 use crate::error::{DataError, Result};
 use crate::rng::mix;
-use crate::sample::{GtRegion, Sample, parse_split};
+use crate::sample::{Sample, SampleRegion, parse_split};
 
 /// How to turn a sample into a training example.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -216,7 +216,7 @@ impl Dataset {
     ///
     /// # Errors
     /// As [`Dataset::sample`], for the keypoint file only.
-    pub fn regions(&self, index: usize) -> Result<Vec<GtRegion>> {
+    pub fn regions(&self, index: usize) -> Result<Vec<SampleRegion>> {
         let id = self.ids.get(index).ok_or(DataError::IndexOutOfRange {
             index,
             len: self.ids.len(),

@@ -103,7 +103,13 @@ pub use error::{DataError, Result};
 pub use mat::{MatArray, parse_mat, read_umd_label, umd_label_from_mat, write_mat_u8};
 pub use render::DepthNoise;
 pub use rng::mix;
-pub use sample::{GtRegion, Sample, SamplePaths, parse_keypoints_json, parse_split};
+pub use sample::{Sample, SamplePaths, SampleRegion, parse_keypoints_json, parse_split};
+
+/// The former name of [`SampleRegion`], kept so that code written before
+/// the ground truth became one type still compiles; new code names
+/// [`SampleRegion`], whose [`truth`](SampleRegion::truth) is affkp-core's
+/// [`affkp_core::GtRegion`] (what affkp-metrics evaluates).
+pub type GtRegion = SampleRegion;
 pub use scene::{PlacedTool, Scene, SceneConfig, generate};
 pub use shape::{Convex, Hit, Solid};
 pub use synth::{MAX_SCENES, SynthConfig, SynthSummary, sample_id, synthesize};

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{DataError, Result};
 use crate::rng::{mix, splitmix64};
-use crate::sample::{GtRegion, Sample};
+use crate::sample::{Sample, SampleRegion};
 use crate::scene::Scene;
 use crate::shape::{PreparedSolid, first_hit};
 
@@ -399,7 +399,7 @@ fn ground_truth(
     tools: &[PreparedTool],
     label: &LabelImage,
     instance: &LabelImage,
-) -> Vec<GtRegion> {
+) -> Vec<SampleRegion> {
     let mut counts = vec![[0usize; Affordance::COUNT]; tools.len() + 1];
     for (l, k) in label.as_array().iter().zip(instance.as_array().iter()) {
         counts[*k as usize][*l as usize] += 1;
@@ -430,11 +430,13 @@ fn ground_truth(
                     .find_map(|k| snap(&(p + (centre - p) * (k as f64 / 8.0))))
                     .unwrap_or(p)
             });
-            regions.push(GtRegion {
-                affordance: spec.affordance,
+            regions.push(SampleRegion {
+                truth: affkp_core::GtRegion {
+                    affordance: spec.affordance,
+                    keypoints: Keypoints::new(kps),
+                    symmetry: spec.symmetry,
+                },
                 instance: k as u8 + 1,
-                keypoints: Keypoints::new(kps),
-                symmetry: spec.symmetry,
                 points,
                 tool: Some(placed.tool.category.name().to_owned()),
             });

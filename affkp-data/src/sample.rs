@@ -17,24 +17,27 @@
 use std::path::{Path, PathBuf};
 
 use affkp_core::{
-    Affordance, CameraIntrinsics, DepthImage, Keypoints, LabelImage, Region, RgbImage, Symmetry,
+    Affordance, CameraIntrinsics, DepthImage, GtRegion, LabelImage, Region, RgbImage,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DataError, Result};
 
-/// A ground-truth affordance region of a sample.
+/// A ground-truth affordance region of a sample: affkp-core's
+/// [`GtRegion`] (label, keypoints, symmetry; what affkp-metrics evaluates
+/// against) with what the data set knows besides (instance, pixel count,
+/// tool). It dereferences to its [`GtRegion`], so `r.affordance` and
+/// `r.keypoints` read through; `&r.truth` is what the metrics take.
+///
+/// JSON: the [`GtRegion`] fields and the extras side by side in one object
+/// (the layout in the [module docs](self)).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GtRegion {
-    /// The region's affordance (never background).
-    pub affordance: Affordance,
+pub struct SampleRegion {
+    /// Label, keypoints (camera frame, metres) and symmetry.
+    #[serde(flatten)]
+    pub truth: GtRegion,
     /// The instance (tool) id in the instance image, >= 1.
     pub instance: u8,
-    /// kp1..kp4 in the camera frame, metres.
-    pub keypoints: Keypoints,
-    /// Which keypoint pairs may swap.
-    #[serde(default)]
-    pub symmetry: Symmetry,
     /// Number of pixels of the region.
     #[serde(default)]
     pub points: usize,
@@ -43,7 +46,42 @@ pub struct GtRegion {
     pub tool: Option<String>,
 }
 
-impl GtRegion {
+impl std::ops::Deref for SampleRegion {
+    type Target = GtRegion;
+    fn deref(&self) -> &GtRegion {
+        &self.truth
+    }
+}
+
+impl std::ops::DerefMut for SampleRegion {
+    fn deref_mut(&mut self) -> &mut GtRegion {
+        &mut self.truth
+    }
+}
+
+impl From<SampleRegion> for GtRegion {
+    fn from(r: SampleRegion) -> GtRegion {
+        r.truth
+    }
+}
+
+impl From<&SampleRegion> for GtRegion {
+    fn from(r: &SampleRegion) -> GtRegion {
+        r.truth.clone()
+    }
+}
+
+impl SampleRegion {
+    /// A region of instance `instance` with `points` pixels and no tool name.
+    pub fn new(truth: GtRegion, instance: u8, points: usize) -> Self {
+        SampleRegion {
+            truth,
+            instance,
+            points,
+            tool: None,
+        }
+    }
+
     /// The region as an [`affkp_core::Region`] (score 1, no members).
     pub fn to_region(&self) -> Region {
         Region {
@@ -58,7 +96,7 @@ impl GtRegion {
 
 #[derive(Serialize, Deserialize)]
 struct KeypointFile {
-    regions: Vec<GtRegion>,
+    regions: Vec<SampleRegion>,
 }
 
 /// Parses a `<id>_keypoints.json` document; `path` names it in errors.
@@ -67,7 +105,7 @@ struct KeypointFile {
 /// [`DataError::Json`] for bad JSON or unknown affordance names;
 /// [`DataError::Parse`] (line 0: the whole document) for a background
 /// region, instance id 0 or a non-finite keypoint.
-pub fn parse_keypoints_json(text: &str, path: &Path) -> Result<Vec<GtRegion>> {
+pub fn parse_keypoints_json(text: &str, path: &Path) -> Result<Vec<SampleRegion>> {
     let file: KeypointFile = serde_json::from_str(text).map_err(|source| DataError::Json {
         path: path.to_owned(),
         source,
@@ -159,7 +197,7 @@ pub struct Sample {
     /// Instance (tool) ids per pixel, 0 = none.
     pub instance: LabelImage,
     /// The ground-truth regions.
-    pub regions: Vec<GtRegion>,
+    pub regions: Vec<SampleRegion>,
 }
 
 fn check_size(
@@ -271,7 +309,7 @@ mod tests {
         let r = parse_keypoints_json(text, Path::new(P)).unwrap();
         assert_eq!(r.len(), 1);
         assert_eq!(r[0].affordance, Affordance::WrapGrasp);
-        assert_eq!(r[0].symmetry, Symmetry::Swap12);
+        assert_eq!(r[0].symmetry, affkp_core::Symmetry::Swap12);
         assert_eq!(r[0].points, 40);
         let v = serde_json::to_value(&r[0]).unwrap();
         let region: Region = serde_json::from_value(v).unwrap();

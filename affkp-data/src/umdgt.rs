@@ -12,7 +12,7 @@ use affkp_core::{Affordance, CameraIntrinsics, DepthImage, Keypoints, Symmetry};
 use nalgebra::Point3;
 
 use crate::error::{DataError, Result};
-use crate::sample::GtRegion;
+use crate::sample::SampleRegion;
 
 /// One annotated region of a `*_keypoint.txt` file: its affordance and the
 /// five pixel keypoints `(x, y)` = (column, row).
@@ -174,7 +174,7 @@ pub struct InvalidKeypoint {
 pub struct Lifted {
     /// Regions whose four keypoints all found depth (instance 1: UMD frames
     /// show one tool).
-    pub regions: Vec<GtRegion>,
+    pub regions: Vec<SampleRegion>,
     /// Keypoints without depth; their regions are not in `regions`.
     pub invalid: Vec<InvalidKeypoint>,
 }
@@ -245,14 +245,15 @@ pub fn lift_keypoints(
                 .find(|(a, _)| *a == r.affordance)
                 .map(|(_, s)| *s)
                 .unwrap_or_default();
-            out.regions.push(GtRegion {
-                affordance: r.affordance,
-                instance: 1,
-                keypoints: Keypoints::new(pts),
-                symmetry: sym,
-                points: 0,
-                tool: None,
-            });
+            out.regions.push(SampleRegion::new(
+                affkp_core::GtRegion {
+                    affordance: r.affordance,
+                    keypoints: Keypoints::new(pts),
+                    symmetry: sym,
+                },
+                1,
+                0,
+            ));
         }
     }
     Ok(out)

@@ -2,9 +2,7 @@
 //! quantities its task needs.
 
 use affkp_core::Affordance;
-use nalgebra::{
-    Isometry3, Matrix3, Point3, Translation3, Unit, Vector3,
-};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::axis::Axis;

@@ -106,7 +106,9 @@ pub type Result<T> = std::result::Result<T, FrankaError>;
 impl From<affkp_core::CoreError> for FrankaError {
     fn from(e: affkp_core::CoreError) -> Self {
         match e {
-            affkp_core::CoreError::NonFinite { what, value } => FrankaError::NonFinite { what, value },
+            affkp_core::CoreError::NonFinite { what, value } => {
+                FrankaError::NonFinite { what, value }
+            }
             affkp_core::CoreError::NotRigid { reason } => FrankaError::NotRigid { reason },
             other => FrankaError::NotRigid {
                 reason: other.to_string(),

@@ -13,8 +13,8 @@ use crate::task::{
     Gripper, HandTurn, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
     task_waypoints_with_hand,
 };
-use affkp_frames::AffordanceFrame;
 use crate::trajectory::{JointWaypoint, Trajectory, TrajectoryConfig};
+use affkp_frames::AffordanceFrame;
 
 /// Everything a plan needs besides the robot and the frames.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

@@ -128,7 +128,11 @@ impl Plan {
             duration_s: self.trajectory.duration(),
             max_velocity_fraction: v_ratio,
             max_acceleration_fraction: a_ratio,
-            max_pos_err_m: self.waypoints.iter().map(|w| w.pos_err_m).fold(0.0, f64::max),
+            max_pos_err_m: self
+                .waypoints
+                .iter()
+                .map(|w| w.pos_err_m)
+                .fold(0.0, f64::max),
             max_rot_err_rad: self
                 .waypoints
                 .iter()

@@ -172,7 +172,11 @@ pub struct TcpWaypoint {
     pub dwell_s: f64,
 }
 
-fn find(task: Task, frames: &[AffordanceFrame], affordance: Affordance) -> Result<&AffordanceFrame> {
+fn find(
+    task: Task,
+    frames: &[AffordanceFrame],
+    affordance: Affordance,
+) -> Result<&AffordanceFrame> {
     frames
         .iter()
         .find(|f| f.affordance == affordance)
@@ -468,7 +472,11 @@ const UP: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
 
 /// Tomato into a bowl: pick the `grasp` frame from above, release above the
 /// contain opening, retreat upward.
-fn tomato(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
+fn tomato(
+    frames: &[AffordanceFrame],
+    cfg: &TaskConfig,
+    hand: HandTurn,
+) -> Result<Vec<TcpWaypoint>> {
     let task = Task::Tomato;
     let g = find(task, frames, Affordance::Grasp)?;
     let c = find(task, frames, Affordance::Contain)?;

@@ -3,11 +3,11 @@
 //! and the plan's JSON document is derived once.
 
 use affkp_core::{Affordance, Keypoints};
+use affkp_frames::{AffordanceFrame, frame_from, isometry_from_rows};
 use affkp_franka::{
     PlanConfig, PlanReport, Q_READY, Robot, Task, from_libfranka, from_row_major, parse_frames,
     plan_task, to_libfranka, to_row_major,
 };
-use affkp_frames::{AffordanceFrame, frame_from, isometry_from_rows};
 use serde_json::{Value, json};
 
 /// A cup 0.515 m in front of the robot: kp1, kp2 across its body at the
@@ -46,7 +46,12 @@ fn a_frame_from_affkp_frames_is_planned_without_serialisation() {
     let again = plan_task(&robot, Task::Wrap, &read, &Q_READY, &PlanConfig::default()).unwrap();
     for (a, b) in plan.waypoints.iter().zip(&again.waypoints) {
         for i in 0..7 {
-            assert!((a.q[i] - b.q[i]).abs() < 1e-9, "{} q{}", a.waypoint.name, i + 1);
+            assert!(
+                (a.q[i] - b.q[i]).abs() < 1e-9,
+                "{} q{}",
+                a.waypoint.name,
+                i + 1
+            );
         }
     }
 }
@@ -58,7 +63,10 @@ fn a_misspelt_affordance_is_a_clear_parse_error() {
     )
     .unwrap_err()
     .to_string();
-    assert!(e.contains("unknown variant") && e.contains("wrap-grasp"), "{e}");
+    assert!(
+        e.contains("unknown variant") && e.contains("wrap-grasp"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -105,7 +113,10 @@ fn one_pose_reader_with_one_tolerance() {
         }
     }
     let t = from_row_major(&pose(12)).unwrap();
-    assert!((from_libfranka(&to_libfranka(&t)).unwrap().to_homogeneous() - t.to_homogeneous()).amax() < 1e-12);
+    assert!(
+        (from_libfranka(&to_libfranka(&t)).unwrap().to_homogeneous() - t.to_homogeneous()).amax()
+            < 1e-12
+    );
 }
 
 /// The document `affkp plan` printed before it was derived from
@@ -166,8 +177,14 @@ fn plan_json_by_hand(robot: &Robot, plan: &affkp_franka::Plan) -> Value {
 #[test]
 fn the_plan_json_before_and_after_parses_the_same() {
     for robot in [Robot::panda(), Robot::fr3()] {
-        let plan = plan_task(&robot, Task::Wrap, &[cup()], &Q_READY, &PlanConfig::default())
-            .unwrap();
+        let plan = plan_task(
+            &robot,
+            Task::Wrap,
+            &[cup()],
+            &Q_READY,
+            &PlanConfig::default(),
+        )
+        .unwrap();
         // Compared as parsed documents: both texts go through the same
         // float parser (which may be an ulp off without serde_json's
         // `float_roundtrip`), and key order is not part of JSON.

@@ -24,40 +24,13 @@ use std::collections::HashMap;
 use std::fmt;
 use std::str::FromStr;
 
+pub use affkp_core::GtRegion;
 use affkp_core::{Affordance, Keypoints, Region, Symmetry};
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{MetricsError, Result};
 use crate::matching::optimal_assignment;
-
-/// A ground-truth region: label, four keypoints and which pairs may swap.
-///
-/// JSON: `{"affordance": "grasp", "keypoints": [[x,y,z] x4], "symmetry": 2}`;
-/// `symmetry` (AffKp's flag 0..=3) defaults to 0, other fields (such as a
-/// region's `score` and `points`) are ignored.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GtRegion {
-    /// The region's affordance (not background).
-    pub affordance: Affordance,
-    /// The true keypoints, metres.
-    pub keypoints: Keypoints,
-    /// Allowed swaps of kp1/kp2 and kp3/kp4.
-    #[serde(default)]
-    pub symmetry: Symmetry,
-}
-
-impl GtRegion {
-    /// The GT region of a [`Region`] (its label and keypoints) with the
-    /// given symmetry.
-    pub fn from_region(region: &Region, symmetry: Symmetry) -> Self {
-        GtRegion {
-            affordance: region.affordance,
-            keypoints: region.keypoints,
-            symmetry,
-        }
-    }
-}
 
 /// The ground truth of one image.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
