@@ -39,13 +39,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use affkp::data::{GtRegion, Sample, Scene, SceneConfig, ToolCategory, draw_sample};
-use affkp::frames::isometry_from_rows;
-use affkp::franka::{PlanConfig, Q_READY, Robot, Task, TaskFrame, parse_frames, plan_task};
+use affkp::frames::{AffordanceFrame, isometry_from_rows};
+use affkp::franka::{PlanConfig, Q_READY, Robot, Task, plan_task};
 use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
 use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
 use affkp::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base, labelled_cloud};
-use affkp::{CameraIntrinsics, DepthImage, PlyFormat, Region, RgbImage};
+use affkp::{Affordance, CameraIntrinsics, DepthImage, PlyFormat, Region, RgbImage};
 
 /// The embedded default: a scene with a knife, a mug and a bowl.
 const DEFAULT_SEED: u64 = 7;
@@ -59,8 +59,13 @@ fn default_base_from_camera() -> Isometry3<f64> {
     let z = Vector3::new(down.cos(), 0.0, -down.sin());
     let x = Vector3::new(0.0, -1.0, 0.0);
     let y = z.cross(&x);
-    let r = affkp::nalgebra::Rotation3::from_matrix_unchecked(affkp::nalgebra::Matrix3::from_columns(&[x, y, z]));
-    Isometry3::from_parts(Translation3::new(0.5, 0.0, 0.6), UnitQuaternion::from_rotation_matrix(&r))
+    let r = affkp::nalgebra::Rotation3::from_matrix_unchecked(
+        affkp::nalgebra::Matrix3::from_columns(&[x, y, z]),
+    );
+    Isometry3::from_parts(
+        Translation3::new(0.5, 0.0, 0.6),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
 }
 
 const USAGE: &str = "usage: pipeline [--seed S] [--out DIR] [--model DIR] [--network fakp|ground-truth] \
@@ -106,12 +111,18 @@ fn options() -> Result<Options, String> {
             other => return Err(format!("unknown argument {other:?}; {USAGE}")),
         }
     }
-    let user = [&o.rgb, &o.depth, &o.camera].iter().filter(|x| x.is_some()).count();
+    let user = [&o.rgb, &o.depth, &o.camera]
+        .iter()
+        .filter(|x| x.is_some())
+        .count();
     if user != 0 && user != 3 {
         return Err("--rgb, --depth and --camera go together".into());
     }
     if user == 3 && o.ground_truth {
-        return Err("--network ground-truth needs the synthetic scene (it has no truth for user images)".into());
+        return Err(
+            "--network ground-truth needs the synthetic scene (it has no truth for user images)"
+                .into(),
+        );
     }
     Ok(o)
 }
@@ -146,7 +157,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let t = Instant::now();
     let mut frame = match (&opt.rgb, &opt.depth, &opt.camera) {
         (Some(rgb), Some(depth), Some(camera)) => {
-            println!("affkp pipeline on {}, writing to {}", rgb.display(), out.display());
+            println!(
+                "affkp pipeline on {}, writing to {}",
+                rgb.display(),
+                out.display()
+            );
             Frame {
                 rgb: RgbImage::read(rgb)?,
                 depth: DepthImage::read_png(depth)?,
@@ -156,7 +171,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         _ => {
-            println!("affkp pipeline, scene seed {}, writing to {}", opt.seed, out.display());
+            println!(
+                "affkp pipeline, scene seed {}, writing to {}",
+                opt.seed,
+                out.display()
+            );
             let config = SceneConfig {
                 categories: vec![ToolCategory::Knife, ToolCategory::Mug, ToolCategory::Bowl],
                 min_tools: 3,
@@ -178,7 +197,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 ms(t)
             );
             // The Panda stands 0.5 m behind the table point the camera looks at.
-            let world_from_base = Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
+            let world_from_base =
+                Isometry3::from_parts(Translation3::new(-0.5, 0.0, 0.0), Default::default());
             Frame {
                 rgb: sample.rgb.clone(),
                 depth: sample.depth.clone(),
@@ -199,8 +219,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let truth = frame.truth.clone().ok_or("no truth")?;
         (Box::new(GroundTruthNetwork::new(truth)), 12_288)
     } else {
-        let dir = opt.model.clone().unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small"));
-        let m = FakpModel::load(&dir).map_err(|e| format!("the model {}: {e}", dir.display()))?;
+        let dir = opt
+            .model
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small"));
+        let m = FakpModel::load(&dir).map_err(|e| format!("the model: {e}"))?;
         let n = m.config().num_points;
         (Box::new(m), n)
     };
@@ -210,7 +233,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         seed: opt.seed,
         ..DetectConfig::default()
     };
-    let d = detect(net.as_ref(), &frame.rgb, &frame.depth, &frame.camera, &config)?;
+    let d = detect(
+        net.as_ref(),
+        &frame.rgb,
+        &frame.depth,
+        &frame.camera,
+        &config,
+    )?;
     let labels = d.label_image()?;
     labelled_cloud(&d)?.write_ply(out.join("cloud.ply"), PlyFormat::BinaryLittleEndian)?;
     println!(
@@ -220,11 +249,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!(
         "3 network   {} in {:.0} ms (loaded in {load_ms:.0} ms)",
-        if opt.ground_truth { "the ground truth".to_string() } else { format!("FAKP-Net {}", net.name()) },
+        if opt.ground_truth {
+            "the ground truth".to_string()
+        } else {
+            format!("FAKP-Net {}", net.name())
+        },
         d.timings.network_ms
     );
     affkp::write_json(out.join("regions.json"), &d.regions)?;
-    println!("4 voting    {} regions in {:.1} ms -> regions.json", d.regions.len(), d.timings.voting_ms);
+    println!(
+        "4 voting    {} regions in {:.1} ms -> regions.json",
+        d.regions.len(),
+        d.timings.voting_ms
+    );
     for r in &d.regions {
         let err = frame
             .truth
@@ -246,15 +283,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(sample) = &frame.truth {
         let gt = vec![GtImage {
             name: "scene".into(),
-            regions: sample
-                .regions
-                .iter()
-                .map(|g| affkp::metrics::GtRegion {
-                    affordance: g.affordance,
-                    keypoints: g.keypoints,
-                    symmetry: g.symmetry,
-                })
-                .collect(),
+            regions: sample.regions.iter().map(|g| g.truth.clone()).collect(),
         }];
         let pred = vec![PredImage {
             name: "scene".into(),
@@ -263,10 +292,21 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         let eval = evaluate_keypoints(&gt, &pred)?;
         let mut wfb = WfbAccumulator::new();
         let (w, h) = frame.rgb.size();
-        let dense = d.prediction.dense_probabilities(d.input.pixels.view(), w, h)?;
-        wfb.add_probabilities(dense.view().permuted_axes([1, 2, 0]), sample.label.as_array().view())?;
-        let report = Report::new().with_wfb(&wfb).with_keypoints(&eval, 0.3, PckRule::Mean);
-        println!("5 metrics   {} regions matched, {} missed", eval.matched(), eval.missed());
+        let dense = d
+            .prediction
+            .dense_probabilities(d.input.pixels.view(), w, h)?;
+        wfb.add_probabilities(
+            dense.view().permuted_axes([1, 2, 0]),
+            sample.label.as_array().view(),
+        )?;
+        let report = Report::new()
+            .with_wfb(&wfb)
+            .with_keypoints(&eval, 0.3, PckRule::Mean);
+        println!(
+            "5 metrics   {} regions matched, {} missed",
+            eval.matched(),
+            eval.missed()
+        );
         for line in report.to_markdown().lines() {
             println!("              {line}");
         }
@@ -290,7 +330,8 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             o.x,
             o.y,
             o.z,
-            f.width_m.map_or(String::new(), |w| format!(", width {:.1} mm", w * 1e3))
+            f.width_m
+                .map_or(String::new(), |w| format!(", width {:.1} mm", w * 1e3))
         );
     }
     for (a, why) in &d.frame_errors {
@@ -300,23 +341,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     // 7. Robot tasks.
     let t_plan = Instant::now();
     let robot = Robot::panda();
-    let task_frames = parse_frames(&serde_json::to_string(&frames)?)?;
     let mut plans = Vec::new();
-    for (task, frames) in tasks(&task_frames) {
+    for (task, frames) in tasks(&frames) {
         let t = Instant::now();
         match plan_task(&robot, task, &frames, &Q_READY, &PlanConfig::default()) {
             Ok(plan) => {
                 let samples = plan.trajectory.samples();
                 let inside = samples.iter().all(|s| robot.limits().contains(&s.q));
                 let file = format!("plan_{}.json", task.name());
-                let json = serde_json::json!({
-                    "task": task.name(),
-                    "duration_s": plan.trajectory.duration(),
-                    "waypoints": plan.waypoints.iter().zip(plan.trajectory.waypoint_times()).map(|(w, t)| serde_json::json!({
-                        "name": w.waypoint.name, "time": t, "q": w.q,
-                    })).collect::<Vec<_>>(),
-                    "trajectory": samples.iter().map(|s| serde_json::json!({"time": s.t, "q": s.q, "dq": s.dq})).collect::<Vec<_>>(),
-                });
+                let json = serde_json::to_value(plan.report(&robot))?;
                 affkp::write_json(out.join(&file), &json)?;
                 println!(
                     "7 robot     {:<7} {} waypoints, {:.2} s of motion, {} samples {} the limits, planned in {:.1} ms -> {file}",
@@ -373,17 +406,19 @@ fn nearest_truth<'a>(truth: &'a [GtRegion], r: &Region) -> Option<(&'a GtRegion,
 
 /// The tasks the frames allow, each with the frames it needs: wrap-grasp
 /// every wrap-grasp part, and cut with each blade held by its nearest handle.
-fn tasks(frames: &[TaskFrame]) -> Vec<(Task, Vec<TaskFrame>)> {
-    fn by<'a>(frames: &'a [TaskFrame], name: &'a str) -> impl Iterator<Item = &'a TaskFrame> {
-        frames.iter().filter(move |f| f.affordance == name)
+fn tasks(frames: &[AffordanceFrame]) -> Vec<(Task, Vec<AffordanceFrame>)> {
+    fn by(frames: &[AffordanceFrame], a: Affordance) -> impl Iterator<Item = &AffordanceFrame> {
+        frames.iter().filter(move |f| f.affordance == a)
     }
     let mut tasks = Vec::new();
-    for w in by(frames, "wrap-grasp") {
+    for w in by(frames, Affordance::WrapGrasp) {
         tasks.push((Task::Wrap, vec![w.clone()]));
     }
-    for c in by(frames, "cut") {
-        let handle = by(frames, "grasp").min_by(|a, b| {
-            let d = |f: &TaskFrame| (f.pose.translation.vector - c.pose.translation.vector).norm();
+    for c in by(frames, Affordance::Cut) {
+        let handle = by(frames, Affordance::Grasp).min_by(|a, b| {
+            let d = |f: &AffordanceFrame| {
+                (f.pose.translation.vector - c.pose.translation.vector).norm()
+            };
             d(a).total_cmp(&d(b))
         });
         if let Some(h) = handle {

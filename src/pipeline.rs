@@ -5,8 +5,12 @@
 
 use std::time::Instant;
 
-use affkp_core::{Affordance, CameraIntrinsics, CloudConfig, DepthImage, LabelImage, PointCloud, Region, RgbImage};
-use affkp_frames::{AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame};
+use affkp_core::{
+    Affordance, CameraIntrinsics, CloudConfig, DepthImage, LabelImage, PointCloud, Region, RgbImage,
+};
+use affkp_frames::{
+    AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
+};
 use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
 use affkp_vote::{PointClasses, VoteConfig, vote};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -156,7 +160,9 @@ impl Detection {
     /// As [`Prediction::dense_probabilities`].
     pub fn label_image(&self) -> Result<LabelImage, PipelineError> {
         let (w, h) = self.input.rgb.size();
-        let dense = self.prediction.dense_probabilities(self.input.pixels.view(), w, h)?;
+        let dense = self
+            .prediction
+            .dense_probabilities(self.input.pixels.view(), w, h)?;
         let mut labels = vec![0u8; w * h];
         for (k, l) in labels.iter_mut().enumerate() {
             let (v, u) = (k / w, k % w);
@@ -204,7 +210,9 @@ pub fn labelled_cloud(d: &Detection) -> Result<PointCloud, PipelineError> {
             }
         }
     }
-    Ok(PointCloud::new(points).with_normals(normals)?.with_colors(colors)?)
+    Ok(PointCloud::new(points)
+        .with_normals(normals)?
+        .with_colors(colors)?)
 }
 
 /// 3x5 glyphs (rows top to bottom, bit 2 = left column) for the overlay's
@@ -293,7 +301,13 @@ impl Canvas {
                 for (row, bits) in g.iter().enumerate() {
                     for col in 0..3 {
                         if bits >> (2 - col) & 1 == 1 {
-                            self.rect(x + col * s, v + row as i64 * s, x + col * s + s - 1, v + row as i64 * s + s - 1, c);
+                            self.rect(
+                                x + col * s,
+                                v + row as i64 * s,
+                                x + col * s + s - 1,
+                                v + row as i64 * s + s - 1,
+                                c,
+                            );
                         }
                     }
                 }
@@ -362,7 +376,13 @@ pub fn draw_overlay(
             if let Some((u, v)) = project(kp) {
                 cv.disc(u, v, 4, [0, 0, 0]);
                 cv.disc(u, v, 3, c);
-                cv.text(u.round() as i64 + 6, v.round() as i64 - 5, 2, &(j + 1).to_string(), [0, 0, 0]);
+                cv.text(
+                    u.round() as i64 + 6,
+                    v.round() as i64 - 5,
+                    2,
+                    &(j + 1).to_string(),
+                    [0, 0, 0],
+                );
             }
         }
     }
@@ -380,7 +400,10 @@ pub fn draw_overlay(
         cv.text(24, y, 2, a.name(), [0, 0, 0]);
     }
     let y = 8 + 14 * names.len() as i64;
-    for (k, (name, c)) in [("x", [0, 0, 0]), ("y", [0, 160, 0]), ("z", [0, 0, 230])].iter().enumerate() {
+    for (k, (name, c)) in [("x", [0, 0, 0]), ("y", [0, 160, 0]), ("z", [0, 0, 230])]
+        .iter()
+        .enumerate()
+    {
         let x = 8 + 40 * k as i64;
         cv.rect(x, y + 4, x + 14, y + 6, *c);
         cv.text(x + 18, y, 2, name, *c);
@@ -389,6 +412,12 @@ pub fn draw_overlay(
 }
 
 /// `base_from_camera` applied to every frame (camera frame to robot base).
-pub fn frames_in_base(frames: &[AffordanceFrame], base_from_camera: &Isometry3<f64>) -> Vec<AffordanceFrame> {
-    frames.iter().map(|f| f.transformed(base_from_camera)).collect()
+pub fn frames_in_base(
+    frames: &[AffordanceFrame],
+    base_from_camera: &Isometry3<f64>,
+) -> Vec<AffordanceFrame> {
+    frames
+        .iter()
+        .map(|f| f.transformed(base_from_camera))
+        .collect()
 }

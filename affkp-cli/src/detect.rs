@@ -47,14 +47,17 @@ pub fn default_model_dir() -> PathBuf {
 /// Loads `--model` or the shipped model, naming the folder on failure.
 pub fn load(model: Option<&Path>) -> Result<FakpModel> {
     let dir = model.map_or_else(default_model_dir, Path::to_path_buf);
-    FakpModel::load(&dir).with_context(|| format!("--model {}: not a usable model folder", dir.display()))
+    FakpModel::load(&dir)
+        .with_context(|| format!("--model {}: not a usable model folder", dir.display()))
 }
 
 /// Runs `affkp detect`.
 pub fn run(args: Args) -> Result<()> {
-    let camera = CameraIntrinsics::from_json_file(&args.camera).with_context(|| format!("--camera {}", args.camera.display()))?;
+    let camera = CameraIntrinsics::from_json_file(&args.camera)
+        .with_context(|| format!("--camera {}", args.camera.display()))?;
     let rgb = RgbImage::read(&args.rgb).with_context(|| format!("--rgb {}", args.rgb.display()))?;
-    let depth = DepthImage::read_png(&args.depth).with_context(|| format!("--depth {}", args.depth.display()))?;
+    let depth = DepthImage::read_png(&args.depth)
+        .with_context(|| format!("--depth {}", args.depth.display()))?;
     if rgb.size() != depth.size() {
         bail!(
             "--rgb is {}x{} but --depth is {}x{}: the images must be registered, of one size",
@@ -66,9 +69,12 @@ pub fn run(args: Args) -> Result<()> {
     }
     let base_from_camera = match &args.extrinsic {
         Some(p) => {
-            let rows: [[f64; 4]; 4] =
-                affkp_core::read_json(p).with_context(|| format!("--extrinsic {}: a 4x4 row-major matrix", p.display()))?;
-            Some(isometry_from_rows(&rows).with_context(|| format!("--extrinsic {}", p.display()))?)
+            let rows: [[f64; 4]; 4] = affkp_core::read_json(p)
+                .with_context(|| format!("--extrinsic {}: a 4x4 row-major matrix", p.display()))?;
+            Some(
+                isometry_from_rows(&rows)
+                    .with_context(|| format!("--extrinsic {}", p.display()))?,
+            )
         }
         None => None,
     };
@@ -79,7 +85,8 @@ pub fn run(args: Args) -> Result<()> {
         ..DetectConfig::default()
     };
     let d = detect(&model, &rgb, &depth, &camera, &config)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let labels = d.label_image()?;
     let overlay = draw_overlay(&rgb, &labels, &d.regions, &d.frames, &camera);
     let frames = match &base_from_camera {

@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::evaluate::Evaluation;
-use crate::source::{SplitArg, Sources};
+use crate::source::{Sources, SplitArg};
 
 /// Which network answers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -56,13 +56,18 @@ pub fn run(args: Args) -> Result<()> {
         items.truncate(args.limit);
     }
     if items.is_empty() {
-        bail!("the {:?} split of the data folders holds no samples", args.split);
+        bail!(
+            "the {:?} split of the data folders holds no samples",
+            args.split
+        );
     }
     let model = match args.network {
         Some(NetworkArg::GroundTruth) => None,
         _ => Some(crate::detect::load(args.model.as_deref())?),
     };
-    let points = model.as_ref().map_or(args.points, |m| m.config().num_points);
+    let points = model
+        .as_ref()
+        .map_or(args.points, |m| m.config().num_points);
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")
@@ -72,7 +77,9 @@ pub fn run(args: Args) -> Result<()> {
     let vote = VoteConfig::default();
     for item in &items {
         let name = sources.name(item);
-        let sample = sources.read(item).with_context(|| format!("reading {name}"))?;
+        let sample = sources
+            .read(item)
+            .with_context(|| format!("reading {name}"))?;
         let truth;
         let net: &dyn AffordanceNetwork = match &model {
             Some(m) => m,
@@ -89,7 +96,8 @@ pub fn run(args: Args) -> Result<()> {
         crate::output::note(format!("skipped {name}: {why}"));
     }
     let (report, kp) = eval.report(0.3)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let markdown = report.to_markdown();
     affkp_core::write_json(args.out.join("report.json"), &report.to_json())?;
     affkp_core::write_bytes(args.out.join("report.md"), markdown.as_bytes())?;
@@ -98,6 +106,8 @@ pub fn run(args: Args) -> Result<()> {
         "{} samples scored ({} skipped) with {}\n\n{markdown}",
         eval.gt.len(),
         eval.skipped.len(),
-        model.as_ref().map_or("the ground truth".to_string(), |m| m.config().name.clone())
+        model
+            .as_ref()
+            .map_or("the ground truth".to_string(), |m| m.config().name.clone())
     ))
 }

@@ -4,8 +4,7 @@
 use affkp_core::{CloudConfig, PointCloud};
 use affkp_data::Sample;
 use affkp_metrics::{
-    GtImage, GtRegion, KeypointEvaluation, PckRule, PredImage, Report, WfbAccumulator,
-    evaluate_keypoints,
+    GtImage, KeypointEvaluation, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints,
 };
 use affkp_model::{AffordanceNetwork, NetworkInput};
 use affkp_vote::{PointClasses, VoteConfig, vote};
@@ -81,15 +80,7 @@ impl Evaluation {
             .with_context(|| format!("{name}: weighted F-measure"))?;
         self.gt.push(GtImage {
             name: name.to_owned(),
-            regions: sample
-                .regions
-                .iter()
-                .map(|r| GtRegion {
-                    affordance: r.affordance,
-                    keypoints: r.keypoints,
-                    symmetry: r.symmetry,
-                })
-                .collect(),
+            regions: sample.regions.iter().map(|r| r.truth.clone()).collect(),
         });
         self.pred.push(PredImage {
             name: name.to_owned(),

@@ -343,10 +343,8 @@ pub fn run(args: Args) -> Result<()> {
                     Ok(e) => examples.push(e),
                     Err(e) => {
                         skipped += 1;
-                        bar.println(format!(
-                            "skipping sample {}: {e:#}",
-                            sources.name(&sources.items[i])
-                        ));
+                        let name = sources.name(&sources.items[i]);
+                        bar.suspend(|| eprintln!("skipping sample {name}: {e:#}"));
                     }
                 }
             }
@@ -390,12 +388,16 @@ pub fn run(args: Args) -> Result<()> {
             let name = sources.name(item);
             match sources.read(item) {
                 Ok(s) => eval.add(&name, &s, &model, config.num_points, &vote_config)?,
-                Err(e) => vbar.println(format!("skipping validation sample {name}: {e:#}")),
+                Err(e) => vbar.suspend(|| eprintln!("skipping validation sample {name}: {e:#}")),
             }
             vbar.inc(1);
         }
         vbar.finish_and_clear();
-        let (report, _) = eval.report(0.3)?;
+        let report = if eval.gt.is_empty() {
+            affkp_metrics::Report::new()
+        } else {
+            eval.report(0.3)?.0
+        };
         let j = report.to_json();
         let pck = report.pck.mean();
 

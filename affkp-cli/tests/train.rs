@@ -1,0 +1,242 @@
+//! `affkp train` and `affkp plot-metrics` on a tiny data set written here:
+//! metrics.jsonl, SIGKILL and resume, a corrupt sample, a resumed run of
+//! another config.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn affkp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_affkp"))
+}
+
+/// A tiny data set (12 scenes of 160x120) and a tiny config (256 points).
+fn setup(dir: &Path) -> (PathBuf, PathBuf) {
+    let data = dir.join("data");
+    let out = affkp()
+        .args(["synth", "--out"])
+        .arg(&data)
+        .args([
+            "--scenes",
+            "12",
+            "--seed",
+            "5",
+            "--test-share",
+            "0",
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut c = affkp_model::FakpConfig::small();
+    c.name = "tiny".into();
+    c.num_points = 256;
+    for (s, n) in c.sa.iter_mut().zip([64, 16, 8, 4]) {
+        s.npoint = n;
+    }
+    let config = dir.join("tiny.json");
+    std::fs::write(&config, serde_json::to_string(&c).unwrap()).unwrap();
+    (data, config)
+}
+
+fn train(data: &Path, config: &Path, out: &Path, epochs: u32, extra: &[&str]) -> Command {
+    let mut cmd = affkp();
+    cmd.args(["train", "--data"])
+        .arg(data)
+        .arg("--config")
+        .arg(config)
+        .args([
+            "--epochs",
+            &epochs.to_string(),
+            "--batch",
+            "2",
+            "--seed",
+            "3",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(out)
+        .args(extra);
+    cmd
+}
+
+fn metrics(out: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(out.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = setup(dir.path());
+    let out = dir.path().join("run");
+    let o = train(&data, &config, &out, 2, &["--val-share", "0.25"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = metrics(&out);
+    assert_eq!(m.len(), 2);
+    for (k, line) in m.iter().enumerate() {
+        assert_eq!(line["epoch"], k as u64 + 1);
+        for key in [
+            "train_loss",
+            "train_loss_sem",
+            "train_loss_kp",
+            "val_wfb_mean",
+            "lr",
+            "seconds",
+        ] {
+            assert!(line[key].is_number(), "{key} in {line}");
+        }
+        // Undefined until a region is matched (null, never a made-up 0).
+        for key in ["val_pck_mean", "val_nmse_mean"] {
+            assert!(
+                line[key].is_number() || line[key].is_null(),
+                "{key} in {line}"
+            );
+            assert!(line.get(key).is_some());
+        }
+        let (l, s, kp) = (
+            line["train_loss"].as_f64().unwrap(),
+            line["train_loss_sem"].as_f64().unwrap(),
+            line["train_loss_kp"].as_f64().unwrap(),
+        );
+        assert!((l - (kp + 100.0 * s)).abs() < 1e-4 * l.max(1.0), "{line}");
+        assert_eq!(line["val_samples"], 3);
+    }
+    // 9 training samples, batch 2: 5 steps an epoch.
+    assert_eq!(m[1]["step"], 10);
+    assert!(affkp_model::load_model(out.join("best")).is_ok());
+    assert!(out.join("curve.png").is_file());
+    let png = dir.path().join("c.png");
+    let o = affkp()
+        .arg("plot-metrics")
+        .arg(out.join("metrics.jsonl"))
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(image::open(&png).unwrap().width() > 100);
+
+    // A new run into a folder that holds one is refused; --resume on
+    // another config is a clear error.
+    let o = train(&data, &config, &out, 3, &[]).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let o = train(&data, Path::new("small"), &out, 3, &["--resume"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("tiny") && err.contains("small"), "{err}");
+}
+
+#[test]
+fn a_run_killed_mid_epoch_resumes_from_its_last_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = setup(dir.path());
+    let out = dir.path().join("run");
+    // Epoch 1 finishes; epoch 2 is killed while it runs.
+    let mut child = train(&data, &config, &out, 50, &["--val-share", "0.25"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !(out.join("metrics.jsonl").is_file() && metrics(&out).len() == 1) {
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "epoch 1 never finished"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = metrics(&out).len();
+    assert!(done >= 1);
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("state.json")).unwrap()).unwrap();
+    let epoch = state["epoch"].as_u64().unwrap();
+    assert!(
+        epoch >= 1 && epoch as usize <= done,
+        "state after epoch {epoch}, {done} metric lines"
+    );
+
+    let o = train(
+        &data,
+        &config,
+        &out,
+        epoch as u32 + 2,
+        &["--val-share", "0.25", "--resume"],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&format!("after epoch {epoch}")));
+    let m = metrics(&out);
+    assert_eq!(m.len(), epoch as usize + 2);
+    let epochs: Vec<u64> = m.iter().map(|l| l["epoch"].as_u64().unwrap()).collect();
+    assert_eq!(epochs, (1..=epoch + 2).collect::<Vec<_>>());
+    // The steps go on from the checkpoint: 5 per epoch.
+    assert_eq!(m.last().unwrap()["step"], 5 * (epoch + 2));
+
+    // The same two epochs trained without the kill give the same losses.
+    let clean = dir.path().join("clean");
+    let o = train(
+        &data,
+        &config,
+        &clean,
+        epoch as u32 + 2,
+        &["--val-share", "0.25"],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success());
+    let c = metrics(&clean);
+    for (a, b) in c.iter().zip(&m) {
+        let (x, y) = (
+            a["train_loss"].as_f64().unwrap(),
+            b["train_loss"].as_f64().unwrap(),
+        );
+        assert!(
+            (x - y).abs() <= 1e-5 * x.abs().max(1.0),
+            "epoch {}: {x} vs {y}",
+            a["epoch"]
+        );
+    }
+}
+
+#[test]
+fn a_corrupt_sample_is_skipped_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = setup(dir.path());
+    let ids = std::fs::read_to_string(data.join("train.txt")).unwrap();
+    let victim = ids.lines().nth(4).unwrap().to_owned();
+    std::fs::write(data.join(format!("{victim}_depth.png")), b"not a png").unwrap();
+    let out = dir.path().join("run");
+    let o = train(&data, &config, &out, 1, &["--val-share", "0"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("skipping sample") && err.contains(&victim),
+        "{err}"
+    );
+    let m = metrics(&out);
+    assert_eq!(m[0]["skipped"], 1);
+    assert_eq!(m[0]["train_samples"], 11);
+}
