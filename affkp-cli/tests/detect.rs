@@ -1,0 +1,186 @@
+//! `affkp detect` on a user-style image set and `affkp eval` on our layout
+//! and on a tiny UMD-layout folder, all written here; bad inputs fail
+//! clearly.
+
+use std::path::Path;
+use std::process::Command;
+
+use affkp_data::{SceneConfig, SynthConfig, generate, synthesize};
+
+fn affkp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_affkp"))
+}
+
+/// rgb.png, depth.png and camera.json of a synthetic scene, as a user's
+/// camera would give them.
+fn user_images(dir: &Path) {
+    let s = generate(&SceneConfig::default(), 31).unwrap();
+    s.rgb.write(dir.join("rgb.png")).unwrap();
+    s.depth.write_png(dir.join("depth.png")).unwrap();
+    s.camera.write_json_file(dir.join("camera.json")).unwrap();
+}
+
+fn detect(dir: &Path, extra: &[&str]) -> std::process::Output {
+    affkp()
+        .arg("detect")
+        .arg("--rgb")
+        .arg(dir.join("rgb.png"))
+        .arg("--depth")
+        .arg(dir.join("depth.png"))
+        .arg("--camera")
+        .arg(dir.join("camera.json"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn detect_writes_regions_frames_and_the_overlay() {
+    let dir = tempfile::tempdir().unwrap();
+    user_images(dir.path());
+    let pose = dir.path().join("pose.json");
+    std::fs::write(&pose, "[[1,0,0,0.5],[0,1,0,0],[0,0,1,0.2],[0,0,0,1]]").unwrap();
+    let o = detect(dir.path(), &["--extrinsic", pose.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.path().join("out");
+    let regions: Vec<affkp_core::Region> = affkp_core::read_json(out.join("regions.json")).unwrap();
+    let frames: Vec<affkp_frames::AffordanceFrame> =
+        affkp_core::read_json(out.join("frames.json")).unwrap();
+    assert!(frames.len() <= regions.len());
+    // Frames are in the base: the camera's x offset of 0.5 m moved them.
+    for (f, r) in frames.iter().zip(&regions) {
+        assert!(f.origin().x > 0.5 - 0.3 + r.keypoints.0[0].x.min(0.0));
+    }
+    let img = image::open(out.join("overlay.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (640, 480));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(report["frame"], "base");
+    assert_eq!(report["regions"].as_u64().unwrap() as usize, regions.len());
+}
+
+#[test]
+fn detect_rejects_bad_inputs_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    user_images(dir.path());
+    let p = dir.path();
+    let fails = |o: std::process::Output, needle: &str| {
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(!o.status.success(), "must fail: {needle}");
+        assert!(err.contains(needle), "{err:?} should name {needle:?}");
+    };
+    // A model folder that is not one.
+    let empty = p.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    fails(
+        detect(p, &["--model", empty.to_str().unwrap()]),
+        "config.json",
+    );
+    // Depth of another size.
+    let small = generate(&SceneConfig::with_size(320, 240).unwrap(), 1).unwrap();
+    small.depth.write_png(p.join("depth.png")).unwrap();
+    fails(detect(p, &[]), "320x240");
+    // Empty depth: nothing to sample.
+    affkp_core::DepthImage::from_vec(640, 480, vec![0; 640 * 480])
+        .unwrap()
+        .write_png(p.join("depth.png"))
+        .unwrap();
+    fails(detect(p, &[]), "valid");
+    // A missing file.
+    std::fs::remove_file(p.join("rgb.png")).unwrap();
+    fails(detect(p, &[]), "rgb.png");
+}
+
+#[test]
+fn eval_with_the_ground_truth_scores_near_perfectly_on_our_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let cfg = SynthConfig {
+        scene: SceneConfig::default(),
+        scenes: 3,
+        seed: 77,
+        test_share: 1.0,
+    };
+    synthesize(&data, &cfg, &|| {}).unwrap();
+    let out = dir.path().join("eval");
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(&data)
+        .args(["--network", "ground-truth", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("| PCK@0.3 |"), "{text}");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for table in ["wfb", "nmse", "pck"] {
+        for name in [
+            "grasp",
+            "cut",
+            "scoop",
+            "contain",
+            "pound",
+            "wrap-grasp",
+            "mean",
+        ] {
+            assert!(r[table].get(name).is_some(), "{table}.{name} in {r}");
+        }
+    }
+    // Dense maps from 12,288 sampled points: near, not exactly, 1.
+    assert!(r["wfb"]["mean"].as_f64().unwrap() > 0.85, "{r}");
+    // Keypoints of every region with enough points are exact; tiny
+    // slivers of a region may be missed.
+    assert!(r["pck"]["mean"].as_f64().unwrap() >= 80.0, "{r}");
+    assert!(r["nmse"]["mean"].as_f64().unwrap() < 0.05, "{r}");
+    assert!(image::open(out.join("pck.png")).is_ok());
+}
+
+#[test]
+fn eval_reads_the_umd_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let tool = dir.path().join("umd/tools/knife_01");
+    std::fs::create_dir_all(&tool).unwrap();
+    for (k, seed) in [(1, 5u64), (2, 6)] {
+        let s = generate(&SceneConfig::default(), seed).unwrap();
+        let stem = tool.join(format!("knife_01_{k:08}"));
+        let jpg = image::RgbImage::from_raw(640, 480, s.rgb.as_array().iter().copied().collect())
+            .unwrap();
+        jpg.save(format!("{}_rgb.jpg", stem.display())).unwrap();
+        s.depth
+            .write_png(format!("{}_depth.png", stem.display()))
+            .unwrap();
+        // Our ids to UMD's: wrap-grasp 6 -> 7.
+        let umd = s.label.as_array().mapv(|l| if l == 6 { 7 } else { l });
+        std::fs::write(
+            format!("{}_label.mat", stem.display()),
+            affkp_data::write_mat_u8("gt_label", &umd, true),
+        )
+        .unwrap();
+    }
+    let out = dir.path().join("eval");
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(dir.path().join("umd"))
+        .args([
+            "--split",
+            "all",
+            "--network",
+            "ground-truth",
+            "--points",
+            "4096",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("2 samples scored"));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // No keypoint files: segmentation only.
+    assert!(r["wfb"]["mean"].as_f64().unwrap() > 0.7, "{r}");
+    assert!(r["pck"]["mean"].is_null(), "{r}");
+}
