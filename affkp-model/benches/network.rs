@@ -1,0 +1,44 @@
+//! FAKP-Net speed: forward per 640x480 frame (points + RGB resize + both
+//! branches + fusion + heads) and one training step per sample, for the
+//! `small` and `paper` configs, on the CPU (Flex backend, all cores).
+//!
+//! `cargo bench -p affkp-model --bench network`
+
+use affkp_core::CloudConfig;
+use affkp_data::{ExampleConfig, SceneConfig, generate, training_example};
+use affkp_model::{AffordanceNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer, default_device};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn example(n: usize) -> affkp_data::TrainingExample {
+    let sample = generate(&SceneConfig::default(), 7).unwrap();
+    let config = ExampleConfig {
+        cloud: CloudConfig {
+            num_points: Some(n),
+            ..CloudConfig::default()
+        },
+        ..ExampleConfig::default()
+    };
+    training_example(&sample, &config, 7).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("fakp");
+    g.sample_size(10);
+    for config in [FakpConfig::small(), FakpConfig::paper()] {
+        let ex = example(config.num_points);
+        let input = NetworkInput::from_example(&ex);
+        let net = FakpNet::new(&config, &default_device()).unwrap();
+        let model = FakpModel::new(config.clone(), &net, default_device());
+        g.bench_function(format!("forward_{}_{}pts_640x480", config.name, config.num_points), |b| {
+            b.iter(|| model.predict(&input).unwrap())
+        });
+        let mut tr = Trainer::new(&config, 1).unwrap();
+        g.bench_function(format!("train_step_{}_per_sample", config.name), |b| {
+            b.iter(|| tr.step(&[&ex], 1e-4).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
