@@ -30,7 +30,7 @@ use crate::error::{DataError, Result};
 /// `r.keypoints` read through; `&r.truth` is what the metrics take.
 ///
 /// JSON: the [`GtRegion`] fields and the extras side by side in one object
-/// (the layout in the [module docs](self)).
+/// (the layout in the crate docs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SampleRegion {
     /// Label, keypoints (camera frame, metres) and symmetry.

@@ -6,7 +6,9 @@
 
 use affkp_core::CloudConfig;
 use affkp_data::{ExampleConfig, SceneConfig, generate, training_example};
-use affkp_model::{AffordanceNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer, default_device};
+use affkp_model::{
+    AffordanceNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer, default_device,
+};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn example(n: usize) -> affkp_data::TrainingExample {
@@ -29,14 +31,39 @@ fn bench(c: &mut Criterion) {
         let input = NetworkInput::from_example(&ex);
         let net = FakpNet::new(&config, &default_device()).unwrap();
         let model = FakpModel::new(config.clone(), &net, default_device());
-        g.bench_function(format!("forward_{}_{}pts_640x480", config.name, config.num_points), |b| {
-            b.iter(|| model.predict(&input).unwrap())
-        });
+        g.bench_function(
+            format!("forward_{}_{}pts_640x480", config.name, config.num_points),
+            |b| b.iter(|| model.predict(&input).unwrap()),
+        );
         let mut tr = Trainer::new(&config, 1).unwrap();
         g.bench_function(format!("train_step_{}_per_sample", config.name), |b| {
             b.iter(|| tr.step(&[&ex], 1e-4).unwrap())
         });
     }
+    // Where the small forward's time goes: each branch alone, and the CPU
+    // index work of PointNet++ (FPS, ball query, 3-NN) alone.
+    let small = FakpConfig::small();
+    let ex = example(small.num_points);
+    let input = NetworkInput::from_example(&ex);
+    for (name, rgb, geometry) in [("rgb_only", true, false), ("geometry_only", false, true)] {
+        let mut c = small.clone();
+        c.rgb = rgb;
+        c.geometry = geometry;
+        let net = FakpNet::new(&c, &default_device()).unwrap();
+        let model = FakpModel::new(c, &net, default_device());
+        g.bench_function(format!("forward_small_{name}"), |b| {
+            b.iter(|| model.predict(&input).unwrap())
+        });
+    }
+    let xyz: Vec<[f32; 3]> = ex
+        .points
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2]])
+        .collect();
+    g.bench_function("geometry_plan_small", |b| {
+        b.iter(|| affkp_model::GeometryPlan::new(&small, std::slice::from_ref(&xyz)))
+    });
     g.finish();
 }
 
