@@ -1,4 +1,9 @@
-//! The seven affordance labels of FAKP-Net (DESIGN.md, "Labels").
+//! The seven affordance labels of FAKP-Net (the paper "3D Affordance Keypoint
+//! Detection for Robotic Manipulation", section Method, "Datasets and
+//! Training"): 0 background, 1 grasp, 2 cut, 3 scoop, 4 contain, 5 pound, 6 wrap-grasp.
+//! The UMD part-affordance data set numbers them 1 grasp, 2 cut, 3 scoop,
+//! 4 contain, 5 pound, 6 support, 7 wrap-grasp; support is dropped (read as
+//! background) and wrap-grasp becomes 6.
 
 use std::fmt;
 use std::str::FromStr;

@@ -86,7 +86,8 @@ impl CameraIntrinsics {
     }
 
     /// The UMD part-affordance data set's Kinect: f = 570.3, c = (320, 240),
-    /// 640x480 (REFERENCE.md section 5).
+    /// 640x480 (the Kinect default of the UMD authors' SRF code,
+    /// `aalibash/SRFAff_v1`).
     pub const fn umd_kinect() -> Self {
         CameraIntrinsics {
             fx: 570.3,

@@ -1,5 +1,8 @@
 //! Point clouds sampled from depth images, as PVN3D builds its network input
-//! (REFERENCE.md section 4).
+//! (`ethnhe/PVN3D`, its data set loaders: points drawn at random without
+//! replacement from pixels with valid depth, 12,288 per image, padded by
+//! wrapping when fewer; back-projection `x = (u - cx) z / fx`,
+//! `y = (v - cy) z / fy`).
 
 use nalgebra::{Point3, Vector3};
 use ndarray::Array2;

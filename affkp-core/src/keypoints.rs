@@ -6,9 +6,27 @@ use serde::{Deserialize, Serialize};
 use crate::error::{CoreError, Result};
 
 /// The four 3D keypoints of one affordance region, `kp1..kp4` (index 0..3),
-/// in metres. Their meaning per affordance is given in DESIGN.md ("Keypoint
-/// conventions"); in short kp1 -> kp2 is the operating direction and kp3,
-/// kp4 are the width points.
+/// in metres. In short kp1 -> kp2 is the operating direction and kp3, kp4
+/// are the width points, as in AffKpNet's UMD keypoints (`ivalab/AffKpNet`,
+/// `encoding/datasets/umd.py`: kp1-kp2 the operating direction, kp3-kp4 the
+/// width points; its fifth, centre keypoint is dropped as in UMDKP). All four
+/// lie on the visible surface of the part. Per affordance, affkp's reading of
+/// the paper "3D Affordance Keypoint Detection for Robotic Manipulation"
+/// (FAKP-Net; sections Introduction and Method, the knife example: for grasp
+/// kp3, kp4 are the contact points and kp2 joins the working part; for cut
+/// kp1 -> kp2 is the cutting direction and kp2 the contact point), followed
+/// by the generator, the frame rules and the tasks of every affkp crate:
+///
+/// | affordance | kp1 | kp2 | kp3 | kp4 |
+/// |---|---|---|---|---|
+/// | grasp (a handle) | the handle's free end | where it joins the working part | contact point across the handle at its middle | the opposite contact point (the gripper closes along kp3 -> kp4) |
+/// | cut (a blade) | on the spine | on the sharp edge opposite it: the contact point (kp1 -> kp2 the cutting direction) | the blade's end at the handle | the blade's tip |
+/// | scoop, contain (an opening) | one end of the rim's long diameter (for a scoop, the end nearer the handle) | the other end | one end of the perpendicular diameter | the other end |
+/// | wrap-grasp (a body held in the whole hand) | a point across the body at the grasp height | the opposite point (kp1-kp2 is the gripper width) | on the body's top edge, camera side | on its base, camera side |
+/// | pound (a head) | the back of the head | the centre of the striking face (kp1 -> kp2 the striking direction) | where the handle joins the head | the opposite side of the head |
+///
+/// Swapping kp1/kp2 or kp3/kp4 of a symmetric part gives the same region
+/// (see [`Symmetry`]).
 ///
 /// Serialised as `[[x,y,z],[x,y,z],[x,y,z],[x,y,z]]`.
 ///

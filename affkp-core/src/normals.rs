@@ -1,5 +1,5 @@
 //! Surface normals from a depth image, after `normalSpeed` (the normal
-//! estimator PVN3D and FFB6D use; REFERENCE.md section 4).
+//! estimator PVN3D and FFB6D use; `hfutcgncas/normalSpeed`, `normal.cpp`).
 //!
 //! For each pixel, the eight neighbours at `±k` pixels whose depth differs
 //! from the centre by less than a threshold give a least-squares depth

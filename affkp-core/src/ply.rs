@@ -3,7 +3,7 @@
 //!
 //! Written vertices carry `float x y z` (metres), `float nx ny nz` when the
 //! cloud has normals and `uchar red green blue` when it has colours
-//! (DESIGN.md, "Interchange formats"). The reader takes any PLY whose first
+//! (the form every affkp tool writes and reads). The reader takes any PLY whose first
 //! element is `vertex` with scalar properties of the standard types; it keeps
 //! `x y z`, `nx ny nz` and `red green blue` and skips the rest.
 

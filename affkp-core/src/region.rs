@@ -7,8 +7,12 @@ use crate::keypoints::{Keypoints, Symmetry};
 
 /// One detected (or ground-truth) affordance region.
 ///
-/// JSON form (DESIGN.md, "A region"); `members` is present only when the
-/// member indices are kept:
+/// JSON form: `{"affordance": "grasp", "keypoints": [[x,y,z],[x,y,z],[x,y,z],[x,y,z]],
+/// "score": 0.9, "points": 812}` (keypoints in metres; the affordance name
+/// exactly as [`Affordance`] writes it, `"wrap-grasp"` with a hyphen; `score`
+/// defaults to 1 and `points` to 0 when absent; unknown extra fields are
+/// ignored on reading). `members` is present only when the member indices
+/// are kept:
 ///
 /// ```
 /// use affkp_core::{Affordance, Keypoints, Region};

@@ -46,7 +46,7 @@ pub struct GtImage {
 pub struct PredImage {
     /// Name of the GT image these predictions are for.
     pub name: String,
-    /// Predicted regions (DESIGN.md "A region").
+    /// Predicted regions, in the region JSON form of [`Region`].
     pub regions: Vec<Region>,
 }
 

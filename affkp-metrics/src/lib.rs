@@ -71,8 +71,8 @@
 //! ```
 //!
 //! Predictions (`--pred`): the same with `regions` as affkp-vote writes them
-//! (DESIGN.md "A region": `affordance`, `keypoints`, `score`, `points`,
-//! optional `members`); unknown fields are ignored:
+//! (the region JSON form of `affkp_core::Region`: `affordance`, `keypoints`,
+//! `score`, `points`, optional `members`); unknown fields are ignored:
 //!
 //! ```json
 //! {"images": [

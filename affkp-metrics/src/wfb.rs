@@ -1,8 +1,31 @@
 //! The weighted F-measure F^w_beta of Margolin, Zelnik-Manor & Tal, "How to
 //! Evaluate Foreground Maps?", CVPR 2014, computed step by step as the
 //! authors' `WFb.m` (beta = 1), with scipy's tie rule for the nearest
-//! foreground pixel (see [`crate::edt`]). REFERENCE.md section 1 lists the
-//! steps; each is marked in the code.
+//! foreground pixel (see [`crate::edt`]). The steps of `WFb.m` (copies in
+//! `jiwei0921/Saliency-Evaluation-Toolbox`, `saliency_evaluation/WFb.m`; a
+//! Python port in `lartpang/PySODMetrics`, `WeightedFmeasure.cal_wfm`), for
+//! a map FG in [0, 1] and a binary mask GT; each is marked in the code:
+//!
+//! 1. `E = |FG - GT|`.
+//! 2. `[Dst, IDXT] = bwdist(GT)`: the Euclidean distance of every pixel to
+//!    the nearest GT pixel (0 on GT) and that pixel.
+//! 3. `Et = E`; on the background `Et(p) = E(IDXT(p))`.
+//! 4. `EA = imfilter(Et, K)`, `K = fspecial('gaussian', 7, 5)`: a 7x7
+//!    Gaussian with standard deviation 5 (the paper's text says sigma^2 = 5;
+//!    the code uses sigma = 5), normalised to sum 1, applied as a
+//!    correlation of 'same' size with zero padding outside the image.
+//! 5. `MIN_E_EA = E`; where `GT & EA < E` (strict), `MIN_E_EA = EA`.
+//! 6. `B = 1` on GT; on the background `B = 2 - exp(alpha * Dst)`,
+//!    `alpha = ln(0.5) / 5` ([`WFB_ALPHA`]).
+//! 7. `Ew = MIN_E_EA .* B`.
+//! 8. `TPw = |GT| - sum(Ew on GT)`; `FPw = sum(Ew on background)`.
+//! 9. `R = 1 - mean(Ew on GT)`; `P = TPw / (eps + TPw + FPw)`.
+//! 10. `Q = 2 R P / (eps + R + P)` (beta = 1), `eps = 2^-52`.
+//!
+//! An empty GT cannot be scored (not a score of 0). Checks: FG == GT gives
+//! exactly 1; an all-zero FG against a GT in the interior gives 0; against a
+//! GT square in an image corner about 0.2463, because the zero padding
+//! lowers EA near the border.
 //!
 //! The computation is fused into two sweeps over the image so that no
 //! full-size intermediate (E, Et, distances) is stored:

@@ -1,7 +1,7 @@
 //! Mean-shift speed: the scikit-learn-compatible flat mean shift on 10,000
 //! votes with bin seeding (4 clusters + 20 % uniform outliers, bandwidth
-//! 2 cm; target <= 36 ms, scikit-learn takes about 3.6 s, REFERENCE.md
-//! section 3), the same without bin seeding, and the densest mode of 2,000
+//! 2 cm; target <= 36 ms; scikit-learn's `MeanShift` with `bin_seeding=True`
+//! took about 3.6 s on a 2-core machine), the same without bin seeding, and the densest mode of 2,000
 //! keypoint votes.
 
 use affkp_vote::{Kernel, MeanShift};

@@ -1,5 +1,5 @@
-//! Speed of a full `vote`: 12,288 points (PVN3D's count, REFERENCE.md
-//! section 4), six regions (one per foreground affordance), four keypoints
+//! Speed of a full `vote`: 12,288 points (PVN3D's points per image,
+//! `ethnhe/PVN3D`), six regions (one per foreground affordance), four keypoints
 //! each; target <= 5 ms on 2 cores, in f64 and in f32.
 
 use affkp_vote::{PointClasses, VoteConfig, vote};

@@ -1,7 +1,7 @@
 //! Clustering with the same centres, order and labels as scikit-learn's
 //! `sklearn.cluster.MeanShift` (`sklearn/cluster/_mean_shift.py`, `fit`).
 //!
-//! The rules (REFERENCE.md, section 3): every seed is shifted with the flat
+//! The rules, as `_mean_shift.py` has them: every seed is shifted with the flat
 //! kernel and an inclusive window; its strength is the size of its last
 //! window; seeds with no point in their first window are dropped; identical
 //! centres merge (the later seed's strength wins, as in a dict); centres are

@@ -2,8 +2,10 @@
 //! feature space analysis", TPAMI 2002): its configuration and the shift of
 //! one seed toward the original points.
 //!
-//! The shift is the non-blurring one of both anchors (REFERENCE.md, section
-//! 3): every seed moves to the kernel-weighted mean of the *original* points
+//! The shift is the non-blurring one of both anchors, scikit-learn's
+//! `MeanShift` (`sklearn/cluster/_mean_shift.py`) and PVN3D's
+//! `MeanShiftTorch` (`ethnhe/PVN3D`, `pvn3d/lib/utils/meanshift_pytorch.py`):
+//! every seed moves to the kernel-weighted mean of the *original* points
 //! around it, `m(y) = sum_i K(|x_i - y|) x_i / sum_i K(|x_i - y|)`, until the
 //! move is at most `tolerance * bandwidth` or `max_iter` moves were made.
 
