@@ -19,7 +19,7 @@ use crate::error::{FrameError, Result};
 /// `Some` exactly for the affordances listed at each field, as
 /// [`frame_from`](crate::frame_from) fills them.
 ///
-/// JSON (DESIGN.md, "A frame", and the shared frame form that `affkp plan`
+/// JSON (the frame form that `affkp frames` writes and `affkp plan`
 /// reads): `{"affordance": "grasp", "origin": [x,y,z], "rotation":
 /// [[r00,r01,r02],[r10,r11,r12],[r20,r21,r22]], "quaternion": [x,y,z,w],
 /// "width_m": 0.02}` with `rotation` row-major, followed by whichever extras
@@ -46,8 +46,8 @@ pub struct AffordanceFrame {
     /// equal to the origin).
     pub opening_center: Option<Point3<f64>>,
     /// Contain and scoop: the rim diameters `[|kp1 - kp2|, |kp3 - kp4|]`,
-    /// metres; by the keypoint convention (DESIGN.md) the long diameter comes
-    /// first. This extent is what tells a bowl from a spoon (paper, Sec. I).
+    /// metres; by the keypoint convention ([`affkp_core::Keypoints`]) the
+    /// long diameter comes first. This extent is what tells a bowl from a spoon (paper, Sec. I).
     pub opening_size_m: Option<[f64; 2]>,
 }
 

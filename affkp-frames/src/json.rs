@@ -2,8 +2,9 @@
 //!
 //! Written: `{"affordance": "grasp", "origin": [x,y,z], "rotation":
 //! [[r00,r01,r02],[r10,r11,r12],[r20,r21,r22]], "quaternion": [x,y,z,w]}`
-//! (DESIGN.md, "A frame": `rotation` row-major, its columns the x, y, z
-//! axes), followed by the extras that are present: `"width_m"`,
+//! (`rotation` row-major, `rotation[i][j]` row i, column j; its columns are
+//! the frame's x, y, z axes in the parent frame; `origin` in metres;
+//! `quaternion` in `[x, y, z, w]` order), followed by the extras that are present: `"width_m"`,
 //! `"contact": [x,y,z]`, `"direction": [x,y,z]` (unit),
 //! `"opening_center": [x,y,z]`, `"opening_size_m": [long, short]`.
 //!

@@ -14,6 +14,28 @@
 //! robot base with a hand-eye extrinsic, and [`AffordanceFrame::tcp_pose`] /
 //! [`AffordanceFrame::approach_pose`] give Franka-Hand poses for it.
 //!
+//! # The frame rules
+//!
+//! From the paper "3D Affordance Keypoint Detection for Robotic
+//! Manipulation", Sec. VI "Keypoint Interpretation", with `c` the mean of
+//! kp1..kp4 (keypoint meanings as in [`affkp_core::Keypoints`]); "y from
+//! kpA -> kpB" is `y = normalize(kpB - kpA)`, "x from kpA, kpB" the
+//! component of `kpB - kpA` orthogonal to y, normalised (Gram-Schmidt):
+//!
+//! - grasp: origin `c`; y from kp3 -> kp4; x from kp1, kp2; `z = x × y`;
+//!   width `|kp3 - kp4|`.
+//! - contain, scoop: origin `c`; y from kp3 -> kp4; z from kp1, kp2;
+//!   `x = y × z` (the opening's axis); opening size `[|kp1 - kp2|, |kp3 - kp4|]`.
+//! - wrap-grasp: origin `(kp3 + kp4) / 2`; y from kp1 -> kp2; x from kp3,
+//!   kp4; `z = x × y`; width `|kp1 - kp2|`.
+//! - cut: origin `c`; y from kp1 -> kp2 (the cutting direction); x from
+//!   kp3, kp4; `z = x × y`; contact kp2.
+//! - pound (affkp's rule; the paper has none): as cut, y the striking
+//!   direction kp1 -> kp2, contact kp2 the striking face.
+//!
+//! Frames are right-handed and orthonormal, and x is always the part's
+//! principal axis. [`rules`] gives the full table and the reasons.
+//!
 //! ```
 //! use affkp_core::{Affordance, Keypoints};
 //! use affkp_frames::{frame_from, FrameError};

@@ -2,7 +2,8 @@
 //! gives the frame a task should use.
 //!
 //! Some keypoint pairs have no intrinsic order (AffKp's `func_sym_flag`,
-//! REFERENCE.md section 2): the two contact points across a handle, the two
+//! `ivalab/AffKpNet`, `danet_kp/eval_aff_kp.py`: 0 none, 1 kp1/kp2 may swap,
+//! 2 kp3/kp4, 3 both): the two contact points across a handle, the two
 //! ends of a rim diameter. Swapping such a pair flips two axes of the frame
 //! (a rotation by pi about the third) and leaves its origin and sizes
 //! unchanged, so every ordering is an equally valid frame of the same part,
@@ -15,8 +16,9 @@
 //! opening's axis, for contain and scoop; z for the others) points most
 //! toward the [`Preference`]: by default toward the camera (the origin of the
 //! camera frame, where the keypoints live), i.e. the hand comes from the
-//! side the camera sees, which is the side the keypoints lie on (DESIGN.md:
-//! all four lie on the visible surface) and the side with no occluder in
+//! side the camera sees, which is the side the keypoints lie on (by the
+//! keypoint convention of [`affkp_core::Keypoints`], all four lie on the
+//! visible surface) and the side with no occluder in
 //! between. In robot-base coordinates, [`Preference::AlongDirection`] with
 //! base +z gives "approach from above". Exact ties (a contain frame's two
 //! orderings that flip y and z but keep x; see [`TIE_TOLERANCE`]) keep the
@@ -100,7 +102,7 @@ impl Preference {
 }
 
 /// The pairs of an affordance whose order carries no meaning, by the
-/// keypoint conventions of DESIGN.md: grasp kp3/kp4 (the contact points
+/// keypoint conventions of [`affkp_core::Keypoints`]: grasp kp3/kp4 (the contact points
 /// across the handle), scoop kp3/kp4 (kp1 is the end nearer the handle, so
 /// only the cross diameter is free), contain both (a rim has no start),
 /// wrap-grasp kp1/kp2 (opposite points across the body), none for cut

@@ -2,8 +2,9 @@
 //! [`AffordanceFrame`], one rule per affordance.
 //!
 //! Source: paper, Sec. VI "Keypoint Interpretation" (the list "Grasp /
-//! Contain and scoop / Wrap-grasp / Cut"), as restated in DESIGN.md
-//! "Frames from a quadruplet".
+//! Contain and scoop / Wrap-grasp / Cut") of "3D Affordance Keypoint
+//! Detection for Robotic Manipulation"; the x axis is always the part's
+//! principal axis and every frame is right-handed and orthonormal.
 //! With `c` the mean of kp1..kp4, "y from kpA -> kpB" meaning
 //! `y = normalize(kpB - kpA)` and "x from y and kpA, kpB" the Gram-Schmidt
 //! step `x = normalize(d - (d . y) y)` with `d = kpB - kpA`:
@@ -17,10 +18,10 @@
 //! | pound (ours) | c | y from kp1 -> kp2 | x from kp3, kp4 | z = x × y | `contact` = kp2, `direction` = y |
 //!
 //! The paper does not state cut's origin; like grasp, contain and scoop it
-//! is `c` (DESIGN.md).
+//! is `c`.
 //!
 //! **Pound** has no rule in the paper. Ours follows cut, the other tool head
-//! with an operating direction, using DESIGN.md's pound keypoints (kp1 on
+//! with an operating direction, using affkp's pound keypoints (kp1 on
 //! the back of the head, kp2 the centre of the striking face, kp3 where the
 //! handle joins the head, kp4 opposite it): the striking direction kp1 ->
 //! kp2 is the task axis y, as every task direction in the paper is y; the

@@ -6,7 +6,7 @@ use crate::error::{FrameError, Result};
 
 /// Thresholds below which a quadruplet is called degenerate.
 ///
-/// Every frame rule (DESIGN.md, "Frames from a quadruplet") normalises one
+/// Every frame rule (the table in [`crate::rules`]) normalises one
 /// keypoint difference (the task axis) and takes the component of a second
 /// difference orthogonal to it (Gram-Schmidt). Both steps are only
 /// meaningful when the differences are long enough and the second one is not

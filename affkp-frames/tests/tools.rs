@@ -1,7 +1,8 @@
 //! Each rule's axes on hand-built keypoints of real tools (a knife, a mug,
 //! a bowl, a spoon, a hammer), in the camera frame (x right, y down, z
 //! forward). Every expected axis below is worked out by hand in the
-//! comment next to it from DESIGN.md's rules.
+//! comment next to it from the design's rules (the table in
+//! `affkp_frames::rules`).
 
 use affkp_core::{Affordance, Keypoints};
 use affkp_frames::{

@@ -3,7 +3,7 @@
 //! Solver for 7-DOF Manipulators with Unconventional Design", reference code
 //! `ffall007/franka_analytical_ik`, `franka_ik_He.hpp`).
 //!
-//! Outline (REFERENCE.md section 6), written here for any TCP: the target is
+//! Outline (after `franka_ik_He.hpp`), written here for any TCP: the target is
 //! turned into the flange pose, so joint 7's frame is `p7 = p_F - 0.107 z_F`.
 //! For a given q7, frame 6 is fully known: `R6 = R7 Rz(-q7) Rx(-pi/2)` and
 //! `p6 = p7 - a7 x6`. The shoulder (joints 1-3) is spherical at

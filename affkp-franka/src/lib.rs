@@ -1,7 +1,7 @@
 //! Franka Emika Panda and FR3 kinematics, inverse kinematics and the
 //! FAKP-Net paper's manipulation tasks as joint trajectories.
 //!
-//! - [`Robot`]: the modified-DH model (REFERENCE.md section 6), flange, the
+//! - [`Robot`]: the modified-DH model (table below), flange, the
 //!   Franka Hand TCP or a user TCP, [`JointLimits`] (FR3's
 //!   position-dependent velocity limits included); forward kinematics of
 //!   every link, the geometric Jacobian and manipulability.
@@ -15,6 +15,54 @@
 //!
 //! Every answer is strictly within the joint limits; an unreachable pose is
 //! an error, never NaN.
+//!
+//! # The robot model
+//!
+//! Modified DH after Craig, `T_{i-1,i} = Rx(alpha) Tx(a) Rz(q) Tz(d)`, from
+//! the Franka FCI documentation (`frankaemika/docs`,
+//! `source/control_parameters.rst`); the Panda and the FR3 share it
+//! ([`DH`], [`FLANGE_D`]):
+//!
+//! | joint | a (m) | d (m) | alpha (rad) |
+//! |---|---|---|---|
+//! | 1 | 0 | 0.333 | 0 |
+//! | 2 | 0 | 0 | -pi/2 |
+//! | 3 | 0 | 0.316 | pi/2 |
+//! | 4 | 0.0825 | 0 | pi/2 |
+//! | 5 | -0.0825 | 0.384 | -pi/2 |
+//! | 6 | 0 | 0 | pi/2 |
+//! | 7 | 0.088 | 0 | pi/2 |
+//! | flange | 0 | 0.107 | 0 |
+//!
+//! The Franka Hand TCP is `F_T_EE = Rz(-pi/4) Tz(0.1034)` ([`HAND_TCP_D`];
+//! `franka_ros`, `franka_hand.xacro`);
+//! each finger opens 0..0.04 m. Checks: `q = 0` puts the flange at
+//! (0.088, 0, 0.926) with `R = diag(1, -1, -1)`; [`Q_READY`]
+//! `(0, -pi/4, 0, -3pi/4, 0, pi/2, pi/4)` puts the flange at
+//! (0.306891, 0, 0.590282) and the TCP at (0.306891, 0, 0.486882).
+//!
+//! Joint limits ([`JointLimits::panda`], [`JointLimits::fr3`], from the same
+//! page), radians:
+//!
+//! | | q_min | q_max |
+//! |---|---|---|
+//! | Panda | (-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973) | (2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973) |
+//! | FR3 | (-2.9007, -1.8361, -2.9007, -3.0770, -2.8763, 0.4398, -3.0508) | (2.9007, 1.8361, 2.9007, -0.1169, 2.8763, 4.6216, 3.0508) |
+//!
+//! Panda velocity limits 2.175 rad/s (joints 1-4) and 2.61 rad/s (5-7),
+//! accelerations (15, 7.5, 10, 12.5, 15, 20, 20) rad/s^2; the FR3's
+//! velocity limits depend on the position ([`PositionVelocityLimit`]).
+//!
+//! # File formats
+//!
+//! A pose is a row-major 4x4 matrix
+//! `[[r00, r01, r02, x], [r10, r11, r12, y], [r20, r21, r22, z], [0, 0, 0, 1]]`
+//! (metres; the rotation's columns are the frame's axes in the parent
+//! frame), read by affkp-core's one rigid-transform reader
+//! ([`from_row_major`], [`RIGID_TOLERANCE`]); libfranka's `O_T_EE` is the
+//! column-major 16-array ([`from_libfranka`]). A joint vector is 7 numbers
+//! in radians. Affordance frames are affkp-frames' JSON form (see
+//! [`parse_frames`]).
 //!
 //! # Example
 //!

@@ -2,7 +2,7 @@
 //!
 //! Values from the Franka FCI documentation (`frankaemika/docs`,
 //! `source/control_parameters.rst`, "Limits for Panda" and "Limits for Franka
-//! Research 3"), as listed in REFERENCE.md section 6. The FR3's
+//! Research 3"); the crate docs list them. The FR3's
 //! position-dependent velocity limits follow libfranka's
 //! `computeUpperLimitsJointVelocity` / `computeLowerLimitsJointVelocity`
 //! (`rate_limiting.h`), without libfranka's extra packet-loss tolerance.

@@ -2,8 +2,8 @@
 //! geometric Jacobian and manipulability.
 //!
 //! Modified DH after Craig, `T_{i-1,i} = Rx(alpha) Tx(a) Rz(q) Tz(d)`, with the
-//! table of the Franka FCI docs (`control_parameters.rst`, REFERENCE.md
-//! section 6); the Panda and the FR3 share it. The Franka Hand TCP is
+//! table of the Franka FCI docs (`frankaemika/docs`,
+//! `source/control_parameters.rst`; restated in the crate docs); the Panda and the FR3 share it. The Franka Hand TCP is
 //! `F_T_EE = Rz(-pi/4) Tz(0.1034)` (`franka_ros` `franka_hand.xacro`).
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};

@@ -1,5 +1,7 @@
-//! The paper's four tasks as TCP waypoints (FAKP-Net, section on robot
-//! experiments; DESIGN.md "Tasks the paper runs"), from affordance frames in
+//! The paper's four tasks as TCP waypoints (FAKP-Net, "3D Affordance
+//! Keypoint Detection for Robotic Manipulation", Sec. VI "Manipulation Task
+//! Specifications": put a tomato into a bowl, cut a sausage with a knife,
+//! scoop from a bowl, wrap-grasp and lift a cup), from affordance frames in
 //! the robot base frame.
 //!
 //! Conventions: the Franka Hand closes along its TCP y axis and approaches

@@ -1,4 +1,5 @@
-//! Forward kinematics against REFERENCE.md, the Jacobian against finite
+//! Forward kinematics against the Franka FCI docs' DH table and the
+//! design's reference poses (listed in the crate docs), the Jacobian against finite
 //! differences, conversions.
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
