@@ -1,4 +1,5 @@
-//! `affkp fk` on files written here; expected poses from REFERENCE.md section 6.
+//! `affkp fk` on files written here; expected poses from the
+//! Franka FCI docs' DH table (the reference poses in affkp-franka's crate docs).
 
 use std::process::Command;
 

@@ -1,5 +1,5 @@
 //! `affkp frames` on files written here; expected frames worked out by hand
-//! from DESIGN.md's rules.
+//! from the design's rules (the table in `affkp_frames::rules`).
 
 use std::path::Path;
 use std::process::{Command, Output};

@@ -8,7 +8,8 @@
 //! - In-plane flips mirror all images together, the keypoints with them
 //!   (`x -> -x` for a left-right flip, `y -> -y` for an up-down flip), and
 //!   the principal point (`cx -> (W - 1) - cx`). A mirror keeps every
-//!   keypoint's meaning in DESIGN.md's conventions: each keypoint is named
+//!   keypoint's meaning in the conventions of [`affkp_core::Keypoints`]:
+//!   each keypoint is named
 //!   by the part it sits on (free end, junction, spine, edge, tip, rim
 //!   ends, facing side), never by a handedness, and frames are rebuilt from
 //!   the keypoints. A flip is therefore applied only when every region's

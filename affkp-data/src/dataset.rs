@@ -29,7 +29,9 @@ pub struct ExampleConfig {
 ///
 /// Offsets follow the shared convention `offset[i][j] = kp_j - x_i`
 /// (metres, camera frame), so the vote of point i for keypoint j is
-/// `x_i + offset[i][j]` (DESIGN.md, "Voted keypoint").
+/// `x_i + offset[i][j]` (the voted keypoint `vkp_i^j = x_i + of_i^j` of
+/// FAKP-Net, "3D Affordance Keypoint Detection for Robotic Manipulation",
+/// Sec. III, "3D Keypoints Offsets Decoder").
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingExample {
     /// The (augmented) sample the points came from.

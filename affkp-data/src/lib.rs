@@ -13,7 +13,8 @@
 //! an RGB image (per-part colours, Lambert shading, a wood-grain table), a
 //! depth image with Kinect noise ([`DepthNoise`]), and label and instance
 //! images. Each visible region gets four keypoints in the camera frame
-//! following DESIGN.md's conventions, on the visible surface, with its
+//! following affkp's keypoint conventions per affordance (the table in
+//! [`affkp_core::Keypoints`]), on the visible surface, with its
 //! symmetry flag. The same seed gives the same sample; [`synthesize`]
 //! writes a data set, generating scenes in parallel.
 //!
@@ -31,8 +32,10 @@
 //!                              "symmetry" (0..3), "points", "tool"}]}
 //! ```
 //!
-//! Ids are six digits (`000000`). Each region entry is also a DESIGN.md
-//! region (`affkp_core::Region` reads it, ignoring the extra fields).
+//! `camera.json` is [`affkp_core::CameraIntrinsics`]'s JSON form (pixels).
+//! Ids are six digits (`000000`). Each region entry is also a region in the
+//! affkp region JSON form ([`affkp_core::Region`] reads it, ignoring the
+//! extra fields).
 //!
 //! # Real data
 //!
@@ -40,8 +43,10 @@
 //! depth.png, label.mat}` with `gt_label` from the MAT-file ([`parse_mat`],
 //! level 5, compressed or not) mapped to our ids, and the split files
 //! ([`parse_umd_split`]). [`parse_keypoint_txt`] and [`lift_keypoints`] read
-//! AffKp's `*_keypoint.txt` and lift kp1..kp4 to 3-D with the depth image,
-//! reporting keypoints without depth.
+//! AffKp's `*_keypoint.txt` (`ivalab/AffKpNet`, `encoding/datasets/umd.py`:
+//! blocks of one affordance-name line and five `x y` pixel lines, kp5 the
+//! centre, which is dropped as in UMDKP) and lift kp1..kp4 to 3-D with the
+//! depth image, reporting keypoints without depth.
 //!
 //! # Training
 //!

@@ -305,7 +305,8 @@ pub fn parse_mat(bytes: &[u8], path: &Path) -> Result<Vec<MatArray>> {
 }
 
 /// UMD's `gt_label` from the bytes of a `label.mat`, mapped to our ids
-/// (support to background, wrap-grasp 7 to 6; DESIGN.md "Labels").
+/// (support to background, wrap-grasp 7 to 6; see
+/// [`affkp_core::Affordance`]).
 ///
 /// # Errors
 /// [`DataError::Mat`] when the file does not parse or has no 2-D

@@ -12,7 +12,8 @@
 //! ```
 //!
 //! Keypoints are in metres in the camera frame; `points` is the region's
-//! number of pixels; each entry is also a valid DESIGN.md region.
+//! number of pixels; each entry is also a valid region in the JSON form of
+//! [`affkp_core::Region`].
 
 use std::path::{Path, PathBuf};
 

@@ -9,7 +9,8 @@
 //! diameter < 6.5 cm, and shallow), and geometry rather than colour tells
 //! them apart; handle and head of a hammer share a colour as often as not.
 //!
-//! Keypoints follow DESIGN.md's conventions per affordance; the rules that
+//! Keypoints follow the conventions per affordance of
+//! `affkp_core::Keypoints`; the rules that
 //! depend on the viewpoint ("across the handle", "on the side facing the
 //! camera") are kept as [`KeypointRule`]s and evaluated once the tool is
 //! placed in front of a camera.

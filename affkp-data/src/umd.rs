@@ -1,5 +1,8 @@
-//! The UMD part-affordance data set on disk (Myers et al., ICRA 2015;
-//! REFERENCE.md section 5): `tools/<cat>_<NN>/<cat>_<NN>_<frame>_rgb.jpg`,
+//! The UMD part-affordance data set on disk (Myers et al., "Affordance
+//! Detection of Tool Parts from Geometric Features", ICRA 2015; label ids
+//! as in the authors' `aalibash/SRFAff_v1`, `label_classes.m`: 0
+//! background, 1 grasp, 2 cut, 3 scoop, 4 contain, 5 pound, 6 support,
+//! 7 wrap-grasp): `tools/<cat>_<NN>/<cat>_<NN>_<frame>_rgb.jpg`,
 //! `..._depth.png` (16-bit mm), `..._label.mat` (`gt_label`, UMD ids), and
 //! the split files `category_split.txt` / `novel_split.txt` with lines
 //! `<1|2> <tool>` (1 train, 2 test).

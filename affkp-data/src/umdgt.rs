@@ -180,7 +180,7 @@ pub struct Lifted {
 }
 
 /// Lifts kp1..kp4 of each region to the camera frame with the depth image
-/// (`x = (u - cx) z / fx`, `y = (v - cy) z / fy`, REFERENCE.md section 4),
+/// (`x = (u - cx) z / fx`, `y = (v - cy) z / fy`, as PVN3D back-projects),
 /// dropping the centre kp5. Where the keypoint's pixel has no depth, the
 /// nearest pixel with depth within `search_px` pixels is used (the surface
 /// point UMDKP moves it to); without one the keypoint is reported in

@@ -1,5 +1,6 @@
 //! The synthetic generator: determinism, label / region consistency,
-//! keypoints on the visible surface with their DESIGN.md meaning, and the
+//! keypoints on the visible surface with the design's meaning per
+//! affordance (`affkp_core::Keypoints`), and the
 //! depth noise model's statistics.
 
 use affkp_core::{Affordance, CameraIntrinsics};

@@ -67,7 +67,7 @@ fn check(seed: u64, augment: Augment) -> Result<(), TestCaseError> {
             (r.instance, r.affordance.id()),
             (ex.instances[i], ex.labels[i])
         );
-        // offset = kp - x, so x + offset is the keypoint (DESIGN.md vote).
+        // offset = kp - x, so x + offset is the keypoint (the design's vote).
         for j in 0..4 {
             for a in 0..3 {
                 let vote = ex.points[[i, a]] + ex.offsets[[i, j, a]];

@@ -1,5 +1,6 @@
 //! The tool catalogue: one builder per UMD category, with size ranges of
-//! real tools and DESIGN.md's keypoint rules per affordance.
+//! real tools and the keypoint conventions per affordance of
+//! `affkp_core::Keypoints`.
 
 use affkp_core::{Affordance, Symmetry};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -114,7 +115,7 @@ impl<R: Rng> Builder<'_, R> {
     }
 
     /// A straight handle along -x from `x_join` at axis height `z`; returns
-    /// its grasp region (DESIGN.md: kp1 free end, kp2 junction, kp3/kp4
+    /// its grasp region (grasp keypoints: kp1 free end, kp2 junction, kp3/kp4
     /// across the middle).
     fn handle(&mut self, length: f64, r: f64, z: f64, x_join: f64, color: [f32; 3]) {
         let (free, join) = (x_join - length, x_join);
@@ -176,7 +177,7 @@ impl<R: Rng> Builder<'_, R> {
             Affordance::Cut,
             steel,
         );
-        // DESIGN.md, cut: kp1 on the spine, kp2 on the edge opposite it (the
+        // The design's cut keypoints: kp1 on the spine, kp2 on the edge opposite it (the
         // contact point), kp3 the blade's end at the handle, kp4 its tip; all
         // on the top face. Which long side is the edge is random (a mirror).
         let edge: f64 = if self.rng.random_bool(0.5) { 1.0 } else { -1.0 };
@@ -215,7 +216,7 @@ impl<R: Rng> Builder<'_, R> {
         });
     }
 
-    /// DESIGN.md, scoop and contain: kp1, kp2 the ends of the long rim
+    /// Scoop and contain keypoints: kp1, kp2 the ends of the long rim
     /// diameter (kp1 nearer the handle), kp3, kp4 the perpendicular ones.
     fn rim_region(&mut self, aff: Affordance, sym: Symmetry, c: Point3<f64>, half: [f64; 2]) {
         self.regions.push(RegionSpec {
@@ -321,7 +322,7 @@ impl<R: Rng> Builder<'_, R> {
         );
     }
 
-    /// DESIGN.md, pound: kp1 on the back of the head, kp2 the striking face
+    /// Pound keypoints: kp1 on the back of the head, kp2 the striking face
     /// centre, kp3 where the handle joins the head, kp4 opposite; placed on
     /// the head's top face, just inside its edges.
     fn pound_region(&mut self, sym: Symmetry, head_x: [f64; 2], face_y: f64, top: f64) {

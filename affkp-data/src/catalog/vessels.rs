@@ -67,7 +67,7 @@ impl<R: Rng> Builder<'_, R> {
         let rim = Point3::new(0.0, 0.0, h);
         let rr = r - wall / 2.0;
         self.regions.push(round_rim_contain(rim, z, rr));
-        // DESIGN.md, wrap-grasp: kp1, kp2 across the body at the grasp
+        // The design's wrap-grasp keypoints: kp1, kp2 across the body at the grasp
         // height, kp3 on the top edge and kp4 on the base, facing the camera.
         let grasp = Point3::new(0.0, 0.0, h / 2.0);
         self.regions.push(RegionSpec {
