@@ -124,7 +124,7 @@ pub fn isometry_from_matrix(m: &Matrix4<f64>) -> Result<Isometry3<f64>> {
         .fold(0.0, f64::max);
     if off > RIGID_TOLERANCE {
         return Err(not_rigid(format!(
-            "bottom row is {bottom:?}, expected [0, 0, 0, 1] (row/column-major mix-up?)"
+            "last row is {bottom:?}, expected [0, 0, 0, 1] (row/column-major mix-up?)"
         )));
     }
     let q = rotation_from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned())?;
