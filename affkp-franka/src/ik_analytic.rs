@@ -28,13 +28,14 @@ use serde::{Deserialize, Serialize};
 use crate::error::{FrankaError, Result};
 use crate::limits::{JointLimits, Joints};
 use crate::pose::pose_error;
-use crate::robot::{EndFrame, FLANGE_D, Robot, Rt};
+use crate::robot::{DH, EndFrame, FLANGE_D, Robot, Rt};
 
-const D1: f64 = 0.333;
-const D3: f64 = 0.316;
-const D5: f64 = 0.384;
-const A4: f64 = 0.0825;
-const A7: f64 = 0.088;
+// The lengths the geometric solution uses, read from the one DH table.
+const D1: f64 = DH[0].1;
+const D3: f64 = DH[2].1;
+const D5: f64 = DH[4].1;
+const A4: f64 = DH[3].0;
+const A7: f64 = DH[6].0;
 /// `K` of `|p6 - p2|^2 = K + A cos q4 + B sin q4`.
 const K_ELBOW: f64 = 2.0 * A4 * A4 + D3 * D3 + D5 * D5;
 const A_ELBOW: f64 = 2.0 * (D3 * D5 - A4 * A4);
