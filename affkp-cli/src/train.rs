@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use affkp_core::CloudConfig;
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
-use affkp_model::{FakpConfig, LrSchedule, Trainer, parse_config};
+use affkp_model::{FakpConfig, LossConfig, LrSchedule, OffsetNormalisation, Trainer, parse_config};
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -91,6 +91,34 @@ pub struct Args {
     /// Torchvision ResNet weights (SafeTensors) to start the RGB branch from.
     #[arg(long)]
     imagenet: Option<PathBuf>,
+    /// lambda, the weight of the semantic term in L = L_kp + lambda L_sem (paper: 100).
+    #[arg(long, default_value_t = affkp_model::loss::SEMANTIC_WEIGHT)]
+    sem_weight: f32,
+    /// The offset loss's denominator: all points (the paper's Eq. 2) or the
+    /// points inside regions (PVN3D's code).
+    #[arg(long, value_enum, default_value_t = OffsetNormArg::AllPoints)]
+    offset_norm: OffsetNormArg,
+}
+
+/// `--offset-norm`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OffsetNormArg {
+    /// 1/N over all points (paper).
+    AllPoints,
+    /// 1/(points in regions) (PVN3D's `of_l1_loss`).
+    RegionPoints,
+}
+
+impl Args {
+    fn loss(&self) -> LossConfig {
+        LossConfig {
+            semantic_weight: self.sem_weight,
+            offset_normalisation: match self.offset_norm {
+                OffsetNormArg::AllPoints => OffsetNormalisation::AllPoints,
+                OffsetNormArg::RegionPoints => OffsetNormalisation::RegionPoints,
+            },
+        }
+    }
 }
 
 /// What `state.json` records after each finished epoch.
@@ -119,6 +147,9 @@ struct State {
     schedule: LrSchedule,
     /// Batch size.
     batch: usize,
+    /// The loss weights (runs before this field existed trained the paper's).
+    #[serde(default)]
+    loss: LossConfig,
 }
 
 fn load_config(spec: &str) -> Result<FakpConfig> {
@@ -159,6 +190,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if !(args.lr.is_finite() && args.lr > 0.0 && args.lr < 1.0) {
         bail!("--lr {}: must be in (0, 1)", args.lr);
+    }
+    if !(args.sem_weight.is_finite() && args.sem_weight >= 0.0) {
+        bail!("--sem-weight {}: must be finite and >= 0", args.sem_weight);
     }
     if !(0.0..1.0).contains(&args.val_share) {
         bail!("--val-share {}: must be in [0, 1)", args.val_share);
@@ -221,12 +255,21 @@ pub fn run(args: Args) -> Result<()> {
                 args.config
             );
         }
+        if st.loss != args.loss() {
+            bail!(
+                "--resume: {} trains with the loss {:?}, not {:?} (repeat the run's --sem-weight / --offset-norm)",
+                args.out.display(),
+                st.loss,
+                args.loss()
+            );
+        }
         trainer = Trainer::from_net(
             config.clone(),
             affkp_model::FakpNet::new(&config, trainer.device())?,
             trainer.device().clone(),
             args.clip_norm,
-        );
+        )
+        .with_loss(st.loss);
         trainer
             .load_state(&args.out.join(&st.checkpoint))
             .with_context(|| format!("--resume: loading the checkpoint {}", st.checkpoint))?;
@@ -268,7 +311,8 @@ pub fn run(args: Args) -> Result<()> {
             trainer.net().clone(),
             trainer.device().clone(),
             args.clip_norm,
-        );
+        )
+        .with_loss(args.loss());
         State {
             epoch: 0,
             step: 0,
@@ -281,6 +325,7 @@ pub fn run(args: Args) -> Result<()> {
             config: config.clone(),
             schedule,
             batch: args.batch,
+            loss: args.loss(),
         }
     };
     let schedule = state.schedule;

@@ -95,6 +95,7 @@ pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,
     load_weights, parse_config, read_config, save_model,
 };
+pub use loss::{LossConfig, OffsetNormalisation};
 pub use train::{DEFAULT_CLIP_NORM, LrSchedule, OPTIMIZER_FILE, Trainer};
 
 pub use burn;

@@ -4,6 +4,7 @@
 
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
+use serde::{Deserialize, Serialize};
 
 use crate::input::NUM_CLASSES;
 
@@ -45,9 +46,62 @@ pub fn focal_loss(
 ///
 /// `pred`, `target` `[M, 4, 3]` metres; `in_region` `[M]` 1.0 or 0.0.
 pub fn offset_loss(pred: Tensor<3>, target: Tensor<3>, in_region: Tensor<1>) -> Tensor<1> {
+    offset_loss_normalised(pred, target, in_region, OffsetNormalisation::AllPoints)
+}
+
+/// [`offset_loss`] with a choice of its denominator (see
+/// [`OffsetNormalisation`]).
+pub fn offset_loss_normalised(
+    pred: Tensor<3>,
+    target: Tensor<3>,
+    in_region: Tensor<1>,
+    norm: OffsetNormalisation,
+) -> Tensor<1> {
     let m = pred.dims()[0];
-    let mask = in_region.reshape([m, 1, 1]);
-    ((pred - target).abs() * mask).sum().div_scalar(m as f32)
+    let mask = in_region.clone().reshape([m, 1, 1]);
+    let sum = ((pred - target).abs() * mask).sum();
+    match norm {
+        OffsetNormalisation::AllPoints => sum.div_scalar(m as f32),
+        OffsetNormalisation::RegionPoints => sum / (in_region.sum() + 1e-3),
+    }
+}
+
+/// The denominator of the offset loss.
+///
+/// The paper's Eq. 2 divides by all N points; PVN3D's code (`of_l1_loss`
+/// with `normalize=True`) divides by the number of points inside regions
+/// (plus 1e-3). Where regions cover a few per cent of the image, as in
+/// cluttered table scenes, the paper's form makes the keypoint term tens of
+/// times smaller than the semantic one and the offsets learn slowly.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OffsetNormalisation {
+    /// `1/N` over all points (the paper's Eq. 2; the default).
+    #[default]
+    AllPoints,
+    /// `1/(number of points in regions + 1e-3)` (PVN3D's `of_l1_loss`).
+    RegionPoints,
+}
+
+/// The weights of the multi-task loss `L = L_kp + lambda L_sem`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LossConfig {
+    /// lambda, the weight of the semantic term (paper: 100).
+    pub semantic_weight: f32,
+    /// The offset loss's denominator.
+    #[serde(default)]
+    pub offset_normalisation: OffsetNormalisation,
+}
+
+impl Default for LossConfig {
+    /// The paper's loss: lambda = 100, offsets over all points.
+    fn default() -> Self {
+        LossConfig {
+            semantic_weight: SEMANTIC_WEIGHT,
+            offset_normalisation: OffsetNormalisation::AllPoints,
+        }
+    }
 }
 
 /// The three terms of the multi-task loss, as plain numbers.
@@ -94,10 +148,27 @@ pub fn multi_task_loss(
     offsets: Tensor<3>,
     t: &Targets,
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+    multi_task_loss_with(logits, offsets, t, &LossConfig::default())
+}
+
+/// [`multi_task_loss`] with the weights of `config`:
+/// `L_kp + config.semantic_weight * L_sem`, `L_kp` normalised as
+/// `config.offset_normalisation` says.
+pub fn multi_task_loss_with(
+    logits: Tensor<2>,
+    offsets: Tensor<3>,
+    t: &Targets,
+    config: &LossConfig,
+) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
     let sem = focal_loss(logits, t.labels.clone(), &FOCAL_ALPHA, FOCAL_GAMMA);
-    let kp = offset_loss(offsets, t.offsets.clone(), t.in_region.clone());
+    let kp = offset_loss_normalised(
+        offsets,
+        t.offsets.clone(),
+        t.in_region.clone(),
+        config.offset_normalisation,
+    );
     (
-        kp.clone() + sem.clone().mul_scalar(SEMANTIC_WEIGHT),
+        kp.clone() + sem.clone().mul_scalar(config.semantic_weight),
         sem,
         kp,
     )

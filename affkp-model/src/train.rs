@@ -16,7 +16,7 @@ use crate::config::FakpConfig;
 use crate::error::{ModelError, Result};
 use crate::fakp::{Batch, FakpNet};
 use crate::input::NetworkInput;
-use crate::loss::{LossValues, Targets, multi_task_loss};
+use crate::loss::{LossConfig, LossValues, Targets, multi_task_loss_with};
 use crate::store::{FakpModel, WEIGHTS_FILE, default_device, load_weights, temp_path};
 
 /// The learning rate over training.
@@ -84,6 +84,7 @@ pub struct Trainer {
     optim: ModuleOptimizer,
     device: Device,
     clip_norm: f32,
+    loss: LossConfig,
 }
 
 impl std::fmt::Debug for Trainer {
@@ -127,7 +128,20 @@ impl Trainer {
             optim,
             device,
             clip_norm,
+            loss: LossConfig::default(),
         }
+    }
+
+    /// The same trainer with the loss weights of `loss` (default: the
+    /// paper's, [`LossConfig::default`]).
+    pub fn with_loss(mut self, loss: LossConfig) -> Self {
+        self.loss = loss;
+        self
+    }
+
+    /// The loss weights.
+    pub fn loss_config(&self) -> &LossConfig {
+        &self.loss
     }
 
     /// The config.
@@ -160,7 +174,7 @@ impl Trainer {
         let net = self.net.valid();
         let (batch, targets) = prepare(&self.config, examples, &inner)?;
         let out = net.forward(&batch);
-        let (total, sem, kp) = multi_task_loss(out.logits, out.offsets, &targets);
+        let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
         Ok(LossValues {
             total: scalar(total)?,
             semantic: scalar(sem)?,
@@ -177,7 +191,7 @@ impl Trainer {
     pub fn step(&mut self, examples: &[&TrainingExample], lr: f64) -> Result<LossValues> {
         let (batch, targets) = prepare(&self.config, examples, &self.device)?;
         let out = self.net.forward(&batch);
-        let (total, sem, kp) = multi_task_loss(out.logits, out.offsets, &targets);
+        let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
         let values = LossValues {
             total: scalar(total.clone())?,
             semantic: scalar(sem)?,

@@ -2,7 +2,8 @@
 
 use affkp_model::burn::tensor::{Int, Tensor, TensorData};
 use affkp_model::loss::{
-    FOCAL_ALPHA, FOCAL_GAMMA, Targets, focal_loss, multi_task_loss, offset_loss,
+    FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, Targets, focal_loss,
+    multi_task_loss, multi_task_loss_with, offset_loss, offset_loss_normalised,
 };
 
 fn value(t: Tensor<1>) -> f64 {
@@ -70,4 +71,74 @@ fn multi_task_loss_is_kp_plus_100_sem() {
     assert!((kp - 0.6).abs() < 1e-6);
     assert!((sem - 0.0507408).abs() < 1e-5);
     assert!((total - (kp + 100.0 * sem)).abs() < 1e-5);
+}
+
+#[test]
+fn region_normalised_offset_loss_divides_by_region_points() {
+    let d = affkp_model::default_device();
+    // Three points, two in regions (off by 0.1 and 0.3 per component:
+    // 1.2 and 3.6), one background point ignored: (1.2 + 3.6) / (2 + 1e-3).
+    let mut pred = vec![0.1f32; 12];
+    pred.extend(vec![0.3f32; 12]);
+    pred.extend(vec![7.0f32; 12]);
+    let pred = Tensor::<3>::from_data(TensorData::new(pred, [3, 4, 3]), &d);
+    let target = Tensor::<3>::zeros([3, 4, 3], &d);
+    let mask = Tensor::<1>::from_data(TensorData::new(vec![1.0f32, 1.0, 0.0], [3]), &d);
+    let got = value(offset_loss_normalised(
+        pred.clone(),
+        target.clone(),
+        mask.clone(),
+        OffsetNormalisation::RegionPoints,
+    ));
+    let want = 4.8 / 2.001;
+    assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+    // The paper's form of the same batch: 4.8 / 3.
+    let paper = value(offset_loss_normalised(
+        pred,
+        target,
+        mask,
+        OffsetNormalisation::AllPoints,
+    ));
+    assert!((paper - 1.6).abs() < 1e-5, "{paper}");
+}
+
+#[test]
+fn region_normalised_loss_of_a_batch_without_regions_is_zero_not_nan() {
+    let d = affkp_model::default_device();
+    let pred = Tensor::<3>::ones([2, 4, 3], &d);
+    let target = Tensor::<3>::zeros([2, 4, 3], &d);
+    let mask = Tensor::<1>::zeros([2], &d);
+    let got = value(offset_loss_normalised(
+        pred,
+        target,
+        mask,
+        OffsetNormalisation::RegionPoints,
+    ));
+    assert_eq!(got, 0.0);
+}
+
+#[test]
+fn multi_task_loss_with_weights_from_its_config() {
+    let d = affkp_model::default_device();
+    let mut pred = vec![0.1f32; 12];
+    pred.extend(vec![5.0f32; 12]);
+    let pred = Tensor::<3>::from_data(TensorData::new(pred, [2, 4, 3]), &d);
+    let t = Targets::new(&[1, 0], vec![0.0; 24], &[true, false], &d);
+    let config = LossConfig {
+        semantic_weight: 10.0,
+        offset_normalisation: OffsetNormalisation::RegionPoints,
+    };
+    let (total, sem, kp) = multi_task_loss_with(logits(), pred, &t, &config);
+    let (total, sem, kp) = (value(total), value(sem), value(kp));
+    assert!((kp - 1.2 / 1.001).abs() < 1e-5, "{kp}");
+    assert!((sem - 0.0507408).abs() < 1e-5);
+    assert!((total - (kp + 10.0 * sem)).abs() < 1e-5);
+    // The default is the paper's loss.
+    assert_eq!(LossConfig::default().semantic_weight, 100.0);
+    assert_eq!(
+        LossConfig::default().offset_normalisation,
+        OffsetNormalisation::AllPoints
+    );
+    let json = serde_json::to_string(&config).unwrap();
+    assert_eq!(serde_json::from_str::<LossConfig>(&json).unwrap(), config);
 }
