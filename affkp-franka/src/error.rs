@@ -86,6 +86,27 @@ pub enum FrankaError {
         /// What is missing or wrong.
         reason: String,
     },
+    /// A configuration or a motion that the task needs collides with the
+    /// scene or with the robot itself.
+    #[error("{what} is in collision: {contact}")]
+    InCollision {
+        /// What collides (e.g. `the start configuration`, `the straight approach`).
+        what: String,
+        /// The first contact found.
+        contact: Box<crate::scene::Contact>,
+    },
+    /// The collision-free path search ran out of budget.
+    #[error(
+        "no collision-free path found within the budget ({iterations} RRT-Connect iterations, {elapsed_s:.2} s, {nodes} nodes)"
+    )]
+    NoPath {
+        /// Iterations made.
+        iterations: usize,
+        /// Time spent (s).
+        elapsed_s: f64,
+        /// Nodes in both trees.
+        nodes: usize,
+    },
     /// A task waypoint could not be turned into joints.
     #[error("task {task}: waypoint {index} ({name}) failed: {source}")]
     Waypoint {

@@ -90,22 +90,31 @@
 // with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+mod collision;
 mod error;
 mod ik_analytic;
 mod ik_numeric;
 mod limits;
 mod plan;
+mod plan_scene;
 mod pose;
 pub mod report;
 mod robot;
+mod rrt;
+mod scene;
 mod task;
 mod task_frame;
 mod trajectory;
 
+pub use collision::{
+    Body, Capsule, CollisionModel, EXCLUDED_PAIRS, FINGER_JOINT_Z_M, Link, panda_bodies,
+    point_segment_distance, segment_distance,
+};
 pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
 pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
+pub use plan_scene::{CollisionConfig, plan_task_in_scene, plan_waypoints_in_scene};
 pub use pose::{
     RIGID_TOLERANCE, from_libfranka, from_row_major, isometry_from_matrix, pose_distance,
     rotation_log, to_libfranka, to_row_major,
@@ -113,6 +122,11 @@ pub use pose::{
 pub use robot::{
     DH, EndFrame, FLANGE_D, HAND_TCP_D, Jacobian, Q_READY, Robot, RobotKind, joints_from_slice,
     twist,
+};
+pub use rrt::{MAX_RRT_ITERATIONS, RrtConfig, rrt_connect};
+pub use scene::{
+    Contact, HandState, MAX_PATH_CHECKS, MAX_SCENE_POINTS, Obstacle, PathContact, Scene,
+    SceneConfig, check_path, collides,
 };
 
 pub use plan::{

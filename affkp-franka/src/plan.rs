@@ -30,6 +30,9 @@ pub struct PlanConfig {
     pub numeric: NumericIk,
     /// Continuity rules of linear moves.
     pub continuity: Continuity,
+    /// Collision checking and the collision-free path search
+    /// ([`crate::plan_task_in_scene`]; unused by [`plan_task`]).
+    pub collision: crate::plan_scene::CollisionConfig,
 }
 
 /// How linear moves are tracked so that the arm stays on one IK branch.
@@ -120,6 +123,7 @@ impl PlanConfig {
                 "must be in 1..=10000",
             );
         }
+        self.collision.validate()?;
         self.analytic.validate()?;
         self.numeric.validate()
     }
@@ -148,21 +152,33 @@ pub struct Plan {
     pub start: Joints,
     /// Waypoints in order.
     pub waypoints: Vec<PlannedWaypoint>,
-    /// Trajectory through `start` and every waypoint.
+    /// Collision-free configurations the arm passes through (at rest)
+    /// before each waypoint, one list per waypoint: empty where the
+    /// straight joint motion is free (always, without a scene).
+    pub vias: Vec<Vec<Joints>>,
+    /// Trajectory through `start`, the vias and every waypoint.
     pub trajectory: Trajectory,
 }
 
 impl Plan {
     /// The gripper commands with the time they are due (s).
     pub fn gripper_events(&self) -> Vec<(f64, &'static str, Gripper)> {
-        let times = self.trajectory.waypoint_times();
+        let times = self.arrival_times();
         self.waypoints
             .iter()
-            .enumerate()
-            .filter_map(|(i, w)| {
-                w.waypoint
-                    .gripper
-                    .map(|g| (times[i + 1], w.waypoint.name, g))
+            .zip(times)
+            .filter_map(|(w, t)| w.waypoint.gripper.map(|g| (t, w.waypoint.name, g)))
+            .collect()
+    }
+
+    /// When the trajectory reaches each task waypoint (s), vias skipped.
+    pub fn arrival_times(&self) -> Vec<f64> {
+        let times = self.trajectory.waypoint_times();
+        let mut k = 0;
+        (0..self.waypoints.len())
+            .map(|i| {
+                k += 1 + self.vias.get(i).map_or(0, Vec::len);
+                times.get(k).copied().unwrap_or(f64::NAN)
             })
             .collect()
     }
@@ -407,6 +423,7 @@ pub fn plan_waypoints(
     Ok(Plan {
         task,
         start: *start,
+        vias: vec![Vec::new(); planned.len()],
         waypoints: planned,
         trajectory,
     })

@@ -59,6 +59,11 @@ pub struct WaypointReport {
     pub gripper: Option<Gripper>,
     /// The dwell on arrival (s).
     pub dwell_s: f64,
+    /// Collision-free configurations passed through (at rest) on the way
+    /// here (rad); absent from the JSON when the straight joint motion is
+    /// free.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub via: Vec<Joints>,
 }
 
 /// One trajectory sample of a [`PlanReport`].
@@ -95,14 +100,15 @@ impl Plan {
     /// The plan as its JSON document, with the limit fractions measured
     /// against `robot`'s limits (the robot it was planned for).
     pub fn report(&self, robot: &Robot) -> PlanReport {
-        let times = self.trajectory.waypoint_times();
+        let times = self.arrival_times();
         let waypoints = self
             .waypoints
             .iter()
             .enumerate()
             .map(|(i, w)| WaypointReport {
                 name: w.waypoint.name.to_string(),
-                time: times[i + 1],
+                time: times[i],
+                via: self.vias.get(i).cloned().unwrap_or_default(),
                 tcp: crate::pose::to_row_major(&w.waypoint.pose),
                 q: w.q,
                 gripper: w.waypoint.gripper,
