@@ -8,10 +8,19 @@
 //! knife handle) and a `cut` frame with `contact` (and `direction`, default
 //! its y axis); `scoop`: `grasp` (spoon handle), `scoop` and `contain`;
 //! `wrap`: a `wrap-grasp` frame with `width_m`.
+//!
+//! With `--scene CLOUD.ply` (obstacle points in the robot base frame,
+//! optionally `--table-z` and `--object-radius-m`) the plan is
+//! collision-checked (`affkp_franka::plan_task_in_scene`): a transfer that
+//! would collide detours (its waypoint gains a `via` list in the JSON), and
+//! a collision that cannot be avoided is an error naming the waypoint.
 
 use std::path::PathBuf;
 
-use affkp_franka::{AffordanceFrame, PlanConfig, Q_READY, Task, plan_task};
+use affkp_core::PointCloud;
+use affkp_franka::{
+    Affordance, AffordanceFrame, PlanConfig, Q_READY, Scene, Task, plan_task, plan_task_in_scene,
+};
 use anyhow::{Context, Result};
 
 use crate::fk::{RobotArg, read_joints, read_json};
@@ -40,6 +49,18 @@ pub struct Args {
     /// metres, base frame); default: where the knife is after lifting.
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     cut_target: Option<String>,
+    /// Obstacles: a PLY point cloud in the robot base frame (metres). The
+    /// plan is then collision-checked and transfers detour around them.
+    #[arg(long, value_name = "CLOUD.ply")]
+    scene: Option<PathBuf>,
+    /// With --scene: a table at this base height (m); its points leave the
+    /// obstacles and the fingertips may touch it at the grasp.
+    #[arg(long, value_name = "Z", allow_hyphen_values = true, requires = "scene")]
+    table_z: Option<f64>,
+    /// With --scene: points within this distance (m) of a grasp or
+    /// wrap-grasp frame's origin are the object, which the fingers may touch.
+    #[arg(long, value_name = "R", default_value_t = 0.05, requires = "scene")]
+    object_radius_m: f64,
 }
 
 /// The `--task` choices.
@@ -91,7 +112,26 @@ pub fn run(args: Args) -> Result<()> {
         config.task.cut_target = Some([v[0], v[1], v[2]]);
     }
     let frames: Vec<AffordanceFrame> = read_json(&args.frames)?;
-    let plan = plan_task(&robot, task, &frames, &start, &config)?;
+    let plan = match &args.scene {
+        None => plan_task(&robot, task, &frames, &start, &config)?,
+        Some(path) => {
+            let cloud = PointCloud::read_ply(path)?;
+            let mut scene = Scene::new(cloud.points(), config.collision.scene)
+                .with_context(|| format!("--scene {}", path.display()))?;
+            if let Some(z) = args.table_z {
+                scene = scene.with_table(z).context("--table-z")?;
+            }
+            for f in frames
+                .iter()
+                .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
+            {
+                scene = scene
+                    .with_object(&f.origin(), args.object_radius_m)
+                    .context("--object-radius-m")?;
+            }
+            plan_task_in_scene(&robot, task, &frames, &start, &config, &scene)?
+        }
+    };
 
     // The document is derived once, in affkp-franka (`PlanReport`).
     let report = plan.report(&robot);

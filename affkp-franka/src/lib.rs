@@ -12,6 +12,13 @@
 //!   through waypoints within velocity and acceleration limits.
 //! - [`plan_task`]: the paper's four tasks (tomato into a bowl, cut, scoop,
 //!   wrap-grasp a cup) from affordance frames in the robot base frame.
+//! - [`Scene`], [`collides`], [`check_path`]: the arm, the Franka Hand and
+//!   its fingers as capsules (Franka's own self-collision volumes, see
+//!   [`CollisionModel`]) against a point cloud (k-d tree, safety margin),
+//!   a table plane and the arm itself, with the grasped object and the
+//!   table contact at the grasp allowed explicitly ([`HandState`]).
+//! - [`plan_task_in_scene`]: [`plan_task`] made collision-free, with
+//!   seeded [`rrt_connect`] detours where a transfer motion collides.
 //!
 //! Every answer is strictly within the joint limits; an unreachable pose is
 //! an error, never NaN.
@@ -83,6 +90,28 @@
 //!     let reached = robot.fk(&q, EndFrame::Tcp);
 //!     assert!((reached.translation.vector - target.translation.vector).norm() < 1e-6);
 //! }
+//! # Ok::<(), affkp_franka::FrankaError>(())
+//! ```
+//!
+//! Collision checking against a point cloud:
+//!
+//! ```
+//! use affkp_franka::nalgebra::Point3;
+//! use affkp_franka::{HandState, Obstacle, Q_READY, Robot, Scene, SceneConfig, check_path, collides};
+//!
+//! let robot = Robot::panda();
+//! // A post of points 0.3 m in front of the base, and a table at z = 0.
+//! let post: Vec<Point3<f64>> = (0..60).map(|k| Point3::new(0.3, 0.0, 0.01 * k as f64)).collect();
+//! let scene = Scene::new(&post, SceneConfig::default())?.with_table(0.0)?;
+//! let hand = HandState::open(0.08);
+//! assert_eq!(collides(&robot, &Q_READY, &hand, &scene)?, None);
+//! // Swinging joint 1 by a half turn sweeps the arm through the post.
+//! let mut q = Q_READY;
+//! q[0] = 1.5;
+//! let mut from = Q_READY;
+//! from[0] = -1.5;
+//! let hit = check_path(&robot, &from, &q, &hand, &scene, 0.01)?.expect("the post is in the way");
+//! assert!(matches!(hit.contact.obstacle, Obstacle::Point { .. }));
 //! # Ok::<(), affkp_franka::FrankaError>(())
 //! ```
 

@@ -81,11 +81,14 @@ impl SceneConfig {
 }
 
 /// Points with a k-d tree (none when empty).
-#[derive(Clone)]
+#[derive(Clone, Default)]
 struct PointSet {
     points: Vec<Point3<f64>>,
     // Shared: a cloned scene keeps the one tree.
     tree: Option<Arc<ImmutableKdTree<f64, 3>>>,
+    // Bounding box of the points.
+    lo: [f64; 3],
+    hi: [f64; 3],
 }
 
 impl fmt::Debug for PointSet {
@@ -108,7 +111,19 @@ impl PointSet {
                 },
             )?))
         };
-        Ok(Self { points, tree })
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in &points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        Ok(Self {
+            points,
+            tree,
+            lo,
+            hi,
+        })
     }
 
     /// The deepest point inside `capsule` grown by `margin`: `(index, depth)`.
@@ -118,6 +133,13 @@ impl PointSet {
         let reach = c.radius_m + margin;
         let mid = nalgebra::center(&c.a, &c.b);
         let ball = (c.b - c.a).norm() * 0.5 + reach;
+        // The cloud's bounding box clears a capsule far from every point
+        // (most of the arm above a table) without a tree query.
+        for k in 0..3 {
+            if c.a[k].min(c.b[k]) - reach > self.hi[k] || c.a[k].max(c.b[k]) + reach < self.lo[k] {
+                return None;
+            }
+        }
         let mut best: Option<(usize, f64)> = None;
         tree.query(&[mid.x, mid.y, mid.z])
             .within::<SquaredEuclidean<f64>>(ball * ball)
@@ -294,14 +316,8 @@ impl Scene {
         Self {
             config: SceneConfig::default(),
             model: CollisionModel::panda(),
-            obstacles: PointSet {
-                points: Vec::new(),
-                tree: None,
-            },
-            object: PointSet {
-                points: Vec::new(),
-                tree: None,
-            },
+            obstacles: PointSet::default(),
+            object: PointSet::default(),
             table_m: None,
         }
     }
@@ -534,7 +550,7 @@ pub(crate) fn path_checks(q_a: &Joints, q_b: &Joints, max_step_rad: f64) -> Resu
     }
     let longest = (0..7).map(|i| (q_b[i] - q_a[i]).abs()).fold(0.0, f64::max);
     let n = (longest / max_step_rad).ceil();
-    if !(n < MAX_PATH_CHECKS as f64) {
+    if n.is_nan() || n >= MAX_PATH_CHECKS as f64 {
         return Err(FrankaError::InvalidParameter {
             name: "max_step_rad",
             value: max_step_rad,
