@@ -104,12 +104,13 @@
 //! let post: Vec<Point3<f64>> = (0..60).map(|k| Point3::new(0.3, 0.0, 0.01 * k as f64)).collect();
 //! let scene = Scene::new(&post, SceneConfig::default())?.with_table(0.0)?;
 //! let hand = HandState::open(0.08);
-//! assert_eq!(collides(&robot, &Q_READY, &hand, &scene)?, None);
-//! // Swinging joint 1 by a half turn sweeps the arm through the post.
-//! let mut q = Q_READY;
-//! q[0] = 1.5;
+//! // Joint 1 turned by -1.5 rad: the arm is well clear of the post.
 //! let mut from = Q_READY;
 //! from[0] = -1.5;
+//! assert_eq!(collides(&robot, &from, &hand, &scene)?, None);
+//! // Swinging joint 1 to +1.5 rad sweeps the arm through the post.
+//! let mut q = Q_READY;
+//! q[0] = 1.5;
 //! let hit = check_path(&robot, &from, &q, &hand, &scene, 0.01)?.expect("the post is in the way");
 //! assert!(matches!(hit.contact.obstacle, Obstacle::Point { .. }));
 //! # Ok::<(), affkp_franka::FrankaError>(())
