@@ -12,6 +12,13 @@
 //!   through waypoints within velocity and acceleration limits.
 //! - [`plan_task`]: the paper's four tasks (tomato into a bowl, cut, scoop,
 //!   wrap-grasp a cup) from affordance frames in the robot base frame.
+//! - [`Scene`], [`collides`], [`check_path`]: the arm, the Franka Hand and
+//!   its fingers as capsules (Franka's own self-collision volumes, see
+//!   [`CollisionModel`]) against a point cloud (k-d tree, safety margin),
+//!   a table plane and the arm itself, with the grasped object and the
+//!   table contact at the grasp allowed explicitly ([`HandState`]).
+//! - [`plan_task_in_scene`]: [`plan_task`] made collision-free, with
+//!   seeded [`rrt_connect`] detours where a transfer motion collides.
 //!
 //! Every answer is strictly within the joint limits; an unreachable pose is
 //! an error, never NaN.
@@ -85,27 +92,59 @@
 //! }
 //! # Ok::<(), affkp_franka::FrankaError>(())
 //! ```
+//!
+//! Collision checking against a point cloud:
+//!
+//! ```
+//! use affkp_franka::nalgebra::Point3;
+//! use affkp_franka::{HandState, Obstacle, Q_READY, Robot, Scene, SceneConfig, check_path, collides};
+//!
+//! let robot = Robot::panda();
+//! // A post of points 0.3 m in front of the base, and a table at z = 0.
+//! let post: Vec<Point3<f64>> = (0..60).map(|k| Point3::new(0.3, 0.0, 0.01 * k as f64)).collect();
+//! let scene = Scene::new(&post, SceneConfig::default())?.with_table(0.0)?;
+//! let hand = HandState::open(0.08);
+//! // Joint 1 turned by -1.5 rad: the arm is well clear of the post.
+//! let mut from = Q_READY;
+//! from[0] = -1.5;
+//! assert_eq!(collides(&robot, &from, &hand, &scene)?, None);
+//! // Swinging joint 1 to +1.5 rad sweeps the arm through the post.
+//! let mut q = Q_READY;
+//! q[0] = 1.5;
+//! let hit = check_path(&robot, &from, &q, &hand, &scene, 0.01)?.expect("the post is in the way");
+//! assert!(matches!(hit.contact.obstacle, Obstacle::Point { .. }));
+//! # Ok::<(), affkp_franka::FrankaError>(())
+//! ```
 
 // Joint-indexed math over parallel arrays (q, limits, DH rows) reads best
 // with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+mod collision;
 mod error;
 mod ik_analytic;
 mod ik_numeric;
 mod limits;
 mod plan;
+mod plan_scene;
 mod pose;
 pub mod report;
 mod robot;
+mod rrt;
+mod scene;
 mod task;
 mod task_frame;
 mod trajectory;
 
+pub use collision::{
+    Body, Capsule, CollisionModel, EXCLUDED_PAIRS, FINGER_JOINT_Z_M, Link, panda_bodies,
+    point_segment_distance, segment_distance,
+};
 pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
 pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
+pub use plan_scene::{CollisionConfig, plan_task_in_scene, plan_waypoints_in_scene};
 pub use pose::{
     RIGID_TOLERANCE, from_libfranka, from_row_major, isometry_from_matrix, pose_distance,
     rotation_log, to_libfranka, to_row_major,
@@ -113,6 +152,11 @@ pub use pose::{
 pub use robot::{
     DH, EndFrame, FLANGE_D, HAND_TCP_D, Jacobian, Q_READY, Robot, RobotKind, joints_from_slice,
     twist,
+};
+pub use rrt::{MAX_RRT_ITERATIONS, RrtConfig, rrt_connect};
+pub use scene::{
+    Contact, HandState, MAX_PATH_CHECKS, MAX_SCENE_POINTS, Obstacle, PathContact, Scene,
+    SceneConfig, check_path, collides,
 };
 
 pub use plan::{
