@@ -6,7 +6,8 @@
 //!
 //! [`generate`] draws 1 to 4 procedural tools of 15 UMD categories
 //! ([`ToolCategory`]: knife, saw, spoon, ladle, scoop, trowel, turner,
-//! shovel, mug, cup, bowl, hammer, mallet, tenderizer, tomato) built from
+//! shovel, mug, cup, bowl, hammer, mallet, tenderizer, tomato; a sausage,
+//! the cut task's target, where a configuration asks for it) built from
 //! analytic solids with part-level labels, places them on a table plane
 //! (lying flat, vessels standing or tipped over, some flat tools laid across
 //! others for clutter and occlusion) at random yaw, and ray-casts a camera (the UMD Kinect by default) to

@@ -24,7 +24,8 @@ pub struct SceneConfig {
     pub min_tools: usize,
     /// Most tools in a scene.
     pub max_tools: usize,
-    /// The categories drawn from, uniformly.
+    /// The categories drawn from, uniformly (default
+    /// [`ToolCategory::SCENE_DEFAULT`]).
     pub categories: Vec<ToolCategory>,
     /// Range of the camera's distance to the table point it looks at, metres.
     pub distance_m: [f64; 2],
@@ -48,7 +49,7 @@ impl Default for SceneConfig {
             camera: CameraIntrinsics::umd_kinect(),
             min_tools: 1,
             max_tools: 4,
-            categories: ToolCategory::ALL.to_vec(),
+            categories: ToolCategory::SCENE_DEFAULT.to_vec(),
             distance_m: [0.55, 0.85],
             elevation_deg: [50.0, 80.0],
             placement_radius_m: 0.14,

@@ -61,11 +61,37 @@ pub enum ToolCategory {
     Tenderizer,
     /// Wrap-grasp (a tomato-like fruit).
     Tomato,
+    /// Wrap-grasp (a sausage: the cut task's target, a capsule lying on the
+    /// table).
+    Sausage,
 }
 
 impl ToolCategory {
     /// Every category.
-    pub const ALL: [ToolCategory; 15] = [
+    pub const ALL: [ToolCategory; 16] = [
+        ToolCategory::Knife,
+        ToolCategory::Saw,
+        ToolCategory::Spoon,
+        ToolCategory::Ladle,
+        ToolCategory::Scoop,
+        ToolCategory::Trowel,
+        ToolCategory::Turner,
+        ToolCategory::Shovel,
+        ToolCategory::Mug,
+        ToolCategory::Cup,
+        ToolCategory::Bowl,
+        ToolCategory::Hammer,
+        ToolCategory::Mallet,
+        ToolCategory::Tenderizer,
+        ToolCategory::Tomato,
+        ToolCategory::Sausage,
+    ];
+
+    /// The categories of the default synthetic scenes
+    /// ([`SceneConfig::default`](crate::SceneConfig)): every category but the
+    /// sausage, which came later and is drawn only where a configuration
+    /// names it, so that data sets generated before it keep their seeds.
+    pub const SCENE_DEFAULT: [ToolCategory; 15] = [
         ToolCategory::Knife,
         ToolCategory::Saw,
         ToolCategory::Spoon,
@@ -101,6 +127,7 @@ impl ToolCategory {
             ToolCategory::Mallet => "mallet",
             ToolCategory::Tenderizer => "tenderizer",
             ToolCategory::Tomato => "tomato",
+            ToolCategory::Sausage => "sausage",
         }
     }
 
@@ -379,7 +406,7 @@ mod tests {
                     ToolCategory::Hammer | ToolCategory::Mallet | ToolCategory::Tenderizer => {
                         &[Affordance::Grasp, Affordance::Pound]
                     }
-                    ToolCategory::Tomato => &[Affordance::WrapGrasp],
+                    ToolCategory::Tomato | ToolCategory::Sausage => &[Affordance::WrapGrasp],
                     _ => &[Affordance::Grasp, Affordance::Scoop],
                 };
                 assert_eq!(labels, expected, "{cat}");

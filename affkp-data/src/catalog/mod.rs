@@ -31,6 +31,7 @@ pub(crate) fn build(category: ToolCategory, rng: &mut impl Rng) -> (Vec<Part>, V
         ToolCategory::Hammer | ToolCategory::Tenderizer => b.boxed_head(category),
         ToolCategory::Mallet => b.mallet(),
         ToolCategory::Tomato => b.tomato(),
+        ToolCategory::Sausage => b.sausage(),
     }
     (b.parts, b.regions)
 }

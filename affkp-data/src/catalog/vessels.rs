@@ -1,4 +1,5 @@
-//! Tools that stand or roll: mug, cup, bowl (openings up) and tomato.
+//! Tools that stand or roll: mug, cup, bowl (openings up), tomato and
+//! sausage.
 
 use affkp_core::{Affordance, Symmetry};
 use nalgebra::{Point3, Vector3};
@@ -220,6 +221,50 @@ impl<R: Rng> Builder<'_, R> {
                     side: 1.0,
                 },
             ],
+        });
+    }
+
+    /// A sausage: a capsule along x lying on the table. Its wrap-grasp
+    /// keypoints follow the cup's (the body's axis is x instead of z):
+    /// kp1, kp2 across the body at its middle, kp3 on the +x end and kp4 on
+    /// the -x end of the axis line, on the side facing the camera. The two
+    /// ends look alike, so both pairs may swap.
+    pub(super) fn sausage(&mut self) {
+        let r = self.range(0.011, 0.016);
+        let half = self.range(0.035, 0.055);
+        let color = self.vary([0.62, 0.28, 0.20]);
+        let c = Point3::new(0.0, 0.0, r);
+        self.solid(
+            Solid::new(
+                Convex::Capsule {
+                    radius: r,
+                    half_length: half,
+                },
+                nalgebra::Isometry3::from_parts(
+                    nalgebra::Translation3::new(0.0, 0.0, r),
+                    super::z_onto(&Vector3::x()),
+                ),
+            ),
+            Affordance::WrapGrasp,
+            color,
+        );
+        let x = Vector3::x();
+        let across = |side| KeypointRule::Across {
+            center: c,
+            axis: x,
+            radius: r,
+            side,
+        };
+        let end = |s: f64| KeypointRule::Facing {
+            center: c + x * (s * half),
+            axis: x,
+            radius: r,
+            side: 1.0,
+        };
+        self.regions.push(RegionSpec {
+            affordance: Affordance::WrapGrasp,
+            symmetry: Symmetry::Both,
+            keypoints: [across(1.0), across(-1.0), end(1.0), end(-1.0)],
         });
     }
 }

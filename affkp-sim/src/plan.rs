@@ -1,0 +1,235 @@
+//! From a task and the objects' affordance frames to the hand trajectory a
+//! trial executes: affkp-franka's task waypoints, with the adjustments the
+//! keypoint conventions call for, timed by [`HandTrajectory::from_waypoints`].
+//!
+//! The adjustments (all from the frames alone, plus the camera's position
+//! that tells which side the keypoints were seen from):
+//!
+//! - **Where a round body's axis is.** A wrap-grasp frame's origin is
+//!   `(kp3 + kp4) / 2`, which affkp's keypoint convention puts on the
+//!   surface facing the camera (cup and sausage: on the body's outline;
+//!   tomato: kp3/kp4 at 60 degrees above and below the equator, half a
+//!   radius in front of the centre), and kp1/kp2 lie across the body at
+//!   0.95 of its radius, so the radius is `width_m / 1.9`. The body's centre
+//!   is the origin moved away from the camera, perpendicular to the frame's
+//!   x (the body's axis), by one radius (cup, sausage) or half a radius
+//!   (tomato).
+//! - **tomato**: affkp-franka's tomato task picks a `grasp` frame from
+//!   above; the tomato's region is wrap-grasp, so the grasp frame is built
+//!   at its centre, closing along the wrap-grasp y made level, z up.
+//! - **cut**: the cut target ([`TaskConfig::cut_target`]) is the
+//!   sausage's centre, from its wrap-grasp frame.
+//! - **wrap**: the wrap-grasp frame's origin is moved onto the cup's axis.
+//! - **scoop**: the spoon is pitched by [`PlanConfig::scoop_tilt_rad`]
+//!   about its bowl's centre while it is over and in the bowl, handle up,
+//!   so that the handle clears the bowl's rim (a level spoon whose bowl is
+//!   below the rim has its handle through the wall).
+
+use affkp_core::Affordance;
+use affkp_frames::AffordanceFrame;
+use affkp_franka::{FRANKA_HAND_MAX_WIDTH_M, Q_READY, Robot, Task, TaskConfig, task_waypoints};
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, SimError};
+use crate::trajectory::{HandTrajectory, MotionConfig};
+
+/// kp1/kp2 of a wrap-grasp region lie this fraction of the radius from the
+/// axis (affkp-data's `Across` rule).
+pub const ACROSS_FRACTION: f64 = 0.95;
+
+/// How a task's frames become a hand trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlanConfig {
+    /// affkp-franka's task distances and times (`cut_target` is set from
+    /// the sausage's frame and ignored here).
+    pub task: TaskConfig,
+    /// Timing of the moves and the grasp squeeze.
+    pub motion: MotionConfig,
+    /// Pitch of the spoon over and in the bowl, handle up, radians.
+    pub scoop_tilt_rad: f64,
+    /// The TCP's start pose (default: the Panda's ready pose).
+    pub start: Isometry3<f64>,
+}
+
+impl Default for PlanConfig {
+    fn default() -> Self {
+        let task = TaskConfig {
+            release_height_m: 0.06,
+            scoop_depth_m: 0.012,
+            scoop_sweep_m: 0.03,
+            ..TaskConfig::default()
+        };
+        PlanConfig {
+            task,
+            motion: MotionConfig::default(),
+            scoop_tilt_rad: 35f64.to_radians(),
+            start: Robot::panda().fk_tcp(&Q_READY),
+        }
+    }
+}
+
+fn find(task: Task, frames: &[AffordanceFrame], a: Affordance) -> Result<&AffordanceFrame> {
+    frames
+        .iter()
+        .find(|f| f.affordance == a)
+        .ok_or_else(|| SimError::Scene {
+            task: task.name(),
+            reason: format!("no {} frame among the {} given", a.name(), frames.len()),
+        })
+}
+
+/// The centre of a round body from its wrap-grasp frame (module docs):
+/// the origin moved away from `eye` by `depth` radii, perpendicular to x.
+fn body_center(
+    task: Task,
+    f: &AffordanceFrame,
+    eye: &Point3<f64>,
+    depth: f64,
+) -> Result<Point3<f64>> {
+    let w = f.width_m.ok_or_else(|| SimError::Scene {
+        task: task.name(),
+        reason: "the wrap-grasp frame has no width_m".into(),
+    })?;
+    let r = w / (2.0 * ACROSS_FRACTION);
+    let x = f.x_axis().into_inner();
+    let view = eye - f.origin();
+    let toward = (view - x * x.dot(&view))
+        .try_normalize(1e-9)
+        .unwrap_or_else(|| f.z_axis().into_inner());
+    let c = f.origin() - toward * (depth * r);
+    if c.iter().all(|v| v.is_finite()) {
+        Ok(c)
+    } else {
+        Err(SimError::Scene {
+            task: task.name(),
+            reason: "the wrap-grasp frame is not finite".into(),
+        })
+    }
+}
+
+/// The frames affkp-franka's task reads, from the perceived ones, and the
+/// task config with the cut target set.
+fn task_inputs(
+    task: Task,
+    frames: &[AffordanceFrame],
+    eye: &Point3<f64>,
+    cfg: &PlanConfig,
+) -> Result<(Vec<AffordanceFrame>, TaskConfig)> {
+    let mut tc = cfg.task;
+    let out = match task {
+        Task::Tomato => {
+            let w = find(task, frames, Affordance::WrapGrasp)?;
+            let c = find(task, frames, Affordance::Contain)?;
+            let center = body_center(task, w, eye, 0.5)?;
+            let y = w.y_axis().into_inner();
+            let y = Vector3::new(y.x, y.y, 0.0)
+                .try_normalize(1e-9)
+                .unwrap_or(Vector3::y());
+            let z = Vector3::z();
+            let r = Rotation3::from_basis_unchecked(&[y.cross(&z), y, z]);
+            let mut g = AffordanceFrame::new(
+                Affordance::Grasp,
+                Isometry3::from_parts(
+                    Translation3::from(center.coords),
+                    UnitQuaternion::from_rotation_matrix(&r),
+                ),
+            );
+            g.width_m = w.width_m;
+            vec![g, c.clone()]
+        }
+        Task::Cut => {
+            let s = find(task, frames, Affordance::WrapGrasp)?;
+            let center = body_center(task, s, eye, 1.0)?;
+            tc.cut_target = Some([center.x, center.y, center.z]);
+            let cut = find(task, frames, Affordance::Cut)?;
+            let mut v = vec![cut.clone()];
+            v.extend(
+                frames
+                    .iter()
+                    .filter(|f| f.affordance == Affordance::Grasp)
+                    .cloned(),
+            );
+            v
+        }
+        Task::Scoop => frames
+            .iter()
+            .filter(|f| {
+                matches!(
+                    f.affordance,
+                    Affordance::Grasp | Affordance::Scoop | Affordance::Contain
+                )
+            })
+            .cloned()
+            .collect(),
+        Task::Wrap => {
+            let w = find(task, frames, Affordance::WrapGrasp)?;
+            let center = body_center(task, w, eye, 1.0)?;
+            let mut moved = w.clone();
+            moved.pose.translation.vector = center.coords;
+            vec![moved]
+        }
+    };
+    Ok((out, tc))
+}
+
+/// The hand trajectory of `task` from the objects' affordance frames in
+/// the base frame (ground truth from [`ground_truth_frames`](crate::ground_truth_frames)
+/// or a perception pipeline's, moved into the base frame) seen from a
+/// camera at `eye` (base frame): the adjustments of the
+/// [module docs](self), affkp-franka's [`task_waypoints`], then
+/// [`HandTrajectory::from_waypoints`] from `cfg.start`, open.
+///
+/// # Errors
+/// [`SimError::Scene`] for a missing frame or extra; [`SimError::Task`]
+/// from affkp-franka; [`SimError::InvalidParameter`] for a bad config.
+pub fn hand_trajectory(
+    task: Task,
+    frames: &[AffordanceFrame],
+    eye: &Point3<f64>,
+    cfg: &PlanConfig,
+) -> Result<HandTrajectory> {
+    if !(cfg.scoop_tilt_rad.is_finite() && (0.0..=1.2).contains(&cfg.scoop_tilt_rad)) {
+        return Err(SimError::InvalidParameter {
+            name: "scoop_tilt_rad",
+            value: cfg.scoop_tilt_rad,
+            expected: "within [0, 1.2] rad",
+        });
+    }
+    let (frames, tc) = task_inputs(task, frames, eye, cfg)?;
+    let mut waypoints = task_waypoints(task, &frames, &tc)?;
+    if task == Task::Scoop && cfg.scoop_tilt_rad > 0.0 {
+        tilt_scoop(&frames, &mut waypoints, cfg.scoop_tilt_rad);
+    }
+    HandTrajectory::from_waypoints(&cfg.start, FRANKA_HAND_MAX_WIDTH_M, &waypoints, &cfg.motion)
+}
+
+/// Pitches the spoon, handle up, about its bowl's centre at the waypoints
+/// over and in the bowl.
+fn tilt_scoop(frames: &[AffordanceFrame], waypoints: &mut [affkp_franka::TcpWaypoint], tilt: f64) {
+    let (Some(s), Some(grasp)) = (
+        frames.iter().find(|f| f.affordance == Affordance::Scoop),
+        waypoints.iter().find(|w| w.name == "grasp").map(|w| w.pose),
+    ) else {
+        return;
+    };
+    let tcp_t_scoop = grasp.inverse() * s.pose;
+    for w in waypoints.iter_mut() {
+        if !matches!(w.name, "above-contain" | "enter" | "sweep" | "leave") {
+            continue;
+        }
+        let scoop = w.pose * tcp_t_scoop;
+        // The handle runs along the scoop frame's -z (kp1 is the rim end
+        // nearer the handle).
+        let handle = scoop.rotation * -Vector3::z();
+        let level = Vector3::new(handle.x, handle.y, 0.0);
+        let Some(axis) = level.cross(&Vector3::z()).try_normalize(1e-9) else {
+            continue;
+        };
+        let turn = UnitQuaternion::from_axis_angle(&Unit::new_unchecked(axis), tilt);
+        let p = scoop.translation.vector;
+        let about = Translation3::from(p) * turn * Translation3::from(-p);
+        w.pose = about * w.pose;
+    }
+}
