@@ -1,7 +1,7 @@
 //! Runs N ground-truth trials per task and prints the success table in the
 //! form of the paper's Table III, writing one picture per task.
 //!
-//! `cargo run --release -p affkp-sim --example trials -- [N] [SEED] [OUT_DIR]`
+//! `cargo run --release -p affkp-sim --example trials -- [N] [SEED] [OUT_DIR] [TASK]`
 
 use affkp_sim::{
     PlanConfig, RenderConfig, SceneSpec, Task, TrialConfig, TrialScene, ground_truth_frames,
@@ -22,7 +22,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         TrialConfig::default(),
     );
     println!("| task | success | trials |\n|---|---|---|");
+    let only: Option<Task> = args.get(4).map(|s| s.parse()).transpose()?;
     for task in [Task::Tomato, Task::Cut, Task::Scoop, Task::Wrap] {
+        if only.is_some_and(|t| t != task) {
+            continue;
+        }
         let mut ok = 0;
         for i in 0..n {
             let s = seed.wrapping_mul(1_000_003).wrapping_add(i);

@@ -34,9 +34,9 @@ impl Default for RenderConfig {
         RenderConfig {
             width: 320,
             height: 240,
-            eye: [0.95, -0.55, 0.55],
-            target: [0.45, 0.0, 0.08],
-            focal_px: 300.0,
+            eye: [0.9, -0.45, 0.45],
+            target: [0.5, 0.0, 0.06],
+            focal_px: 380.0,
         }
     }
 }

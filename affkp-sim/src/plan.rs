@@ -59,6 +59,7 @@ impl Default for PlanConfig {
             release_height_m: 0.06,
             scoop_depth_m: 0.012,
             scoop_sweep_m: 0.03,
+            cut_depth_m: 0.08,
             ..TaskConfig::default()
         };
         PlanConfig {

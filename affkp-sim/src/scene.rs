@@ -79,7 +79,7 @@ impl Default for SceneSpec {
     fn default() -> Self {
         SceneSpec {
             center_m: [0.5, 0.0],
-            half_extent_m: [0.08, 0.16],
+            half_extent_m: [0.12, 0.22],
             gap_m: 0.03,
             distance_m: [0.65, 0.8],
             elevation_deg: [50.0, 70.0],

@@ -72,7 +72,7 @@ impl Default for MotionConfig {
             turn_rad_s: 1.0,
             min_move_s: 0.3,
             gripper_s: 0.5,
-            squeeze_m: 0.004,
+            squeeze_m: 0.006,
             transfer_clearance_m: 0.0,
         }
     }

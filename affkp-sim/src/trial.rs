@@ -12,9 +12,10 @@
 //!   `min_lift_m` above where it stood; the hand then holds it for
 //!   `hold_s`, and the cup's position in the hand's frame moves by at most
 //!   `max_slip_m` over the hold.
-//! - **cut**: the knife stays in the hand (its blade's contact point moves
-//!   by at most `in_hand_m` in the hand's frame from the end of the lift to
-//!   the end of the trajectory), and during the stroke (`cut-start` to
+//! - **cut**: the knife stays in the hand (from the lift to the end of the
+//!   trajectory, the point of the handle that was at the TCP moves by at
+//!   most `in_hand_m` in the hand's frame and the knife turns by at most
+//!   `in_hand_rad` in it), and during the stroke (`cut-start` to
 //!   `cut-end`) the edge's contact point enters the sausage and leaves it
 //!   on the far side: it starts and ends outside, passes within half a
 //!   radius of the sausage's axis, and its path through the sausage runs
@@ -24,8 +25,7 @@
 //! - **scoop**: the spoon's bowl centre (the scoop region's centre) goes
 //!   below the bowl's rim while inside its rim circle, and when the hand
 //!   arrives at `leave` the spoon's bowl is above the rim again with the
-//!   spoon in the hand (its bowl centre moved by at most `in_hand_m` in the
-//!   hand's frame since the lift).
+//!   spoon in the hand (as for the knife, from the lift to `leave`).
 
 use affkp_core::Affordance;
 use affkp_data::{Convex, KeypointRule, Tool};
@@ -51,8 +51,11 @@ pub struct SuccessRules {
     pub hold_s: f64,
     /// Most slip of the cup in the hand over the hold, metres.
     pub max_slip_m: f64,
-    /// Most movement of a held tool in the hand, metres.
+    /// Most movement of a held tool's grasped point (the point at the TCP
+    /// when the lift starts) in the hand, metres.
     pub in_hand_m: f64,
+    /// Most turn of a held tool in the hand, radians.
+    pub in_hand_rad: f64,
     /// Largest speed of a tomato at rest, m/s.
     pub rest_speed_m_s: f64,
     /// Largest angle between the edge's path and the cutting direction.
@@ -66,6 +69,7 @@ impl Default for SuccessRules {
             hold_s: 2.0,
             max_slip_m: 0.01,
             in_hand_m: 0.01,
+            in_hand_rad: 20f64.to_radians(),
             rest_speed_m_s: 0.02,
             max_direction_rad: 30f64.to_radians(),
         }
@@ -119,8 +123,10 @@ pub struct TrialMetrics {
     pub lift_m: Option<f64>,
     /// wrap: the cup's slip in the hand over the hold.
     pub slip_m: Option<f64>,
-    /// cut, scoop: the held tool's largest movement in the hand.
+    /// cut, scoop: the held tool's grasped point's largest movement in the hand.
     pub in_hand_m: Option<f64>,
+    /// cut, scoop: the held tool's largest turn in the hand.
+    pub in_hand_rad: Option<f64>,
     /// tomato: the tomato's final distance from the bowl's axis.
     pub axis_distance_m: Option<f64>,
     /// tomato: final height above the rim (negative: inside); scoop: the
@@ -424,6 +430,20 @@ impl Rule {
                 .fold(0.0, f64::max)
         };
         let fail = |m: TrialMetrics, s: String| (Some(s), m);
+        // The held tool's pose in the hand relative to the lift's start:
+        // the grasped point's largest shift and the largest turn.
+        let grip = |obj: usize, t0: f64, t1: f64| {
+            let s0 = trace.at(t0);
+            let rel0 = s0.tcp.inverse() * s0.objects[obj];
+            let grasped = s0.objects[obj].inverse() * Point3::from(s0.tcp.translation.vector);
+            trace.between(t0, t1).fold((0.0f64, 0.0f64), |(d, a), s| {
+                let rel = s.tcp.inverse() * s.objects[obj];
+                (
+                    d.max((rel * grasped - rel0 * grasped).norm()),
+                    a.max(rel.rotation.angle_to(&rel0.rotation)),
+                )
+            })
+        };
         match *self {
             Rule::Tomato {
                 held,
@@ -514,12 +534,17 @@ impl Rule {
                 else {
                     return fail(m, "the trajectory has no lift, cut-start or cut-end".into());
                 };
-                let slip = in_hand(knife, &contact, lifted, traj.duration_s());
+                let (slip, turn) = grip(knife, lifted, traj.duration_s());
                 m.in_hand_m = Some(slip);
-                if slip > rules.in_hand_m {
+                m.in_hand_rad = Some(turn);
+                if slip > rules.in_hand_m || turn > rules.in_hand_rad {
                     return fail(
                         m,
-                        format!("the knife moved {:.1} cm in the hand", slip * 100.0),
+                        format!(
+                            "the knife slipped {:.1} cm and turned {:.0} degrees in the hand",
+                            slip * 100.0,
+                            turn.to_degrees()
+                        ),
                     );
                 }
                 // The edge point in the capsule's frame, and its distance to
@@ -600,8 +625,9 @@ impl Rule {
                     .map(|q| q.z - rc.z)
                     .fold(f64::INFINITY, f64::min);
                 m.above_rim_m = deepest.is_finite().then_some(deepest);
-                let slip = in_hand(spoon, &center, lifted, leave);
+                let (slip, turn) = grip(spoon, lifted, leave);
                 m.in_hand_m = Some(slip);
+                m.in_hand_rad = Some(turn);
                 if !(deepest < 0.0) {
                     return fail(
                         m,

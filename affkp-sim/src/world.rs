@@ -44,6 +44,9 @@ pub struct PhysicsConfig {
     pub object_friction: f64,
     /// Friction coefficient of the table.
     pub table_friction: f64,
+    /// Natural frequency of the contacts' spring-like constraint, Hz
+    /// (rapier's soft contacts; stiffer contacts squeeze harder).
+    pub contact_frequency_hz: f64,
     /// Density of handles (wood, plastic), kg/m^3.
     pub handle_density: f64,
     /// Density of steel blades and spoon bowls, kg/m^3.
@@ -59,9 +62,10 @@ impl Default for PhysicsConfig {
         PhysicsConfig {
             dt_s: 1.0 / 240.0,
             solver_iterations: 8,
-            finger_friction: 1.2,
+            finger_friction: 1.5,
             object_friction: 0.6,
             table_friction: 0.5,
+            contact_frequency_hz: 120.0,
             handle_density: 900.0,
             steel_density: 7800.0,
             ceramic_density: 2300.0,
@@ -87,6 +91,12 @@ impl PhysicsConfig {
             ("finger_friction", self.finger_friction, 0.0, 5.0),
             ("object_friction", self.object_friction, 0.0, 5.0),
             ("table_friction", self.table_friction, 0.0, 5.0),
+            (
+                "contact_frequency_hz",
+                self.contact_frequency_hz,
+                1.0,
+                1000.0,
+            ),
             ("handle_density", self.handle_density, 1.0, 30_000.0),
             ("steel_density", self.steel_density, 1.0, 30_000.0),
             ("ceramic_density", self.ceramic_density, 1.0, 30_000.0),
@@ -205,6 +215,20 @@ impl SimWorld {
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = cfg.dt_s as f32;
         world.integration_parameters.num_solver_iterations = cfg.solver_iterations;
+        let f = cfg.contact_frequency_hz as f32;
+        world
+            .integration_parameters
+            .contact_softness
+            .natural_frequency = f;
+        world
+            .integration_parameters
+            .static_contact_softness
+            .natural_frequency = f.max(
+            world
+                .integration_parameters
+                .static_contact_softness
+                .natural_frequency,
+        );
         let table = world
             .bodies
             .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.45, 0.0, -0.025)));
