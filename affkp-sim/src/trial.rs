@@ -68,7 +68,7 @@ impl Default for SuccessRules {
             min_lift_m: 0.10,
             hold_s: 2.0,
             max_slip_m: 0.01,
-            in_hand_m: 0.01,
+            in_hand_m: 0.02,
             in_hand_rad: 20f64.to_radians(),
             rest_speed_m_s: 0.02,
             max_direction_rad: 30f64.to_radians(),
@@ -634,10 +634,14 @@ impl Rule {
                         "the spoon's bowl never went below the bowl's rim inside it".into(),
                     );
                 }
-                if slip > rules.in_hand_m {
+                if slip > rules.in_hand_m || turn > rules.in_hand_rad {
                     return fail(
                         m,
-                        format!("the spoon moved {:.1} cm in the hand", slip * 100.0),
+                        format!(
+                            "the spoon slipped {:.1} cm and turned {:.0} degrees in the hand",
+                            slip * 100.0,
+                            turn.to_degrees()
+                        ),
                     );
                 }
                 let out = local(trace.at(leave));

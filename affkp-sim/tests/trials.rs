@@ -1,0 +1,208 @@
+//! One short trial per task on a hand-placed scene, asserting its success
+//! rule, and trials that must fail.
+
+use affkp_data::{Tool, ToolCategory};
+use affkp_sim::{
+    HandCommand, HandTrajectory, PlanConfig, Role, SimError, SimObject, Task, TrialConfig,
+    TrialOutcome, TrialScene, ground_truth_frames, hand_trajectory, run_trial,
+};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+fn tool(category: ToolCategory, seed: u64) -> Tool {
+    Tool::random(category, &mut StdRng::seed_from_u64(seed))
+}
+
+fn at(x: f64, y: f64, yaw_deg: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        nalgebra::Translation3::new(x, y, 0.0),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
+    )
+}
+
+fn object(category: ToolCategory, seed: u64, pose: Isometry3<f64>, role: Role) -> SimObject {
+    SimObject {
+        tool: tool(category, seed),
+        base_from_tool: pose,
+        role,
+    }
+}
+
+fn scene(task: Task) -> TrialScene {
+    let objects = match task {
+        Task::Tomato => vec![
+            object(ToolCategory::Tomato, 2, at(0.45, -0.12, 0.0), Role::Held),
+            object(ToolCategory::Bowl, 1, at(0.52, 0.1, 0.0), Role::Target),
+        ],
+        Task::Cut => vec![
+            object(ToolCategory::Knife, 1, at(0.42, 0.12, 0.0), Role::Held),
+            object(ToolCategory::Sausage, 1, at(0.55, -0.1, 90.0), Role::Target),
+        ],
+        Task::Scoop => vec![
+            object(ToolCategory::Spoon, 2, at(0.42, 0.15, 0.0), Role::Held),
+            object(ToolCategory::Bowl, 3, at(0.52, -0.08, 0.0), Role::Target),
+        ],
+        Task::Wrap => vec![object(ToolCategory::Cup, 4, at(0.5, 0.0, 0.0), Role::Held)],
+    };
+    TrialScene::new(task, objects)
+}
+
+fn run(task: Task) -> TrialOutcome {
+    let scene = scene(task);
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = hand_trajectory(
+        task,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    run_trial(task, &scene, &path, &TrialConfig::default()).unwrap()
+}
+
+#[test]
+fn tomato_ends_in_the_bowl_at_rest() {
+    let o = run(Task::Tomato);
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+    assert!(o.metrics.above_rim_m.unwrap() < 0.0);
+    assert!(o.metrics.speed_m_s.unwrap() <= 0.02);
+}
+
+#[test]
+fn knife_edge_passes_through_the_sausage() {
+    let o = run(Task::Cut);
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+    assert!(o.metrics.in_hand_m.unwrap() <= 0.02);
+    assert!(o.metrics.direction_rad.unwrap() <= 30f64.to_radians());
+}
+
+#[test]
+fn spoon_enters_the_bowl_and_leaves_in_the_hand() {
+    let o = run(Task::Scoop);
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+    assert!(o.metrics.above_rim_m.unwrap() < 0.0);
+}
+
+#[test]
+fn cup_is_lifted_and_held() {
+    let o = run(Task::Wrap);
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+    assert!(o.metrics.lift_m.unwrap() >= 0.10);
+    assert!(o.metrics.slip_m.unwrap() <= 0.01);
+}
+
+#[test]
+fn a_wrap_grasp_5_cm_short_of_the_cup_misses() {
+    let scene = scene(Task::Wrap);
+    let mut frames = ground_truth_frames(&scene).unwrap();
+    // Move the wrap-grasp frame 5 cm toward the robot's base.
+    for f in &mut frames {
+        let o = f.pose.translation.vector;
+        let toward_base = -Vector3::new(o.x, o.y, 0.0).normalize();
+        f.pose.translation.vector += toward_base * 0.05;
+    }
+    let path = hand_trajectory(
+        Task::Wrap,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    let o = run_trial(Task::Wrap, &scene, &path, &TrialConfig::default()).unwrap();
+    assert!(!o.success);
+    assert!(o.metrics.lift_m.unwrap() < 0.10, "{:?}", o.metrics);
+    assert!(o.reason.unwrap().contains("cup rose"));
+}
+
+#[test]
+fn a_tomato_released_beside_the_bowl_fails() {
+    let mut scene = scene(Task::Tomato);
+    // Swap the bowl far away after planning: the release misses it.
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = hand_trajectory(
+        Task::Tomato,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    scene.objects[1].base_from_tool = at(0.5, 0.35, 0.0);
+    let o = run_trial(Task::Tomato, &scene, &path, &TrialConfig::default()).unwrap();
+    assert!(!o.success);
+    assert!(o.reason.unwrap().contains("outside its rim"));
+}
+
+#[test]
+fn trials_are_deterministic() {
+    let scene = scene(Task::Wrap);
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = hand_trajectory(
+        Task::Wrap,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    let cfg = TrialConfig::default();
+    let (a, b) = (
+        run_trial(Task::Wrap, &scene, &path, &cfg).unwrap(),
+        run_trial(Task::Wrap, &scene, &path, &cfg).unwrap(),
+    );
+    assert_eq!(a, b);
+}
+
+#[test]
+fn bad_input_is_an_error_not_a_panic() {
+    let tcp = Isometry3::translation(0.4, 0.0, 0.3);
+    let cmd = |t_s: f64, tcp: Isometry3<f64>, width_m: f64| HandCommand { t_s, tcp, width_m };
+    assert!(matches!(
+        HandTrajectory::new(vec![], vec![]),
+        Err(SimError::InvalidTrajectory(_))
+    ));
+    let mut nan = tcp;
+    nan.translation.vector.x = f64::NAN;
+    assert!(matches!(
+        HandTrajectory::new(vec![cmd(0.0, tcp, 0.08), cmd(1.0, nan, 0.08)], vec![]),
+        Err(SimError::NonFinite {
+            index: 1,
+            what: "pose"
+        })
+    ));
+    assert!(HandTrajectory::new(vec![cmd(1.0, tcp, 0.08), cmd(0.5, tcp, 0.08)], vec![]).is_err());
+    assert!(HandTrajectory::new(vec![cmd(0.0, tcp, 0.2)], vec![]).is_err());
+    // A hand trajectory far too long is refused, not run.
+    let long = HandTrajectory::new(vec![cmd(0.0, tcp, 0.08), cmd(1e6, tcp, 0.08)], vec![]).unwrap();
+    assert!(matches!(
+        run_trial(
+            Task::Wrap,
+            &scene(Task::Wrap),
+            &long,
+            &TrialConfig::default()
+        ),
+        Err(SimError::TooManySteps { .. })
+    ));
+    // Missing frames and objects.
+    assert!(
+        hand_trajectory(
+            Task::Cut,
+            &[],
+            &nalgebra::Point3::origin(),
+            &PlanConfig::default()
+        )
+        .is_err()
+    );
+    let empty = TrialScene::new(Task::Tomato, vec![]);
+    let short = HandTrajectory::new(vec![cmd(0.0, tcp, 0.08)], vec![]).unwrap();
+    assert!(matches!(
+        run_trial(Task::Tomato, &empty, &short, &TrialConfig::default()),
+        Err(SimError::Scene { .. })
+    ));
+    // An object without parts.
+    let mut bare = scene(Task::Wrap);
+    bare.objects[0].tool.parts.clear();
+    assert!(matches!(
+        run_trial(Task::Wrap, &bare, &short, &TrialConfig::default()),
+        Err(SimError::EmptyShape { .. })
+    ));
+}
