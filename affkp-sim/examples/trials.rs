@@ -47,15 +47,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     outcome.reason.clone().unwrap_or_default()
                 );
             }
-            if i == 0 {
-                if let Some(dir) = &out {
-                    save_trial_png(
-                        format!("{dir}/{task}.png"),
-                        &scene,
-                        &outcome.snapshots,
-                        &RenderConfig::default(),
-                    )?;
-                }
+            if let (0, Some(dir)) = (i, &out) {
+                save_trial_png(
+                    format!("{dir}/{task}.png"),
+                    &scene,
+                    &outcome.snapshots,
+                    &RenderConfig::default(),
+                )?;
             }
         }
         println!(

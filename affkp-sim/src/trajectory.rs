@@ -187,7 +187,7 @@ impl HandTrajectory {
     /// the last command).
     pub fn sample(&self, t_s: f64) -> (Isometry3<f64>, f64) {
         let first = &self.commands[0];
-        if !(t_s > first.t_s) {
+        if t_s.is_nan() || t_s <= first.t_s {
             return (first.tcp, first.width_m);
         }
         let k = self.commands.partition_point(|c| c.t_s <= t_s);

@@ -596,7 +596,7 @@ impl Rule {
                 let dir = a.objects[knife] * (contact - spine);
                 let angle = path.angle(&dir);
                 m.direction_rad = Some(angle);
-                if !(angle <= rules.max_direction_rad) {
+                if angle.is_nan() || angle > rules.max_direction_rad {
                     return fail(
                         m,
                         format!(
@@ -628,7 +628,7 @@ impl Rule {
                 let (slip, turn) = grip(spoon, lifted, leave);
                 m.in_hand_m = Some(slip);
                 m.in_hand_rad = Some(turn);
-                if !(deepest < 0.0) {
+                if deepest.is_nan() || deepest >= 0.0 {
                     return fail(
                         m,
                         "the spoon's bowl never went below the bowl's rim inside it".into(),
