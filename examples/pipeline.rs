@@ -28,7 +28,10 @@
 //!    `--extrinsic T.json` (4x4 row-major, camera in base) overrides both.
 //! 7. **Robot** (affkp-franka): the paper's tasks the detected affordances
 //!    allow (wrap-grasp a cup or mug, cut with a knife held by its handle)
-//!    as joint trajectories within the limits; `plan_<task>.json`.
+//!    as joint trajectories within the limits that avoid the stage-2 cloud
+//!    (collision checks of the arm and hand, RRT-Connect detours; the
+//!    grasped object and, in the synthetic scene, the table at the grasp
+//!    are allowed contacts); `plan_<task>.json`.
 //!
 //! Besides those files: `overlay.png` (predicted labels, numbered keypoints,
 //! frame axes x black / y green / z blue, legend), `result.json` (regions,
@@ -40,7 +43,9 @@ use std::time::Instant;
 
 use affkp::data::{GtRegion, Sample, Scene, SceneConfig, ToolCategory, draw_sample};
 use affkp::frames::{AffordanceFrame, isometry_from_rows};
-use affkp::franka::{PlanConfig, Q_READY, Robot, Task, plan_task};
+use affkp::franka::{
+    PlanConfig, Q_READY, Robot, Scene as CollisionScene, Task, plan_task_in_scene,
+};
 use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
 use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
 use affkp::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
@@ -69,7 +74,7 @@ fn default_base_from_camera() -> Isometry3<f64> {
 }
 
 const USAGE: &str = "usage: pipeline [--seed S] [--out DIR] [--model DIR] [--network fakp|ground-truth] \
-[--timings] [--extrinsic T.json] [--rgb RGB --depth DEPTH --camera CAMERA.json]";
+[--timings] [--extrinsic T.json] [--rgb RGB --depth DEPTH --camera CAMERA.json [--depth-scale-m S]]";
 
 #[derive(Default)]
 struct Options {
@@ -81,6 +86,7 @@ struct Options {
     extrinsic: Option<PathBuf>,
     rgb: Option<PathBuf>,
     depth: Option<PathBuf>,
+    depth_scale_m: Option<f64>,
     camera: Option<PathBuf>,
 }
 
@@ -107,6 +113,13 @@ fn options() -> Result<Options, String> {
             "--rgb" => o.rgb = Some(PathBuf::from(value()?)),
             "--depth" => o.depth = Some(PathBuf::from(value()?)),
             "--camera" => o.camera = Some(PathBuf::from(value()?)),
+            "--depth-scale-m" => {
+                o.depth_scale_m = Some(
+                    value()?
+                        .parse()
+                        .map_err(|e| format!("--depth-scale-m: {e}"))?,
+                )
+            }
             "-h" | "--help" => return Err(USAGE.into()),
             other => return Err(format!("unknown argument {other:?}; {USAGE}")),
         }
@@ -145,6 +158,8 @@ struct Frame {
     camera: CameraIntrinsics,
     truth: Option<Sample>,
     base_from_camera: Isometry3<f64>,
+    /// The table plane's height in the base (known for the synthetic scene).
+    table_z: Option<f64>,
 }
 
 fn run() -> Result<(), Box<dyn std::error::Error>> {
@@ -164,10 +179,11 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             );
             Frame {
                 rgb: RgbImage::read(rgb)?,
-                depth: DepthImage::read_png(depth)?,
+                depth: DepthImage::read_scaled(depth, opt.depth_scale_m)?,
                 camera: CameraIntrinsics::from_json_file(camera)?,
                 truth: None,
                 base_from_camera: default_base_from_camera(),
+                table_z: None,
             }
         }
         _ => {
@@ -205,6 +221,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
                 camera: sample.camera,
                 base_from_camera: world_from_base.inverse() * scene.camera_from_world.inverse(),
                 truth: Some(sample),
+                table_z: Some(0.0),
             }
         }
     };
@@ -342,9 +359,29 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let t_plan = Instant::now();
     let robot = Robot::panda();
     let mut plans = Vec::new();
+    // The stage-2 cloud in the base is the scene the motions must avoid;
+    // the grasped objects (5 cm around grasp frames) and the table at the
+    // grasp are allowed contacts.
+    let config = PlanConfig::default();
+    let points: Vec<Point3<f64>> = d
+        .cloud
+        .points()
+        .iter()
+        .map(|p| frame.base_from_camera * p)
+        .collect();
+    let mut obstacles = CollisionScene::new(&points, config.collision.scene)?;
+    if let Some(z) = frame.table_z {
+        obstacles = obstacles.with_table(z)?;
+    }
+    for f in frames
+        .iter()
+        .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
+    {
+        obstacles = obstacles.with_object(&f.origin(), 0.05)?;
+    }
     for (task, frames) in tasks(&frames) {
         let t = Instant::now();
-        match plan_task(&robot, task, &frames, &Q_READY, &PlanConfig::default()) {
+        match plan_task_in_scene(&robot, task, &frames, &Q_READY, &config, &obstacles) {
             Ok(plan) => {
                 let samples = plan.trajectory.samples();
                 let inside = samples.iter().all(|s| robot.limits().contains(&s.q));

@@ -6,7 +6,8 @@
 use std::time::Instant;
 
 use affkp_core::{
-    Affordance, CameraIntrinsics, CloudConfig, DepthImage, LabelImage, PointCloud, Region, RgbImage,
+    Affordance, CameraIntrinsics, Canvas, CloudConfig, DepthImage, LabelImage, PointCloud, Region,
+    RgbImage,
 };
 use affkp_frames::{
     AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
@@ -215,108 +216,6 @@ pub fn labelled_cloud(d: &Detection) -> Result<PointCloud, PipelineError> {
         .with_colors(colors)?)
 }
 
-/// 3x5 glyphs (rows top to bottom, bit 2 = left column) for the overlay's
-/// legend: letters, digits and '-'.
-fn glyph(c: char) -> Option<[u8; 5]> {
-    Some(match c.to_ascii_uppercase() {
-        'A' => [2, 5, 7, 5, 5],
-        'B' => [6, 5, 6, 5, 6],
-        'C' => [7, 4, 4, 4, 7],
-        'D' => [6, 5, 5, 5, 6],
-        'E' => [7, 4, 6, 4, 7],
-        'F' => [7, 4, 6, 4, 4],
-        'G' => [7, 4, 5, 5, 7],
-        'H' => [5, 5, 7, 5, 5],
-        'I' => [7, 2, 2, 2, 7],
-        'K' => [5, 5, 6, 5, 5],
-        'L' => [4, 4, 4, 4, 7],
-        'M' => [5, 7, 7, 5, 5],
-        'N' => [6, 5, 5, 5, 5],
-        'O' | '0' => [7, 5, 5, 5, 7],
-        'P' => [7, 5, 7, 4, 4],
-        'R' => [7, 5, 6, 5, 5],
-        'S' | '5' => [7, 4, 7, 1, 7],
-        'T' => [7, 2, 2, 2, 2],
-        'U' => [5, 5, 5, 5, 7],
-        'W' => [5, 5, 7, 7, 5],
-        'X' => [5, 5, 2, 5, 5],
-        'Y' => [5, 5, 2, 2, 2],
-        'Z' => [7, 1, 2, 4, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '-' => [0, 0, 7, 0, 0],
-        ' ' => [0; 5],
-        _ => return None,
-    })
-}
-
-/// A drawing surface over an RGB buffer (row-major `[v][u][3]`).
-struct Canvas {
-    w: usize,
-    h: usize,
-    px: Vec<u8>,
-}
-
-impl Canvas {
-    fn put(&mut self, u: i64, v: i64, c: [u8; 3]) {
-        if u >= 0 && v >= 0 && (u as usize) < self.w && (v as usize) < self.h {
-            let k = 3 * (v as usize * self.w + u as usize);
-            self.px[k..k + 3].copy_from_slice(&c);
-        }
-    }
-
-    fn disc(&mut self, u: f64, v: f64, r: i64, c: [u8; 3]) {
-        let (uc, vc) = (u.round() as i64, v.round() as i64);
-        for dv in -r..=r {
-            for du in -r..=r {
-                if du * du + dv * dv <= r * r {
-                    self.put(uc + du, vc + dv, c);
-                }
-            }
-        }
-    }
-
-    fn line(&mut self, a: (f64, f64), b: (f64, f64), r: i64, c: [u8; 3]) {
-        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 4000);
-        for i in 0..=n {
-            let t = i as f64 / n as f64;
-            self.disc(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1), r, c);
-        }
-    }
-
-    fn rect(&mut self, u0: i64, v0: i64, u1: i64, v1: i64, c: [u8; 3]) {
-        for v in v0..=v1 {
-            for u in u0..=u1 {
-                self.put(u, v, c);
-            }
-        }
-    }
-
-    fn text(&mut self, u: i64, v: i64, s: i64, text: &str, c: [u8; 3]) {
-        let mut x = u;
-        for ch in text.chars() {
-            if let Some(g) = glyph(ch) {
-                for (row, bits) in g.iter().enumerate() {
-                    for col in 0..3 {
-                        if bits >> (2 - col) & 1 == 1 {
-                            self.rect(
-                                x + col * s,
-                                v + row as i64 * s,
-                                x + col * s + s - 1,
-                                v + row as i64 * s + s - 1,
-                                c,
-                            );
-                        }
-                    }
-                }
-            }
-            x += 4 * s;
-        }
-    }
-}
-
 /// The paper's Fig. 4 for a detection: predicted labels in the paper's
 /// colours (background white, grasp red, cut green, scoop blue, contain
 /// yellow, pound cyan, wrap-grasp purple) blended over the RGB image,
@@ -333,11 +232,7 @@ pub fn draw_overlay(
     camera: &CameraIntrinsics,
 ) -> RgbImage {
     let (w, h) = rgb.size();
-    let mut cv = Canvas {
-        w,
-        h,
-        px: rgb.as_array().iter().copied().collect(),
-    };
+    let mut px: Vec<u8> = rgb.as_array().iter().copied().collect();
     let mut present = [false; 7];
     for v in 0..h {
         for u in 0..w {
@@ -349,12 +244,15 @@ pub fn draw_overlay(
             if let Ok(a) = Affordance::from_id(l) {
                 let c = a.color();
                 let k = 3 * (v * w + u);
-                for (x, &ci) in cv.px[k..k + 3].iter_mut().zip(&c) {
+                for (x, &ci) in px[k..k + 3].iter_mut().zip(&c) {
                     *x = ((u16::from(*x) + 2 * u16::from(ci)) / 3) as u8;
                 }
             }
         }
     }
+    let mut cv = Canvas::from_image(
+        RgbImage::from_vec(w, h, px).expect("the buffer keeps the image's size"),
+    );
     let project = |p: &Point3<f64>| camera.project(p).map(|q| (q.x, q.y));
     for f in frames {
         let o = f.origin();
@@ -365,7 +263,7 @@ pub fn draw_overlay(
                 (f.z_axis(), [0, 0, 230]),
             ] {
                 if let Some(pe) = project(&(o + axis.into_inner() * 0.05)) {
-                    cv.line(po, pe, 1, color);
+                    cv.line(po, pe, 1.0, color);
                 }
             }
         }
@@ -374,8 +272,8 @@ pub fn draw_overlay(
         let c = r.affordance.color();
         for (j, kp) in r.keypoints.0.iter().enumerate() {
             if let Some((u, v)) = project(kp) {
-                cv.disc(u, v, 4, [0, 0, 0]);
-                cv.disc(u, v, 3, c);
+                cv.disc(u, v, 4.0, [0, 0, 0]);
+                cv.disc(u, v, 3.0, c);
                 cv.text(
                     u.round() as i64 + 6,
                     v.round() as i64 - 5,
@@ -408,7 +306,7 @@ pub fn draw_overlay(
         cv.rect(x, y + 4, x + 14, y + 6, *c);
         cv.text(x + 18, y, 2, name, *c);
     }
-    RgbImage::from_vec(w, h, cv.px).expect("the buffer keeps the image's size")
+    cv.into_image()
 }
 
 /// `base_from_camera` applied to every frame (camera frame to robot base).

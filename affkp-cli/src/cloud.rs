@@ -15,9 +15,15 @@ pub struct Args {
     /// RGB image (PNG or JPEG), the camera's size.
     #[arg(long)]
     rgb: PathBuf,
-    /// Depth image: 16-bit greyscale PNG in millimetres, 0 = no depth.
+    /// Depth image registered to the RGB image: a 16-bit greyscale PNG
+    /// (millimetres unless --depth-scale-m says otherwise, 0 = no depth) or
+    /// a `.npy` [H, W] array (float metres, or integer millimetres).
     #[arg(long)]
     depth: PathBuf,
+    /// Metres per stored depth unit (RealSense D405: 0.0001); default: 0.001
+    /// for PNG and integer arrays, 1 for float arrays.
+    #[arg(long)]
+    depth_scale_m: Option<f64>,
     /// Camera intrinsics JSON: {"fx", "fy", "cx", "cy", "width", "height"}.
     #[arg(long)]
     camera: PathBuf,
@@ -47,7 +53,7 @@ pub fn run(args: Args) -> Result<()> {
         "PVN3D samples 12288; wrap padding repeats valid pixels up to the limit",
     )?;
     let camera = CameraIntrinsics::from_json_file(&args.camera)?;
-    let depth = DepthImage::read_png(&args.depth)?;
+    let depth = DepthImage::read_scaled(&args.depth, args.depth_scale_m)?;
     let rgb = RgbImage::read(&args.rgb)?;
     let config = CloudConfig {
         num_points: (args.points > 0).then_some(args.points),

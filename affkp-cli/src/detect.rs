@@ -15,9 +15,15 @@ pub struct Args {
     /// RGB image (8-bit PNG or JPEG), registered to the depth image.
     #[arg(long)]
     rgb: PathBuf,
-    /// Depth image (16-bit PNG, millimetres, 0 = no depth).
+    /// Depth image registered to the RGB image: a 16-bit greyscale PNG
+    /// (millimetres unless --depth-scale-m says otherwise, 0 = no depth) or
+    /// a `.npy` [H, W] array (float metres, or integer millimetres).
     #[arg(long)]
     depth: PathBuf,
+    /// Metres per stored depth unit (RealSense D405: 0.0001); default: 0.001
+    /// for PNG and integer arrays, 1 for float arrays.
+    #[arg(long)]
+    depth_scale_m: Option<f64>,
     /// Camera intrinsics JSON (`fx, fy, cx, cy, width, height`).
     #[arg(long)]
     camera: PathBuf,
@@ -56,7 +62,7 @@ pub fn run(args: Args) -> Result<()> {
     let camera = CameraIntrinsics::from_json_file(&args.camera)
         .with_context(|| format!("--camera {}", args.camera.display()))?;
     let rgb = RgbImage::read(&args.rgb).with_context(|| format!("--rgb {}", args.rgb.display()))?;
-    let depth = DepthImage::read_png(&args.depth)
+    let depth = DepthImage::read_scaled(&args.depth, args.depth_scale_m)
         .with_context(|| format!("--depth {}", args.depth.display()))?;
     if rgb.size() != depth.size() {
         bail!(
@@ -69,8 +75,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let base_from_camera = match &args.extrinsic {
         Some(p) => {
-            let rows: [[f64; 4]; 4] = affkp_core::read_json(p)
-                .with_context(|| format!("--extrinsic {}: a 4x4 row-major matrix", p.display()))?;
+            let rows: [[f64; 4]; 4] =
+                crate::output::read_json(p, "--extrinsic (a 4x4 row-major matrix)")?;
             Some(
                 isometry_from_rows(&rows)
                     .with_context(|| format!("--extrinsic {}", p.display()))?,

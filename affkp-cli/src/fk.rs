@@ -57,12 +57,6 @@ impl From<FrameArg> for EndFrame {
     }
 }
 
-/// Reads and parses a JSON file (affkp-core's bounded reader: the error
-/// names the file and says what is wrong where).
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    Ok(affkp_core::read_json(path)?)
-}
-
 /// Checks a joint vector: 7 finite numbers strictly within the robot's
 /// position limits ([`Robot::check_joints`], the check `plan` applies to
 /// its start too).
@@ -74,14 +68,14 @@ pub fn checked_joints(robot: &Robot, q: &[f64]) -> Result<Joints> {
 
 /// Reads one joint vector (7 finite numbers within `robot`'s limits).
 pub fn read_joints(robot: &Robot, path: &Path) -> Result<Joints> {
-    let v: Vec<f64> = read_json(path)?;
+    let v: Vec<f64> = crate::output::read_json(path, "joint vector (7 numbers)")?;
     checked_joints(robot, &v).with_context(|| format!("joint vector in {}", path.display()))
 }
 
 /// Runs `affkp fk`.
 pub fn run(args: Args) -> Result<()> {
     let robot = args.robot.robot();
-    let qs: Vec<Vec<f64>> = read_json(&args.joints)?;
+    let qs: Vec<Vec<f64>> = crate::output::read_json(&args.joints, "joint vectors")?;
     let mut out = Vec::with_capacity(qs.len());
     for (i, q) in qs.iter().enumerate() {
         let q = checked_joints(&robot, q)

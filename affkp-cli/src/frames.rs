@@ -1,6 +1,6 @@
 //! `affkp frames`: regions (keypoint quadruplets) to executable frames.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use affkp_core::Region;
 use affkp_core::nalgebra;
@@ -49,10 +49,6 @@ enum Prefer {
     Up,
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    crate::fk::read_json(path).with_context(|| format!("reading {what}"))
-}
-
 /// Runs `affkp frames`: prints a JSON array with one frame per region, in
 /// the shared frame form (affordance, origin, rotation, quaternion, extras).
 pub fn run(args: Args) -> Result<()> {
@@ -61,10 +57,11 @@ pub fn run(args: Args) -> Result<()> {
         min_angle_rad: args.min_angle_deg.to_radians(),
     };
     tolerance.validate()?;
-    let regions: Vec<Region> = read_json(&args.regions, "regions")?;
+    let regions: Vec<Region> = crate::output::read_json(&args.regions, "regions")?;
     let base_t_camera = match &args.extrinsic {
         Some(path) => {
-            let rows: [[f64; 4]; 4] = read_json(path, "extrinsic (a 4x4 row-major matrix)")?;
+            let rows: [[f64; 4]; 4] =
+                crate::output::read_json(path, "extrinsic (a 4x4 row-major matrix)")?;
             Some(
                 isometry_from_rows(&rows)
                     .with_context(|| format!("extrinsic {}", path.display()))?,

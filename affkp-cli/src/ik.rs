@@ -8,7 +8,7 @@ use affkp_franka::{AnalyticIk, NumericIk, Q_READY, from_row_major};
 use anyhow::Result;
 use serde_json::{Value, json};
 
-use crate::fk::{FrameArg, RobotArg, read_joints, read_json};
+use crate::fk::{FrameArg, RobotArg, read_joints};
 
 /// Arguments of `affkp ik`.
 #[derive(clap::Args)]
@@ -47,7 +47,8 @@ pub fn run(args: Args) -> Result<()> {
         Some(p) => read_joints(&robot, p)?,
         None => Q_READY,
     };
-    let poses: Vec<[[f64; 4]; 4]> = read_json(&args.poses)?;
+    let poses: Vec<[[f64; 4]; 4]> =
+        crate::output::read_json(&args.poses, "poses (4x4 row-major matrices)")?;
     let analytic = AnalyticIk::default();
     let numeric = NumericIk::default();
     let frame = args.frame.into();

@@ -1,7 +1,7 @@
 //! `affkp kp-metrics`: NMSE and PCK3D of predicted keypoints against ground
 //! truth, printed as the evaluation report's JSON.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use affkp_metrics::{
     GtSet, MetricsError, PckRule, PredSet, Report, evaluate_keypoints, write_pck_curves_png,
@@ -31,22 +31,13 @@ pub struct Args {
     markdown: bool,
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    affkp_core::read_json(path).map_err(|e| match e {
-        affkp_core::CoreError::Json { path, source } => {
-            anyhow::anyhow!("{} is not a valid {what} file: {source}", path.display())
-        }
-        other => other.into(),
-    })
-}
-
 /// Runs `affkp kp-metrics`.
 pub fn run(args: Args) -> Result<()> {
     if !args.threshold.is_finite() || args.threshold < 0.0 {
         return Err(MetricsError::InvalidThreshold(args.threshold).into());
     }
-    let gt: GtSet = read_json(&args.gt, "ground-truth")?;
-    let pred: PredSet = read_json(&args.pred, "predictions")?;
+    let gt: GtSet = crate::output::read_json(&args.gt, "ground-truth")?;
+    let pred: PredSet = crate::output::read_json(&args.pred, "predictions")?;
     let eval = evaluate_keypoints(&gt.images, &pred.images)?;
     if let Some(path) = &args.plot {
         write_pck_curves_png(&eval, args.rule, path)?;

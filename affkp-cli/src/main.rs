@@ -25,6 +25,7 @@ mod show;
 mod source;
 mod synth;
 mod train;
+mod trial;
 mod vote;
 mod wfb;
 
@@ -69,6 +70,8 @@ enum Command {
     Eval(eval::Args),
     /// Draw a training run's metrics.jsonl (loss, validation PCK and wFb per epoch) as PNG.
     PlotMetrics(plot_metrics::Args),
+    /// Run a paper task (tomato, cut, scoop, wrap) as simulated trials in rapier3d: perception, planning with collisions, physics (Table III).
+    Trial(trial::Args),
 }
 
 fn main() -> ExitCode {
@@ -93,6 +96,7 @@ fn main() -> ExitCode {
         Command::Detect(args) => detect::run(args),
         Command::Eval(args) => eval::run(args),
         Command::PlotMetrics(args) => plot_metrics::run(args),
+        Command::Trial(args) => trial::run(args),
     };
     output::exit(result)
 }

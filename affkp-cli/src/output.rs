@@ -48,6 +48,26 @@ fn write_stdout(args: std::fmt::Arguments<'_>) -> anyhow::Result<()> {
     }
 }
 
+/// Reads and parses the JSON file `path` that holds `what`: the CLI's one
+/// JSON reader (affkp-core's bounded [`affkp_core::read_json`]). A file
+/// that does not parse as `what` reads `<path> is not a valid <what> file:
+/// <why, with line and column>`; other failures (missing, too large) name
+/// `what` and the file.
+///
+/// # Errors
+/// As said.
+pub fn read_json<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &str,
+) -> anyhow::Result<T> {
+    affkp_core::read_json(path).map_err(|e| match e {
+        affkp_core::CoreError::Json { path, source } => {
+            anyhow::anyhow!("{} is not a valid {what} file: {source}", path.display())
+        }
+        other => anyhow::Error::new(other).context(format!("reading {what}")),
+    })
+}
+
 /// Writes a note to stderr (ignored when stderr is closed).
 pub fn note(text: impl Display) {
     let _ = writeln!(std::io::stderr(), "{text}");

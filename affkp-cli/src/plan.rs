@@ -23,7 +23,7 @@ use affkp_franka::{
 };
 use anyhow::{Context, Result};
 
-use crate::fk::{RobotArg, read_joints, read_json};
+use crate::fk::{RobotArg, read_joints};
 
 /// Arguments of `affkp plan`.
 #[derive(clap::Args)]
@@ -91,7 +91,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut config: PlanConfig = match &args.config {
         Some(p) => {
-            let config: PlanConfig = read_json(p)?;
+            let config: PlanConfig = crate::output::read_json(p, "plan config")?;
             config
                 .validate()
                 .with_context(|| format!("plan config {}", p.display()))?;
@@ -111,7 +111,7 @@ pub fn run(args: Args) -> Result<()> {
         );
         config.task.cut_target = Some([v[0], v[1], v[2]]);
     }
-    let frames: Vec<AffordanceFrame> = read_json(&args.frames)?;
+    let frames: Vec<AffordanceFrame> = crate::output::read_json(&args.frames, "frames")?;
     let plan = match &args.scene {
         None => plan_task(&robot, task, &frames, &start, &config)?,
         Some(path) => {

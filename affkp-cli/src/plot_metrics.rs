@@ -87,10 +87,12 @@ pub fn plot_file(metrics: &Path, out: &Path) -> Result<()> {
             series("wfb", Affordance::Pound.color(), 5),
         ],
     );
-    let (w, h) = (top.width(), top.height());
-    let mut img = image::RgbImage::new(w, 2 * h);
-    image::imageops::replace(&mut img, &top, 0, 0);
-    image::imageops::replace(&mut img, &bottom, 0, i64::from(h));
-    img.save_with_format(out, image::ImageFormat::Png)
+    let stacked = ndarray::concatenate(
+        ndarray::Axis(0),
+        &[top.as_array().view(), bottom.as_array().view()],
+    )
+    .context("the two charts have one width")?;
+    affkp_core::RgbImage::from_array(stacked)?
+        .write(out)
         .with_context(|| format!("cannot write {}", out.display()))
 }

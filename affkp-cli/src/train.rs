@@ -91,6 +91,10 @@ pub struct Args {
     /// Torchvision ResNet weights (SafeTensors) to start the RGB branch from.
     #[arg(long)]
     imagenet: Option<PathBuf>,
+    /// Start from the weights of this model folder (its config.json must be
+    /// the --config; the optimiser starts fresh): fine-tuning.
+    #[arg(long)]
+    init: Option<PathBuf>,
     /// lambda, the weight of the semantic term in L = L_kp + lambda L_sem (paper: 100).
     #[arg(long, default_value_t = affkp_model::loss::SEMANTIC_WEIGHT)]
     sem_weight: f32,
@@ -150,6 +154,9 @@ struct State {
     /// The loss weights (runs before this field existed trained the paper's).
     #[serde(default)]
     loss: LossConfig,
+    /// The model folder the run started from (`--init`), if any.
+    #[serde(default)]
+    init: Option<PathBuf>,
 }
 
 fn load_config(spec: &str) -> Result<FakpConfig> {
@@ -302,6 +309,26 @@ pub fn run(args: Args) -> Result<()> {
                 args.out.display()
             );
         }
+        if let Some(dir) = &args.init {
+            let cpath = dir.join(affkp_model::CONFIG_FILE);
+            let text = std::fs::read_to_string(&cpath).with_context(|| {
+                format!("--init {}: cannot read {}", dir.display(), cpath.display())
+            })?;
+            let init_config = parse_config(&text, &cpath)?;
+            if init_config != config {
+                bail!(
+                    "--init {}: its config {:?} is not the {:?} given by --config {}",
+                    dir.display(),
+                    init_config.name,
+                    config.name,
+                    args.config
+                );
+            }
+            trainer
+                .load_weights(&dir.join(affkp_model::WEIGHTS_FILE))
+                .with_context(|| format!("--init {}", dir.display()))?;
+            eprintln!("starting from the weights of {}", dir.display());
+        }
         if let Some(p) = &args.imagenet {
             let n = affkp_model::load_imagenet_resnet(trainer.net_mut(), p)?;
             eprintln!("ImageNet weights: {n} tensors from {}", p.display());
@@ -326,6 +353,7 @@ pub fn run(args: Args) -> Result<()> {
             schedule,
             batch: args.batch,
             loss: args.loss(),
+            init: args.init.clone(),
         }
     };
     let schedule = state.schedule;

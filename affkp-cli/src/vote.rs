@@ -35,7 +35,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let mut config = match &args.config {
         Some(path) => {
-            let config: VoteConfig = affkp_core::read_json(path)?;
+            let config: VoteConfig = crate::output::read_json(path, "vote config")?;
             config
                 .validate()
                 .with_context(|| format!("vote config {}", path.display()))?;

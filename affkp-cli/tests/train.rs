@@ -130,6 +130,51 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(image::open(&png).unwrap().width() > 100);
 
+    // Fine-tuning from the best folder with PVN3D's offset normalisation and
+    // another semantic weight: the loss lines follow those weights, the run
+    // state keeps them, and a resume with other weights is refused.
+    let tuned = dir.path().join("tuned");
+    let best = out.join("best");
+    let o = train(&data, &config, &tuned, 1, &["--init"])
+        .arg(&best)
+        .args(["--offset-norm", "region-points", "--sem-weight", "10"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = metrics(&tuned);
+    assert_eq!(t.len(), 1);
+    let (l, s, kp) = (
+        t[0]["train_loss"].as_f64().unwrap(),
+        t[0]["train_loss_sem"].as_f64().unwrap(),
+        t[0]["train_loss_kp"].as_f64().unwrap(),
+    );
+    assert!((l - (kp + 10.0 * s)).abs() < 1e-4 * l.max(1.0), "{}", t[0]);
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tuned.join("state.json")).unwrap()).unwrap();
+    assert_eq!(state["loss"]["semantic_weight"], 10.0);
+    assert_eq!(state["loss"]["offset_normalisation"], "region-points");
+    assert!(state["init"].as_str().unwrap().ends_with("best"));
+    let o = train(&data, &config, &tuned, 2, &["--resume"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--sem-weight"), "{err}");
+    // --init from a folder of another config names both.
+    let o = train(
+        &data,
+        Path::new("small"),
+        &dir.path().join("bad"),
+        1,
+        &["--init"],
+    )
+    .arg(&best)
+    .output()
+    .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--init") && err.contains("tiny"), "{err}");
+
     // A new run into a folder that holds one is refused; --resume on
     // another config is a clear error.
     let o = train(&data, &config, &out, 3, &[]).output().unwrap();

@@ -332,6 +332,7 @@ impl LabelImage {
 #[cfg(feature = "image")]
 mod io {
     use super::*;
+    use crate::npy::NpyData;
     use image::{ImageBuffer, Luma, Rgb};
     use std::path::Path;
 
@@ -398,6 +399,89 @@ mod io {
                     ),
                 }),
             }
+        }
+
+        /// Reads a depth image in the forms sensors and tools write, with
+        /// `depth_scale_m` metres per stored unit:
+        ///
+        /// - a 16-bit greyscale PNG (`None`: millimetres, `1e-3`; a
+        ///   RealSense D405 writes `1e-4`);
+        /// - a `.npy` array `[H, W]` of float32 / float64 (`None`: metres,
+        ///   `1.0`; NaN, infinite, zero or negative = no depth) or of
+        ///   int32 / int64 (`None`: `1e-3`; zero or negative = no depth).
+        ///
+        /// The result is millimetres, as every [`DepthImage`]. The depth
+        /// must be registered to the colour image (one camera, one size);
+        /// lens distortion is not modelled (rectify first).
+        ///
+        /// # Errors
+        /// Those of [`DepthImage::read_png`], [`crate::read_npy`] and
+        /// [`DepthImage::from_scaled`]; [`CoreError::Npy`] for an array that
+        /// is not 2-D or holds bytes or booleans.
+        pub fn read_scaled(path: impl AsRef<Path>, depth_scale_m: Option<f64>) -> Result<Self> {
+            let path = path.as_ref();
+            let is_npy = path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("npy"));
+            if !is_npy {
+                let mm = Self::read_png(path)?;
+                return match depth_scale_m {
+                    None => Ok(mm),
+                    Some(s) => {
+                        let (w, h) = mm.size();
+                        Self::from_scaled(w, h, mm.as_slice(), s)
+                    }
+                };
+            }
+            let npy = crate::npy::read_npy(path)?;
+            let bad = |reason: String| CoreError::Npy {
+                path: path.to_owned(),
+                reason,
+            };
+            let &[h, w] = npy.shape.as_slice() else {
+                return Err(bad(format!(
+                    "a depth array must be 2-D [H, W], this one has shape {:?}",
+                    npy.shape
+                )));
+            };
+            let float = matches!(npy.data, NpyData::F32(_) | NpyData::F64(_));
+            let integer = matches!(npy.data, NpyData::I32(_) | NpyData::I64(_));
+            if !(float || integer) {
+                return Err(bad(format!(
+                    "a depth array must hold floats (metres) or integers (sensor units), not {}",
+                    npy.dtype()
+                )));
+            }
+            let scale = depth_scale_m.unwrap_or(if float { 1.0 } else { DEFAULT_DEPTH_SCALE_M });
+            if !(scale.is_finite() && scale > 0.0 && scale <= 1.0) {
+                return Err(CoreError::OutOfRange {
+                    what: "depth_scale_m",
+                    value: scale,
+                    allowed: "(0, 1] m",
+                });
+            }
+            let values: Vec<f64> = match npy.to_f64() {
+                Some(f) => f.into_iter().collect(),
+                None => npy
+                    .to_i64()
+                    .expect("an integer array")
+                    .into_iter()
+                    .map(|x| x as f64)
+                    .collect(),
+            };
+            let metres: Vec<f32> = values
+                .iter()
+                .map(|&x| {
+                    let m = x * scale;
+                    if m.is_finite() && m > 0.0 {
+                        m as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            Self::from_metres(w, h, &metres)
         }
 
         /// Writes a 16-bit greyscale PNG.

@@ -30,6 +30,7 @@
 
 mod affordance;
 mod camera;
+mod canvas;
 mod cloud;
 mod error;
 mod files;
@@ -44,6 +45,7 @@ mod rigid;
 
 pub use affordance::Affordance;
 pub use camera::CameraIntrinsics;
+pub use canvas::{Canvas, glyph};
 pub use cloud::{CloudConfig, PointCloud};
 pub use error::{CoreError, Result};
 pub use files::{

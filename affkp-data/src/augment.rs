@@ -191,7 +191,7 @@ fn flip(s: &mut Sample, axis: Axis) {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "synth"))]
 mod tests {
     use super::*;
     use crate::scene::{SceneConfig, generate};

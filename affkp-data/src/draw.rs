@@ -2,71 +2,10 @@
 //! white, grasp red, cut green, scoop blue, contain yellow, pound cyan,
 //! wrap-grasp purple) with numbered keypoints.
 
-use affkp_core::{Affordance, RgbImage};
+use affkp_core::{Affordance, Canvas, RgbImage};
 use ndarray::Array3;
 
 use crate::sample::Sample;
-
-/// 3x5 bitmaps of the digits 1..4, rows top to bottom, bit 2 = left column.
-const DIGITS: [[u8; 5]; 4] = [
-    [0b010, 0b110, 0b010, 0b010, 0b111],
-    [0b111, 0b001, 0b111, 0b100, 0b111],
-    [0b111, 0b001, 0b111, 0b001, 0b111],
-    [0b101, 0b101, 0b111, 0b001, 0b001],
-];
-
-struct Canvas {
-    img: Array3<u8>,
-}
-
-impl Canvas {
-    fn put(&mut self, u: i64, v: i64, c: [u8; 3]) {
-        let (h, w, _) = self.img.dim();
-        if u >= 0 && v >= 0 && (u as usize) < w && (v as usize) < h {
-            for (k, &x) in c.iter().enumerate() {
-                self.img[[v as usize, u as usize, k]] = x;
-            }
-        }
-    }
-
-    fn disc(&mut self, u: f64, v: f64, r: f64, c: [u8; 3]) {
-        let ri = r.ceil() as i64;
-        let (uc, vc) = (u.round() as i64, v.round() as i64);
-        for dv in -ri..=ri {
-            for du in -ri..=ri {
-                if ((du * du + dv * dv) as f64) <= r * r {
-                    self.put(uc + du, vc + dv, c);
-                }
-            }
-        }
-    }
-
-    fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
-        let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).clamp(1, 10_000);
-        for i in 0..=n {
-            let t = i as f64 / n as f64;
-            self.put(
-                (a.0 + t * (b.0 - a.0)).round() as i64,
-                (a.1 + t * (b.1 - a.1)).round() as i64,
-                c,
-            );
-        }
-    }
-
-    fn digit(&mut self, d: usize, u: i64, v: i64, scale: i64, c: [u8; 3]) {
-        for (row, bits) in DIGITS[d].iter().enumerate() {
-            for col in 0..3 {
-                if bits & (0b100 >> col) != 0 {
-                    for sy in 0..scale {
-                        for sx in 0..scale {
-                            self.put(u + col as i64 * scale + sx, v + row as i64 * scale + sy, c);
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
 
 /// Draws the sample's labels over a lightened copy of its RGB image and its
 /// keypoints as numbered dots (kp1 -> kp2 joined by a line).
@@ -89,7 +28,7 @@ pub fn draw_sample(sample: &Sample) -> RgbImage {
             }
         }
     }
-    let mut canvas = Canvas { img };
+    let mut canvas = Canvas::from_image(RgbImage::from_array(img).expect("three channels"));
     let r = (w as f64 / 160.0).max(1.5);
     let scale = ((w / 320) as i64).max(1);
     let projected: Vec<Vec<Option<(f64, f64)>>> = sample
@@ -107,7 +46,7 @@ pub fn draw_sample(sample: &Sample) -> RgbImage {
     // Lines, then rings, then dots, then digits, so no dot hides another.
     for px in &projected {
         if let (Some(a), Some(b)) = (px[0], px[1]) {
-            canvas.line(a, b, [40, 40, 40]);
+            canvas.line(a, b, 0.0, [40, 40, 40]);
         }
     }
     for (radius, color) in [(r + 1.0, [255, 255, 255]), (r, [0, 0, 0])] {
@@ -118,20 +57,20 @@ pub fn draw_sample(sample: &Sample) -> RgbImage {
     for px in &projected {
         for (j, p) in px.iter().enumerate() {
             if let Some((u, v)) = *p {
-                canvas.digit(
-                    j,
+                canvas.text(
                     (u + r + 2.0) as i64,
                     (v - r - 2.0 - 4.0 * scale as f64) as i64,
                     scale,
+                    &(j + 1).to_string(),
                     [0, 0, 0],
                 );
             }
         }
     }
-    RgbImage::from_array(canvas.img).expect("three channels")
+    canvas.into_image()
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "synth"))]
 mod tests {
     use super::*;
     use crate::scene::{SceneConfig, generate};

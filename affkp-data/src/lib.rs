@@ -4,6 +4,10 @@
 //!
 //! # Synthetic scenes
 //!
+//! (Feature `synth`, on by default; with `default-features = false` the
+//! crate is data-set I/O alone: our layout, UMD / AffKp, augmentation and
+//! training examples, without the renderer.)
+//!
 //! [`generate`] draws 1 to 4 procedural tools of 15 UMD categories
 //! ([`ToolCategory`]: knife, saw, spoon, ladle, scoop, trowel, turner,
 //! shovel, mug, cup, bowl, hammer, mallet, tenderizer, tomato; a sausage,
@@ -86,28 +90,42 @@
 //! # Ok::<(), affkp_data::DataError>(())
 //! ```
 
+// Data-set I/O (always built).
 mod augment;
-mod catalog;
 mod dataset;
 mod draw;
 mod error;
 mod mat;
-mod render;
 mod rng;
 mod sample;
-mod scene;
-mod shape;
-mod synth;
-mod tool;
 mod umd;
 mod umdgt;
+
+// The generator (feature `synth`, on by default). Its modules form a DAG:
+// synth -> scene -> {tool -> shape, noise}; render -> {scene, noise, shape};
+// catalog -> tool.
+#[cfg(feature = "synth")]
+mod catalog;
+#[cfg(feature = "synth")]
+mod noise;
+#[cfg(feature = "synth")]
+mod render;
+#[cfg(feature = "synth")]
+mod scene;
+#[cfg(feature = "synth")]
+mod shape;
+#[cfg(feature = "synth")]
+mod synth;
+#[cfg(feature = "synth")]
+mod tool;
 
 pub use augment::Augment;
 pub use dataset::{Dataset, ExampleConfig, Split, TrainingExample, training_example};
 pub use draw::draw_sample;
 pub use error::{DataError, Result};
 pub use mat::{MatArray, parse_mat, read_umd_label, umd_label_from_mat, write_mat_u8};
-pub use render::DepthNoise;
+#[cfg(feature = "synth")]
+pub use noise::DepthNoise;
 pub use rng::mix;
 pub use sample::{Sample, SamplePaths, SampleRegion, parse_keypoints_json, parse_split};
 
@@ -116,9 +134,13 @@ pub use sample::{Sample, SamplePaths, SampleRegion, parse_keypoints_json, parse_
 /// [`SampleRegion`], whose [`truth`](SampleRegion::truth) is affkp-core's
 /// [`affkp_core::GtRegion`] (what affkp-metrics evaluates).
 pub type GtRegion = SampleRegion;
+#[cfg(feature = "synth")]
 pub use scene::{PlacedTool, Scene, SceneConfig, generate};
+#[cfg(feature = "synth")]
 pub use shape::{Convex, Hit, Solid};
+#[cfg(feature = "synth")]
 pub use synth::{MAX_SCENES, SynthConfig, SynthSummary, sample_id, synthesize};
+#[cfg(feature = "synth")]
 pub use tool::{KeypointRule, Part, RegionSpec, Tool, ToolCategory};
 pub use umd::{
     SplitSide, UmdDataset, UmdFrame, parse_umd_split, read_umd_frame, read_umd_frame_with_keypoints,

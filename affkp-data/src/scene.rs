@@ -10,7 +10,7 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DataError, Result};
-use crate::render::{self, DepthNoise};
+use crate::noise::DepthNoise;
 use crate::sample::Sample;
 use crate::tool::{Tool, ToolCategory};
 
@@ -205,13 +205,6 @@ fn overlap(a: &[[f64; 2]; 4], b: &[[f64; 2]; 4]) -> bool {
 }
 
 impl Scene {
-    /// Ray-casts the scene: RGB, depth with `noise` (per-pixel noise drawn
-    /// from `seed`), label and instance images, and the ground-truth
-    /// regions of the visible tools.
-    pub fn render(&self, noise: &DepthNoise, seed: u64) -> Sample {
-        render::render(self, noise, seed)
-    }
-
     /// Draws a random scene.
     ///
     /// # Errors

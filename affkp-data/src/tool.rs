@@ -20,7 +20,6 @@ use std::str::FromStr;
 
 use affkp_core::{Affordance, Symmetry};
 use nalgebra::{Isometry3, Point3, Vector3};
-use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DataError, Result};
@@ -366,16 +365,6 @@ impl Tool {
         let turned = self.transformed(&Isometry3::from_parts(Default::default(), turn));
         let lift = -turned.bounds()[0].z;
         turned.transformed(&Isometry3::translation(0.0, 0.0, lift))
-    }
-
-    /// Builds a random tool of `category`; sizes and colours come from `rng`.
-    pub fn random(category: ToolCategory, rng: &mut impl Rng) -> Tool {
-        let (parts, regions) = crate::catalog::build(category, rng);
-        Tool {
-            category,
-            parts,
-            regions,
-        }
     }
 }
 

@@ -1,13 +1,13 @@
 //! PCK-curve pictures: PCK (percent) against the threshold (0..1, in units
 //! of d_aff), one line per class in the paper's colours
-//! ([`Affordance::color`]), drawn straight into an RGB buffer and written
-//! with the `image` crate. Text (tick labels, axis titles, legend) uses a
-//! built-in 3x5 pixel font, so no font files or font libraries are needed.
+//! ([`Affordance::color`]), drawn on affkp-core's [`Canvas`] and written as
+//! PNG by affkp-core. Text (tick labels, axis titles, legend) uses the
+//! canvas's built-in 3x5 pixel font, so no font files or font libraries are
+//! needed.
 
 use std::path::Path;
 
-use affkp_core::Affordance;
-use image::{Rgb, RgbImage};
+use affkp_core::{Affordance, Canvas, RgbImage};
 
 use crate::error::{MetricsError, Result};
 use crate::keypoint_metrics::{KeypointEvaluation, PckRule, curve_thresholds};
@@ -22,129 +22,51 @@ const PLOT_BG: [u8; 3] = [226, 226, 226];
 const GRID: [u8; 3] = [250, 250, 250];
 const INK: [u8; 3] = [20, 20, 20];
 
-/// 3x5 glyphs, rows top to bottom, bit 2 = left column.
-fn glyph(ch: char) -> Option<[u8; 5]> {
-    Some(match ch {
-        '0' | 'O' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' | 'S' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '.' => [0, 0, 0, 0, 2],
-        '-' => [0, 0, 7, 0, 0],
-        '%' => [5, 1, 2, 4, 5],
-        '@' => [7, 5, 7, 4, 7],
-        '(' => [1, 2, 2, 2, 1],
-        ')' => [4, 2, 2, 2, 4],
-        '_' => [0, 0, 0, 0, 7],
-        'A' => [2, 5, 7, 5, 5],
-        'C' => [7, 4, 4, 4, 7],
-        'D' => [6, 5, 5, 5, 6],
-        'E' => [7, 4, 6, 4, 7],
-        'F' => [7, 4, 6, 4, 4],
-        'G' => [7, 4, 5, 5, 7],
-        'H' => [5, 5, 7, 5, 5],
-        'I' => [7, 2, 2, 2, 7],
-        'K' => [5, 5, 6, 5, 5],
-        'L' => [4, 4, 4, 4, 7],
-        'M' => [5, 7, 7, 5, 5],
-        'N' => [6, 5, 5, 5, 5],
-        'P' => [7, 5, 7, 4, 4],
-        'R' => [6, 5, 6, 5, 5],
-        'T' => [7, 2, 2, 2, 2],
-        'U' => [5, 5, 5, 5, 7],
-        'W' => [5, 5, 5, 7, 5],
-        'B' => [6, 5, 6, 5, 6],
-        'V' => [5, 5, 5, 5, 2],
-        'X' => [5, 5, 2, 5, 5],
-        'Y' => [5, 5, 2, 2, 2],
-        'Z' => [7, 1, 2, 4, 7],
-        'J' => [1, 1, 1, 5, 7],
-        'Q' => [7, 5, 5, 7, 1],
-        '/' => [1, 1, 2, 4, 4],
-        '+' => [0, 2, 7, 2, 0],
-        ':' => [0, 2, 0, 2, 0],
-        ' ' => [0; 5],
-        _ => return None,
-    })
+fn text_width(text: &str, s: i32) -> i32 {
+    Canvas::text_width(text, i64::from(s)) as i32
 }
 
-struct Canvas(RgbImage);
+/// The chart canvas: [`Canvas`] with the `i32` coordinates of the layout
+/// constants.
+struct Chart(Canvas);
 
-impl Canvas {
-    fn put(&mut self, x: i32, y: i32, c: [u8; 3]) {
-        if x >= 0 && y >= 0 && (x as u32) < self.0.width() && (y as u32) < self.0.height() {
-            self.0.put_pixel(x as u32, y as u32, Rgb(c));
-        }
+impl Chart {
+    fn new() -> Self {
+        Chart(Canvas::new(
+            WIDTH as usize,
+            HEIGHT as usize,
+            [255, 255, 255],
+        ))
     }
 
     fn rect(&mut self, x0: i32, y0: i32, x1: i32, y1: i32, c: [u8; 3]) {
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                self.put(x, y, c);
-            }
-        }
+        self.0.rect(
+            i64::from(x0),
+            i64::from(y0),
+            i64::from(x1),
+            i64::from(y1),
+            c,
+        );
     }
 
-    /// A line of width ~`2 r + 1` pixels: discs stamped every half pixel.
-    fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), r: i32, c: [u8; 3]) {
-        let n = (((x1 - x0).hypot(y1 - y0)) * 2.0).ceil().max(1.0) as usize;
-        for i in 0..=n {
-            let t = i as f64 / n as f64;
-            let (x, y) = (
-                (x0 + t * (x1 - x0)).round() as i32,
-                (y0 + t * (y1 - y0)).round() as i32,
-            );
-            for dy in -r..=r {
-                for dx in -r..=r {
-                    if dx * dx + dy * dy <= r * r + r {
-                        self.put(x + dx, y + dy, c);
-                    }
-                }
-            }
-        }
+    /// A line about `2 r + 1` pixels wide.
+    fn line(&mut self, a: (f64, f64), b: (f64, f64), r: i32, c: [u8; 3]) {
+        // r^2 + r as the squared radius keeps the chart's earlier, rounder pen.
+        let r = f64::from(r * r + r).sqrt();
+        self.0.line(a, b, r, c);
     }
 
-    /// Text at scale `s` (pixels per font pixel); unknown characters are
-    /// skipped as blanks. Returns the width drawn.
-    fn text(&mut self, x: i32, y: i32, s: i32, text: &str, c: [u8; 3]) -> i32 {
-        let mut cx = x;
-        for ch in text.chars() {
-            if let Some(g) = glyph(ch.to_ascii_uppercase()) {
-                for (row, bits) in g.iter().enumerate() {
-                    for col in 0..3 {
-                        if bits >> (2 - col) & 1 == 1 {
-                            self.rect(
-                                cx + col * s,
-                                y + row as i32 * s,
-                                cx + col * s + s - 1,
-                                y + row as i32 * s + s - 1,
-                                c,
-                            );
-                        }
-                    }
-                }
-            }
-            cx += 4 * s;
-        }
-        cx - x
+    fn text(&mut self, x: i32, y: i32, s: i32, text: &str, c: [u8; 3]) {
+        self.0
+            .text(i64::from(x), i64::from(y), i64::from(s), text, c);
     }
-}
-
-fn text_width(text: &str, s: i32) -> i32 {
-    text.chars().count() as i32 * 4 * s - s
 }
 
 /// Draws the PCK curves of `eval` (`steps + 1` thresholds from 0 to 1)
 /// under `rule`. Classes without GT regions are left out of the plot and
 /// the legend.
 pub fn render_pck_curves(eval: &KeypointEvaluation, rule: PckRule, steps: usize) -> RgbImage {
-    let mut cv = Canvas(RgbImage::from_pixel(WIDTH, HEIGHT, Rgb([255, 255, 255])));
+    let mut cv = Chart::new();
     cv.rect(LEFT, TOP, RIGHT, BOTTOM, PLOT_BG);
     let px = |t: f64| LEFT as f64 + t * (RIGHT - LEFT) as f64;
     let py = |p: f64| BOTTOM as f64 - p * (BOTTOM - TOP) as f64;
@@ -199,7 +121,7 @@ pub fn render_pck_curves(eval: &KeypointEvaluation, rule: PckRule, steps: usize)
         cv.text(RIGHT + 60, legend_y + 2, 2, a.name(), INK);
         legend_y += 28;
     }
-    cv.0
+    cv.0.into_image()
 }
 
 /// Writes [`render_pck_curves`] (100 steps) as a PNG file.
@@ -212,14 +134,12 @@ pub fn write_pck_curves_png(eval: &KeypointEvaluation, rule: PckRule, path: &Pat
         path: path.to_owned(),
         reason,
     };
-    let mut png = Vec::new();
     render_pck_curves(eval, rule, 100)
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .map_err(|e| err(e.to_string()))?;
-    affkp_core::write_bytes(path, &png).map_err(|e| match e {
-        affkp_core::CoreError::Write { source, .. } => err(source.to_string()),
-        other => err(other.to_string()),
-    })
+        .write(path)
+        .map_err(|e| match e {
+            affkp_core::CoreError::Write { source, .. } => err(source.to_string()),
+            other => err(other.to_string()),
+        })
 }
 
 /// One line of a [`render_line_chart`]: a name for the legend, a colour and
@@ -255,7 +175,7 @@ pub fn render_line_chart(
         }
     };
     let ((x0, x1), (y0, y1)) = (fix(x_range), fix(y_range));
-    let mut cv = Canvas(RgbImage::from_pixel(WIDTH, HEIGHT, Rgb([255, 255, 255])));
+    let mut cv = Chart::new();
     cv.rect(LEFT, TOP, RIGHT, BOTTOM, PLOT_BG);
     let px = |x: f64| LEFT as f64 + (x - x0) / (x1 - x0) * (RIGHT - LEFT) as f64;
     let py = |y: f64| BOTTOM as f64 - (y - y0) / (y1 - y0) * (BOTTOM - TOP) as f64;
@@ -318,5 +238,5 @@ pub fn render_line_chart(
         cv.text(RIGHT + 60, legend_y + 2, 2, &s.name, INK);
         legend_y += 28;
     }
-    cv.0
+    cv.0.into_image()
 }

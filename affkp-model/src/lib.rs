@@ -88,6 +88,7 @@ pub use fakp::{
     Batch, DenseFusion, FakpNet, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps, feature_map_size,
 };
 pub use input::{NUM_CLASSES, NetworkInput, Prediction, class_names};
+pub use loss::{LossConfig, OffsetNormalisation};
 pub use network::{AffordanceNetwork, GroundTruthNetwork};
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
@@ -95,7 +96,6 @@ pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,
     load_weights, parse_config, read_config, save_model,
 };
-pub use loss::{LossConfig, OffsetNormalisation};
 pub use train::{DEFAULT_CLIP_NORM, LrSchedule, OPTIMIZER_FILE, Trainer};
 
 pub use burn;

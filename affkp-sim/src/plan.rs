@@ -191,6 +191,23 @@ pub fn hand_trajectory(
     eye: &Point3<f64>,
     cfg: &PlanConfig,
 ) -> Result<HandTrajectory> {
+    let waypoints = hand_waypoints(task, frames, eye, cfg)?;
+    HandTrajectory::from_waypoints(&cfg.start, FRANKA_HAND_MAX_WIDTH_M, &waypoints, &cfg.motion)
+}
+
+/// The TCP waypoints that [`hand_trajectory`] times: affkp-franka's
+/// [`task_waypoints`] after the adjustments of the [module docs](self).
+/// A planner (IK, collision checks) takes these to decide whether the
+/// robot can execute the trial's motion.
+///
+/// # Errors
+/// As [`hand_trajectory`].
+pub fn hand_waypoints(
+    task: Task,
+    frames: &[AffordanceFrame],
+    eye: &Point3<f64>,
+    cfg: &PlanConfig,
+) -> Result<Vec<affkp_franka::TcpWaypoint>> {
     if !(cfg.scoop_tilt_rad.is_finite() && (0.0..=1.2).contains(&cfg.scoop_tilt_rad)) {
         return Err(SimError::InvalidParameter {
             name: "scoop_tilt_rad",
@@ -203,7 +220,7 @@ pub fn hand_trajectory(
     if task == Task::Scoop && cfg.scoop_tilt_rad > 0.0 {
         tilt_scoop(&frames, &mut waypoints, cfg.scoop_tilt_rad);
     }
-    HandTrajectory::from_waypoints(&cfg.start, FRANKA_HAND_MAX_WIDTH_M, &waypoints, &cfg.motion)
+    Ok(waypoints)
 }
 
 /// Pitches the spoon, handle up, about its bowl's centre at the waypoints

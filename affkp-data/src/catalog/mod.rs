@@ -7,9 +7,21 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, RngExt};
 
 use crate::shape::{Convex, Solid};
-use crate::tool::{KeypointRule, Part, RegionSpec, ToolCategory};
+use crate::tool::{KeypointRule, Part, RegionSpec, Tool, ToolCategory};
 
 mod vessels;
+
+impl Tool {
+    /// Builds a random tool of `category`; sizes and colours come from `rng`.
+    pub fn random(category: ToolCategory, rng: &mut impl Rng) -> Tool {
+        let (parts, regions) = build(category, rng);
+        Tool {
+            category,
+            parts,
+            regions,
+        }
+    }
+}
 
 /// The parts and regions of a random tool of `category`.
 pub(crate) fn build(category: ToolCategory, rng: &mut impl Rng) -> (Vec<Part>, Vec<RegionSpec>) {

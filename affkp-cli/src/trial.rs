@@ -1,0 +1,330 @@
+//! `affkp trial`: the paper's robot experiment (Table III) as simulated
+//! trials in rapier3d (affkp-sim).
+//!
+//! Each trial `i` (seed `mix(--seed, i)`):
+//!
+//! 1. a scene with the task's objects at random poses on the table
+//!    (`affkp_sim::TrialScene::random`), rendered to RGB-D by affkp-data's
+//!    ray caster with Kinect noise, from a camera across the table;
+//! 2. perception: with `--network fakp` (the default) the pipeline
+//!    (cloud, FAKP-Net, voting, frames) on that image, the frames moved
+//!    into the robot base; with `--network ground-truth` the scene's own
+//!    frames (this checks the planner and the task rules alone);
+//! 3. planning: the trial's TCP waypoints (`affkp_sim::hand_waypoints`)
+//!    planned for the Panda from `Q_READY` (IK at every waypoint, joint
+//!    limits) and, with `--collisions`, checked against the scene's point
+//!    cloud and the robot itself with RRT-Connect detours (affkp-franka's
+//!    `plan_waypoints_in_scene`; the grasped object's points and the table
+//!    at the grasp are allowed finger contacts). A trial that cannot be
+//!    planned fails with `planned: false`. Collisions are opt-in because
+//!    Franka's hand capsules are conservative: at the grasp they reach into
+//!    the object (a cup's rim, a tomato) that the simulated palm clears;
+//!    see the README;
+//! 4. execution: the Franka Hand's fingers driven along the timed TCP path
+//!    in the physics world, and the task's success rule measured there.
+//!
+//! Output: `OUT/trials.jsonl` (one line per trial: `task`, `trial`,
+//! `seed`, `planned`, `success`, `reason`, `perception_error_m`, the rule's
+//! `metrics`), `OUT/summary.md` (Table III's form, also printed) and
+//! `OUT/trial-0.png` (snapshots of the first trial).
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use affkp::pipeline::{DetectConfig, detect, frames_in_base};
+use affkp_core::{Affordance, CloudConfig, PointCloud};
+use affkp_data::{DepthNoise, mix};
+use affkp_franka::{
+    AffordanceFrame, Q_READY, Robot, Scene, Task, plan_waypoints, plan_waypoints_in_scene,
+};
+use affkp_model::FakpModel;
+use affkp_sim::{
+    RenderConfig, SceneSpec, TrialConfig, TrialScene, ground_truth_frames, hand_trajectory,
+    hand_waypoints, run_trial, save_trial_png,
+};
+use anyhow::{Context, Result};
+
+use crate::eval::NetworkArg;
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The task (the paper's Table III).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TaskArg {
+    /// Put a tomato into a bowl.
+    Tomato,
+    /// Cut a sausage with a knife.
+    Cut,
+    /// Scoop from a bowl with a spoon.
+    Scoop,
+    /// Wrap-grasp a cup and lift it.
+    Wrap,
+}
+
+impl TaskArg {
+    fn task(self) -> Task {
+        match self {
+            TaskArg::Tomato => Task::Tomato,
+            TaskArg::Cut => Task::Cut,
+            TaskArg::Scoop => Task::Scoop,
+            TaskArg::Wrap => Task::Wrap,
+        }
+    }
+}
+
+/// Arguments of `affkp trial`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The task.
+    #[arg(long, value_enum)]
+    task: TaskArg,
+    /// Number of trials.
+    #[arg(long, default_value_t = 30)]
+    trials: usize,
+    /// Master seed: trial i uses mix(seed, i).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// A model folder (default: the shipped models/fakp-small).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Perception: FAKP-Net on the rendered image, or the scene's own frames
+    /// (ground-truth: checks the planner and the task rules).
+    #[arg(long, value_enum, default_value_t = NetworkArg::Fakp)]
+    network: NetworkArg,
+    /// Output folder (created): trials.jsonl, summary.md, trial-0.png.
+    #[arg(long)]
+    out: PathBuf,
+    /// Also check the planned motion against the scene's point cloud and the
+    /// robot itself (RRT-Connect detours around obstacles).
+    #[arg(long)]
+    collisions: bool,
+}
+
+/// The most trials one call runs.
+const MAX_TRIALS: usize = 100_000;
+
+/// Affordances whose frames the task uses (their origin errors make the
+/// perception error).
+fn task_affordances(task: Task) -> &'static [Affordance] {
+    match task {
+        Task::Tomato => &[Affordance::WrapGrasp, Affordance::Contain],
+        Task::Cut => &[Affordance::Grasp, Affordance::Cut, Affordance::WrapGrasp],
+        Task::Scoop => &[Affordance::Grasp, Affordance::Scoop, Affordance::Contain],
+        Task::Wrap => &[Affordance::WrapGrasp],
+    }
+}
+
+/// Mean over the truth's frames of the task's affordances of the distance
+/// from each to the nearest predicted frame of its affordance (metres);
+/// `None` when an affordance was not detected at all.
+fn perception_error(
+    task: Task,
+    truth: &[AffordanceFrame],
+    found: &[AffordanceFrame],
+) -> Option<f64> {
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for t in truth
+        .iter()
+        .filter(|t| task_affordances(task).contains(&t.affordance))
+    {
+        let d = found
+            .iter()
+            .filter(|f| f.affordance == t.affordance)
+            .map(|f| (f.origin() - t.origin()).norm())
+            .fold(f64::INFINITY, f64::min);
+        if !d.is_finite() {
+            return None;
+        }
+        sum += d;
+        n += 1;
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The radius around a grasp or wrap-grasp frame's origin whose cloud
+/// points belong to the object the hand takes (allowed finger and palm
+/// contacts): half the gripper width plus 4 cm (a cup's rim above its
+/// mid-height), at least 8 cm.
+fn object_radius_m(f: &AffordanceFrame) -> f64 {
+    f.width_m.map_or(0.08, |w| (0.5 * w + 0.04).max(0.08))
+}
+
+/// One trial's line of `trials.jsonl`, and its outcome's snapshots.
+struct Record {
+    line: serde_json::Value,
+    success: bool,
+    planned: bool,
+}
+
+fn one_trial(
+    args: &Args,
+    index: usize,
+    net: Option<&FakpModel>,
+    robot: &Robot,
+    picture: bool,
+) -> Result<Record> {
+    let task = args.task.task();
+    let seed = mix(args.seed, index as u64);
+    let scene = TrialScene::random(task, &SceneSpec::default(), seed)?;
+    let truth = ground_truth_frames(&scene)?;
+    let base_from_camera = scene.camera_from_base.inverse();
+    let sample = scene.to_data_scene().render(&DepthNoise::default(), seed);
+    let frames = match net {
+        None => truth.clone(),
+        Some(m) => {
+            let config = DetectConfig {
+                num_points: m.config().num_points,
+                seed,
+                ..DetectConfig::default()
+            };
+            let d = detect(m, &sample.rgb, &sample.depth, &sample.camera, &config)?;
+            frames_in_base(&d.frames, &base_from_camera)
+        }
+    };
+    let error = perception_error(task, &truth, &frames);
+    let fail = |planned: bool, reason: String| Record {
+        line: serde_json::json!({
+            "task": task.name(), "trial": index, "seed": seed, "planned": planned,
+            "success": false, "reason": reason, "perception_error_m": error,
+            "frames": frames.len(),
+        }),
+        success: false,
+        planned,
+    };
+    let sim_plan = affkp_sim::PlanConfig::default();
+    let eye = scene.camera_position();
+    let waypoints = match hand_waypoints(task, &frames, &eye, &sim_plan) {
+        Ok(w) => w,
+        Err(e) => return Ok(fail(false, format!("no task waypoints: {e}"))),
+    };
+    // The robot's plan of those waypoints (IK, limits), checked against
+    // the scene's cloud with --collisions.
+    let franka = affkp_franka::PlanConfig::default();
+    let planned = if args.collisions {
+        let cloud = PointCloud::from_depth(
+            &sample.depth,
+            None,
+            &sample.camera,
+            &CloudConfig {
+                num_points: Some(12_288),
+                seed,
+                ..CloudConfig::default()
+            },
+        )?;
+        let points: Vec<_> = cloud
+            .points()
+            .iter()
+            .map(|p| base_from_camera * p)
+            .collect();
+        let mut obstacles = Scene::new(&points, franka.collision.scene)?.with_table(0.0)?;
+        for f in frames
+            .iter()
+            .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
+        {
+            obstacles = obstacles.with_object(&f.origin(), object_radius_m(f))?;
+        }
+        plan_waypoints_in_scene(robot, task, &waypoints, &Q_READY, &franka, &obstacles)
+    } else {
+        plan_waypoints(robot, task, &waypoints, &Q_READY, &franka)
+    };
+    if let Err(e) = planned {
+        return Ok(fail(false, format!("planning: {e}")));
+    }
+    let path = match hand_trajectory(task, &frames, &eye, &sim_plan) {
+        Ok(p) => p,
+        Err(e) => return Ok(fail(true, format!("no hand trajectory: {e}"))),
+    };
+    let config = TrialConfig {
+        snapshots: if picture { 6 } else { 0 },
+        ..TrialConfig::default()
+    };
+    let outcome = run_trial(task, &scene, &path, &config)?;
+    if picture {
+        let p = args.out.join(format!("trial-{index}.png"));
+        save_trial_png(&p, &scene, &outcome.snapshots, &RenderConfig::default())
+            .with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(Record {
+        line: serde_json::json!({
+            "task": task.name(), "trial": index, "seed": seed, "planned": true,
+            "success": outcome.success, "reason": outcome.reason,
+            "perception_error_m": error, "frames": frames.len(),
+            "metrics": outcome.metrics, "sim_time_s": outcome.sim_time_s,
+        }),
+        success: outcome.success,
+        planned: true,
+    })
+}
+
+/// Runs `affkp trial`.
+pub fn run(args: Args) -> Result<()> {
+    crate::output::check_count(
+        "--trials",
+        args.trials,
+        MAX_TRIALS,
+        "a run of trials stays bounded",
+    )?;
+    let net = match args.network {
+        NetworkArg::GroundTruth => None,
+        NetworkArg::Fakp => Some(crate::detect::load(args.model.as_deref())?),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let jsonl = args.out.join("trials.jsonl");
+    let mut file = std::fs::File::create(&jsonl)
+        .with_context(|| format!("cannot create {}", jsonl.display()))?;
+    let robot = Robot::panda();
+    let bar = ProgressBar::new(args.trials as u64);
+    bar.set_style(
+        ProgressStyle::with_template("trials {bar:30} {pos}/{len} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let (mut ok, mut planned) = (0usize, 0usize);
+    for i in 0..args.trials {
+        let r = match one_trial(&args, i, net.as_ref(), &robot, i == 0) {
+            Ok(r) => r,
+            // A scene or simulation error is this trial's failure, said in
+            // its line; the run goes on.
+            Err(e) => Record {
+                line: serde_json::json!({
+                    "task": args.task.task().name(), "trial": i,
+                    "seed": mix(args.seed, i as u64), "planned": false, "success": false,
+                    "reason": format!("error: {}", crate::output::message(&e)),
+                    "perception_error_m": null,
+                }),
+                success: false,
+                planned: false,
+            },
+        };
+        ok += usize::from(r.success);
+        planned += usize::from(r.planned);
+        writeln!(file, "{}", r.line)
+            .with_context(|| format!("cannot write {}", jsonl.display()))?;
+        bar.inc(1);
+        bar.set_message(format!("{ok} succeeded"));
+    }
+    bar.finish_and_clear();
+    file.sync_all().ok();
+    let perception = match args.network {
+        NetworkArg::GroundTruth => "ground truth".to_owned(),
+        NetworkArg::Fakp => format!(
+            "FAKP-Net ({})",
+            args.model
+                .as_ref()
+                .map_or_else(crate::detect::default_model_dir, PathBuf::clone)
+                .display()
+        ),
+    };
+    let n = args.trials;
+    let rate = if n == 0 {
+        0.0
+    } else {
+        100.0 * ok as f64 / n as f64
+    };
+    let md = format!(
+        "| Task | Perception | Planned | Success | Rate |\n|---|---|---|---|---|\n| {} | {perception} | {planned}/{n} | {ok}/{n} | {rate:.1} % |\n",
+        args.task.task().name()
+    );
+    affkp_core::write_bytes(args.out.join("summary.md"), md.as_bytes())?;
+    crate::output::print(md.trim_end())
+}

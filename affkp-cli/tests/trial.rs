@@ -1,0 +1,89 @@
+//! `affkp trial`: simulated trials write one JSON line per trial, the
+//! Table III summary and a picture; bad arguments fail clearly.
+
+use std::process::Command;
+
+fn affkp() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_affkp"))
+}
+
+#[test]
+fn ground_truth_trials_write_their_lines_summary_and_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("wrap");
+    let o = affkp()
+        .args(["trial", "--task", "wrap", "--trials", "2", "--seed", "3"])
+        .args(["--network", "ground-truth", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let text = std::fs::read_to_string(out.join("trials.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    let mut successes = 0;
+    for (i, l) in lines.iter().enumerate() {
+        assert_eq!(l["task"], "wrap");
+        assert_eq!(l["trial"], i);
+        assert!(l["seed"].is_u64());
+        assert!(l["planned"].is_boolean());
+        let ok = l["success"].as_bool().unwrap();
+        // A failure says why; a success has no reason.
+        assert_eq!(l["reason"].is_null(), ok, "{l}");
+        // The truth's frames are the frames: no perception error.
+        assert_eq!(l["perception_error_m"].as_f64(), Some(0.0), "{l}");
+        successes += usize::from(ok);
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains(&format!("| wrap | ground truth | ")),
+        "{summary}"
+    );
+    assert!(summary.contains(&format!("| {successes}/2 |")), "{summary}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("| Task | Perception | Planned | Success | Rate |"));
+    let png = std::fs::read(out.join("trial-0.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+}
+
+#[test]
+fn bad_trial_arguments_fail_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = affkp()
+        .args(["trial", "--task", "juggle", "--trials", "1", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("juggle"));
+    let o = affkp()
+        .args(["trial", "--task", "cut", "--trials", "1", "--model"])
+        .arg(dir.path().join("no-model"))
+        .arg("--out")
+        .arg(dir.path().join("o"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--model") && err.contains("no-model"), "{err}");
+    let o = affkp()
+        .args([
+            "trial",
+            "--task",
+            "cut",
+            "--trials",
+            "100001",
+            "--network",
+            "ground-truth",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("o2"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--trials"));
+}
