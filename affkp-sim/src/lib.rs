@@ -53,7 +53,7 @@ mod world;
 pub use convex::{ConvexPiece, SHELL_BANDS, WALL_SECTORS, convex_pieces};
 pub use error::{Result, SimError};
 pub use picture::{RenderConfig, render_trial, save_trial_png};
-pub use plan::{ACROSS_FRACTION, PlanConfig, hand_trajectory};
+pub use plan::{ACROSS_FRACTION, PALM_RIM_CLEARANCE_M, PlanConfig, hand_trajectory};
 pub use scene::{
     MAX_CUP_HEIGHT_M, MAX_CUP_RADIUS_M, MAX_TOMATO_RADIUS_M, Role, SceneSpec, SimObject,
     TrialScene, ground_truth_frames, task_objects,

@@ -19,7 +19,10 @@
 //!   at its centre, closing along the wrap-grasp y made level, z up.
 //! - **cut**: the cut target ([`TaskConfig::cut_target`]) is the
 //!   sausage's centre, from its wrap-grasp frame.
-//! - **wrap**: the wrap-grasp frame's origin is moved onto the cup's axis.
+//! - **wrap**: the wrap-grasp frame's origin is moved onto the cup's axis,
+//!   and up toward the rim (the contain frame's opening centre) where the
+//!   tilted hand's palm would otherwise hit the rim of a tall, wide cup
+//!   ([`PALM_RIM_CLEARANCE_M`]).
 //! - **scoop**: the spoon is pitched by [`PlanConfig::scoop_tilt_rad`]
 //!   about its bowl's centre while it is over and in the bowl, handle up,
 //!   so that the handle clears the bowl's rim (a level spoon whose bowl is
@@ -33,6 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 use crate::trajectory::{HandTrajectory, MotionConfig};
+use crate::world::{PALM_CENTER_Z, PALM_HALF};
 
 /// kp1/kp2 of a wrap-grasp region lie this fraction of the radius from the
 /// axis (affkp-data's `Across` rule).
@@ -110,6 +114,28 @@ fn body_center(
     }
 }
 
+/// Clearance kept between the palm's face and a cup's rim, metres.
+pub const PALM_RIM_CLEARANCE_M: f64 = 0.005;
+
+/// The farthest below a cup's rim the TCP of a wrap grasp may be, for a
+/// cup of radius `r` and a hand tilted down by `tilt` rad: the hand comes
+/// from above and behind, so the near side of the rim sits at
+/// `r cos(tilt) + drop sin(tilt)` behind the TCP along the approach and
+/// must stay in front of the palm's face (the fingers reach
+/// `-(PALM_CENTER_Z + PALM_HALF[2])` = 4.5 cm past it), less
+/// [`PALM_RIM_CLEARANCE_M`]. A TCP at mid-height of a tall, wide cup puts
+/// the rim into the palm, which pushes the cup away before the fingers
+/// close.
+fn rim_drop_max(r: f64, tilt: f64) -> f64 {
+    let reach = -(PALM_CENTER_Z + PALM_HALF[2]) - PALM_RIM_CLEARANCE_M;
+    let s = tilt.sin();
+    if s < 1e-6 {
+        f64::INFINITY
+    } else {
+        (reach - r * tilt.cos()) / s
+    }
+}
+
 /// The frames affkp-franka's task reads, from the perceived ones, and the
 /// task config with the cut target set.
 fn task_inputs(
@@ -166,7 +192,12 @@ fn task_inputs(
             .collect(),
         Task::Wrap => {
             let w = find(task, frames, Affordance::WrapGrasp)?;
-            let center = body_center(task, w, eye, 1.0)?;
+            let mut center = body_center(task, w, eye, 1.0)?;
+            if let Some(c) = frames.iter().find(|f| f.affordance == Affordance::Contain) {
+                let rim_z = c.opening_center.unwrap_or_else(|| c.origin()).z;
+                let r = w.width_m.unwrap_or(0.0) / (2.0 * ACROSS_FRACTION);
+                center.z = center.z.max(rim_z - rim_drop_max(r, tc.wrap_tilt_rad));
+            }
             let mut moved = w.clone();
             moved.pose.translation.vector = center.coords;
             vec![moved]

@@ -206,3 +206,21 @@ fn bad_input_is_an_error_not_a_panic() {
         Err(SimError::EmptyShape { .. })
     ));
 }
+
+#[test]
+fn a_tall_wide_cup_is_grasped_with_the_palm_clear_of_its_rim() {
+    // Seed 0 draws a cup 6.7 cm wide and 8.9 cm tall: a TCP at its
+    // mid-height puts the rim into the tilted hand's palm, which pushed the
+    // cup away before the fingers closed.
+    let scene = TrialScene::random(Task::Wrap, &affkp_sim::SceneSpec::default(), 0).unwrap();
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = hand_trajectory(
+        Task::Wrap,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    let o = run_trial(Task::Wrap, &scene, &path, &TrialConfig::default()).unwrap();
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+}
