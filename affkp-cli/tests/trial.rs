@@ -39,10 +39,7 @@ fn ground_truth_trials_write_their_lines_summary_and_picture() {
         successes += usize::from(ok);
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(
-        summary.contains(&format!("| wrap | ground truth | ")),
-        "{summary}"
-    );
+    assert!(summary.contains("| wrap | ground truth | "), "{summary}");
     assert!(summary.contains(&format!("| {successes}/2 |")), "{summary}");
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("| Task | Perception | Planned | Success | Rate |"));
