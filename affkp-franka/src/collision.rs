@@ -143,7 +143,7 @@ pub struct Body {
 /// Pairs of body names that are never checked against each other although
 /// their links are not adjacent: their coarse capsules overlap through the
 /// shoulder in postures the real arm reaches freely (see the
-/// [module docs](self)).
+/// [module docs](crate::collision)).
 pub const EXCLUDED_PAIRS: [(&str, &str); 1] = [("link1", "link3")];
 
 /// Distance from the hand frame's origin to the fingers' frames along its z
@@ -162,7 +162,7 @@ fn cap(link: Link, name: &'static str, a: [f64; 3], b: [f64; 3], r: f64) -> Body
     }
 }
 
-/// The Panda's bodies in chain order (see the table in the [module docs](self)).
+/// The Panda's bodies in chain order (see the table in the [module docs](crate::collision)).
 pub fn panda_bodies() -> Vec<Body> {
     let (s, c) = FRAC_PI_4.sin_cos();
     let rim = |x: f64| [c * x, s * x, 0.082];

@@ -120,18 +120,18 @@
 // with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
-mod collision;
+pub mod collision;
 mod error;
 mod ik_analytic;
 mod ik_numeric;
 mod limits;
 mod plan;
-mod plan_scene;
+pub mod plan_scene;
 mod pose;
 pub mod report;
 mod robot;
-mod rrt;
-mod scene;
+pub mod rrt;
+pub mod scene;
 mod task;
 mod task_frame;
 mod trajectory;

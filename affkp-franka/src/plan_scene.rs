@@ -84,7 +84,7 @@ impl CollisionConfig {
     }
 }
 
-/// As [`plan_task`](crate::plan_task), collision-free in `scene` (see the [module docs](self)).
+/// As [`plan_task`](crate::plan_task), collision-free in `scene` (see the [module docs](crate::plan_scene)).
 ///
 /// # Errors
 /// As [`plan_task`](crate::plan_task); [`FrankaError::InCollision`] for a start in collision;
@@ -111,8 +111,8 @@ pub fn plan_task_in_scene(
     }
 }
 
-/// As [`plan_waypoints`](crate::plan_waypoints), collision-free in `scene` (see the
-/// [module docs](self)).
+/// As [`plan_waypoints`], collision-free in `scene` (see the
+/// [module docs](crate::plan_scene)).
 ///
 /// # Errors
 /// As [`plan_task_in_scene`].

@@ -194,7 +194,7 @@ fn extend(tree: &mut Tree, target: &Joints, step: f64, edges: &mut Edges<'_>) ->
 
 /// A collision-free joint path from `start` to `goal` (both included),
 /// inside `limits`, for the gripper in `hand`'s state: RRT-Connect, then
-/// shortcut smoothing (see the [module docs](self)). Every edge is free when
+/// shortcut smoothing (see the [module docs](crate::rrt)). Every edge is free when
 /// checked at `check_step_rad` per joint. A free straight motion comes back
 /// as `[start, goal]`.
 ///

@@ -270,7 +270,7 @@ impl HandState {
 pub const MAX_SCENE_POINTS: usize = affkp_core::MAX_CLOUD_POINTS;
 
 /// Obstacles in the robot base frame and the robot's collision model (see
-/// the [module docs](self)).
+/// the [module docs](crate::scene)).
 #[derive(Debug, Clone)]
 pub struct Scene {
     config: SceneConfig,

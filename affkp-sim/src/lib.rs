@@ -44,7 +44,7 @@
 mod convex;
 mod error;
 mod picture;
-mod plan;
+pub mod plan;
 mod scene;
 mod trajectory;
 pub mod trial;

@@ -210,7 +210,7 @@ fn task_inputs(
 /// the base frame (ground truth from [`ground_truth_frames`](crate::ground_truth_frames)
 /// or a perception pipeline's, moved into the base frame) seen from a
 /// camera at `eye` (base frame): the adjustments of the
-/// [module docs](self), affkp-franka's [`task_waypoints`], then
+/// [module docs](crate::plan), affkp-franka's [`task_waypoints`], then
 /// [`HandTrajectory::from_waypoints`] from `cfg.start`, open.
 ///
 /// # Errors
@@ -227,7 +227,7 @@ pub fn hand_trajectory(
 }
 
 /// The TCP waypoints that [`hand_trajectory`] times: affkp-franka's
-/// [`task_waypoints`] after the adjustments of the [module docs](self).
+/// [`task_waypoints`] after the adjustments of the [module docs](crate::plan).
 /// A planner (IK, collision checks) takes these to decide whether the
 /// robot can execute the trial's motion.
 ///
