@@ -133,6 +133,7 @@ pub type Result<T, E = DataError> = std::result::Result<T, E>;
 
 impl DataError {
     /// A write error naming `path`.
+    #[cfg(feature = "synth")]
     pub(crate) fn write(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         DataError::Core(CoreError::Write {
             path: path.into(),
