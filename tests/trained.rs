@@ -108,3 +108,26 @@ fn the_shipped_model_loads_and_finds_regions_on_fresh_scenes() {
     }
     assert!(found >= 2, "{found} regions on two scenes");
 }
+
+#[test]
+fn the_rgb_only_baseline_loads_without_a_geometry_branch_and_finds_regions() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small-rgb");
+    let model = FakpModel::load(&dir).unwrap();
+    assert!(model.config().rgb && !model.config().geometry);
+    let config = DetectConfig {
+        num_points: model.config().num_points,
+        ..DetectConfig::default()
+    };
+    let sample = scene(90_003);
+    let d = detect(&model, &sample.rgb, &sample.depth, &sample.camera, &config).unwrap();
+    for row in d.prediction.probabilities.rows() {
+        assert!((row.sum() - 1.0).abs() < 1e-4);
+    }
+    assert!(!d.regions.is_empty(), "no region on a fresh scene");
+    for r in &d.regions {
+        assert!(
+            r.keypoints.0.iter().all(|k| k.z > 0.3 && k.z < 2.0),
+            "{r:?}"
+        );
+    }
+}
