@@ -168,3 +168,66 @@ fn plan_cut_takes_a_target() {
         .unwrap();
     assert!(!out.status.success());
 }
+
+/// An ASCII PLY of `points` (x y z only).
+fn ply(points: &[[f64; 3]]) -> String {
+    let mut s = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nend_header\n",
+        points.len()
+    );
+    for p in points {
+        s.push_str(&format!("{} {} {}\n", p[0], p[1], p[2]));
+    }
+    s
+}
+
+#[test]
+fn plan_with_a_scene_is_todays_plan_in_free_space_and_refuses_a_start_in_collision() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = json!([
+        {"affordance": "wrap-grasp", "origin": [0.55, 0.0, 0.08], "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
+         "quaternion": [0, -H, 0, H], "width_m": 0.07}
+    ]);
+    std::fs::write(dir.path().join("frames.json"), frames.to_string()).unwrap();
+    // Far from the arm: 2 m to the side, below the table.
+    let far: Vec<[f64; 3]> = (0..50)
+        .map(|i| [0.0, 2.0 + 0.01 * i as f64, -0.5])
+        .collect();
+    std::fs::write(dir.path().join("far.ply"), ply(&far)).unwrap();
+    // A post through the robot's base link (link0 stands at the origin).
+    let post: Vec<[f64; 3]> = (0..20)
+        .map(|i| [0.0, 0.0, 0.05 + 0.01 * i as f64])
+        .collect();
+    std::fs::write(dir.path().join("post.ply"), ply(&post)).unwrap();
+    let plan = |extra: &[&str]| {
+        affkp()
+            .current_dir(dir.path())
+            .args(["plan", "--task", "wrap", "--frames", "frames.json"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let free = plan(&[]);
+    assert!(
+        free.status.success(),
+        "{}",
+        String::from_utf8_lossy(&free.stderr)
+    );
+    let scene = plan(&["--scene", "far.ply"]);
+    assert!(
+        scene.status.success(),
+        "{}",
+        String::from_utf8_lossy(&scene.stderr)
+    );
+    assert_eq!(
+        serde_json::from_slice::<Value>(&free.stdout).unwrap(),
+        serde_json::from_slice::<Value>(&scene.stdout).unwrap()
+    );
+    let blocked = plan(&["--scene", "post.ply"]);
+    assert!(!blocked.status.success());
+    let err = String::from_utf8_lossy(&blocked.stderr);
+    assert!(err.contains("collision"), "{err}");
+    let missing = plan(&["--scene", "missing.ply"]);
+    assert!(!missing.status.success());
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("missing.ply"));
+}
