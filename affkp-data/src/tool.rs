@@ -90,23 +90,17 @@ impl ToolCategory {
     /// ([`SceneConfig::default`](crate::SceneConfig)): every category but the
     /// sausage, which came later and is drawn only where a configuration
     /// names it, so that data sets generated before it keep their seeds.
-    pub const SCENE_DEFAULT: [ToolCategory; 15] = [
-        ToolCategory::Knife,
-        ToolCategory::Saw,
-        ToolCategory::Spoon,
-        ToolCategory::Ladle,
-        ToolCategory::Scoop,
-        ToolCategory::Trowel,
-        ToolCategory::Turner,
-        ToolCategory::Shovel,
-        ToolCategory::Mug,
-        ToolCategory::Cup,
-        ToolCategory::Bowl,
-        ToolCategory::Hammer,
-        ToolCategory::Mallet,
-        ToolCategory::Tenderizer,
-        ToolCategory::Tomato,
-    ];
+    pub const SCENE_DEFAULT: [ToolCategory; 15] = {
+        // ALL without its last entry (the sausage), derived so the two lists
+        // cannot drift apart.
+        let mut out = [ToolCategory::Knife; 15];
+        let mut k = 0;
+        while k < out.len() {
+            out[k] = Self::ALL[k];
+            k += 1;
+        }
+        out
+    };
 
     /// The category's name, as UMD spells its folders (`knife`, `mug`, ...).
     pub const fn name(self) -> &'static str {
