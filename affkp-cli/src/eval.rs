@@ -36,9 +36,12 @@ pub struct Args {
     /// `ground-truth` to score the truth itself.
     #[arg(long, value_enum)]
     network: Option<NetworkArg>,
-    /// Points per image for the ground-truth network (a model uses its own count).
-    #[arg(long, default_value_t = 12_288)]
-    points: usize,
+    /// Points sampled per image. Default: the model's `num_points`, or
+    /// 12,288 for the ground truth. A model may be run on more points than
+    /// it was trained with (its layers sample and interpolate to any N):
+    /// denser points find small regions a sparse sample misses.
+    #[arg(long)]
+    points: Option<usize>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
@@ -49,7 +52,9 @@ pub struct Args {
 
 /// Runs `affkp eval`.
 pub fn run(args: Args) -> Result<()> {
-    crate::output::check_count("--points", args.points, 1 << 22, "points per image")?;
+    if let Some(n) = args.points {
+        crate::output::check_count("--points", n, 1 << 22, "points per image")?;
+    }
     let sources = Sources::open(&args.data, args.split)?;
     let mut items = sources.items.clone();
     if args.limit > 0 {
@@ -65,9 +70,9 @@ pub fn run(args: Args) -> Result<()> {
         Some(NetworkArg::GroundTruth) => None,
         _ => Some(crate::detect::load(args.model.as_deref())?),
     };
-    let points = model
-        .as_ref()
-        .map_or(args.points, |m| m.config().num_points);
+    let points = args
+        .points
+        .unwrap_or_else(|| model.as_ref().map_or(12_288, |m| m.config().num_points));
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")

@@ -96,6 +96,22 @@ pub struct TaskConfig {
     /// Where the blade contact point starts cutting (the sausage), base
     /// frame; `None` cuts where the knife is after lifting.
     pub cut_target: Option<[f64; 3]>,
+    /// The axis of the object to cut (a sausage's), base frame. When set,
+    /// the knife is turned after the lift about the vertical through its
+    /// contact point so that the level part of the cutting direction
+    /// crosses this axis at [`TaskConfig::cut_crossing_rad`] (a stroke
+    /// along a sausage never leaves it); of the four such turns, the
+    /// smallest that keeps the TCP within 0.62 m of the base's z axis
+    /// (else the one nearest it).
+    /// `None` keeps the knife's yaw from the table.
+    pub cut_across: Option<[f64; 3]>,
+    /// The angle between the stroke and `cut_across`, in (0, pi/2] rad.
+    /// A knife held flat has its blade perpendicular to the stroke: at a
+    /// right angle the blade lies along the sausage and its root and
+    /// handle cross the sausage's line a half blade from the contact; at
+    /// an angle `a` they cross it `1 / sin(a)` times farther out, clear of
+    /// the sausage's ends (45 degrees: 1.41 half blades).
+    pub cut_crossing_rad: f64,
     /// Depth of the scoop's origin below the opening centre (scoop).
     pub scoop_depth_m: f64,
     /// Length of the scooping sweep along the contain's y (scoop).
@@ -121,6 +137,8 @@ impl Default for TaskConfig {
             release_height_m: 0.10,
             cut_depth_m: 0.03,
             cut_target: None,
+            cut_across: None,
+            cut_crossing_rad: std::f64::consts::FRAC_PI_6,
             scoop_depth_m: 0.02,
             scoop_sweep_m: 0.06,
             hold_s: 2.0,
@@ -238,12 +256,21 @@ fn hand_pose(
     )
 }
 
-/// Top-down grasp of a `grasp` frame: close along its y, approach along its
-/// z turned to point down.
+/// Top-down grasp of a `grasp` frame: approach straight down, close along
+/// the frame's y made level. A handle's y (kp3 -> kp4, across the handle
+/// as seen by the camera) leans toward the camera by the view's elevation;
+/// pads closing along that lean meet a round handle off its equator and
+/// wedge it up as they squeeze. A y within 30 degrees of vertical (no
+/// level closing to speak of) keeps the frame's own axes: approach along
+/// its z turned to point down.
 fn top_grasp(task: Task, f: &AffordanceFrame) -> Result<Isometry3<f64>> {
     let [_, y, z] = f.axes();
-    let approach = if z.z <= 0.0 { z } else { -z };
     let o = f.pose.translation.vector;
+    let level = Vector3::new(y.x, y.y, 0.0);
+    if level.norm() >= 30f64.to_radians().sin() {
+        return hand_pose(task, &o, &level.normalize(), &-UP, &radial(&o));
+    }
+    let approach = if z.z <= 0.0 { z } else { -z };
     hand_pose(task, &o, &y, &approach, &radial(&o))
 }
 
@@ -378,6 +405,24 @@ pub(crate) fn check_config(cfg: &TaskConfig) -> Result<()> {
                     "coordinates must be finite and within 10 m of the base",
                 ));
             }
+        }
+    }
+    let c = cfg.cut_crossing_rad;
+    if !(c.is_finite() && c > 0.0 && c <= std::f64::consts::FRAC_PI_2) {
+        return Err(out_of_range(
+            "cut_crossing_rad",
+            c,
+            "must be in (0, pi/2] rad",
+        ));
+    }
+    if let Some(a) = cfg.cut_across {
+        let n = Vector3::from(a).norm();
+        if !(n.is_finite() && n > 1e-9) {
+            return Err(out_of_range(
+                "cut_across",
+                n,
+                "must be a finite, non-zero direction",
+            ));
         }
     }
     Ok(())
@@ -536,6 +581,16 @@ fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<V
     // point has moved by the lift too.
     let lifted = shifted(&grasp, UP * cfg.lift_m);
     let contact_lifted: Point3<f64> = contact + UP * cfg.lift_m;
+    let (lifted, d) = match cfg.cut_across {
+        Some(axis) => turn_across(
+            &lifted,
+            &contact_lifted,
+            &d,
+            &Vector3::from(axis),
+            cfg.cut_crossing_rad,
+        ),
+        None => (lifted, d),
+    };
     let (start, stroke) = match cfg.cut_target {
         Some(t) => {
             let t = Vector3::from(t);
@@ -563,6 +618,59 @@ fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<V
     ));
     Ok(out)
 }
+
+/// The knife in the hand at `hand`, turned about the vertical through
+/// `contact` so that the level part of its cutting direction `d` meets the
+/// level part of `axis` at `crossing` rad ([`TaskConfig::cut_across`]); of
+/// the four turns, the smallest that keeps the TCP within [`CUT_REACH_M`]
+/// of the base's z axis, else the one nearest it. The
+/// hand and `d` unchanged when either level part vanishes (a vertical
+/// stroke or axis).
+fn turn_across(
+    hand: &Isometry3<f64>,
+    contact: &Point3<f64>,
+    d: &Vector3<f64>,
+    axis: &Vector3<f64>,
+    crossing: f64,
+) -> (Isometry3<f64>, Vector3<f64>) {
+    let level = |v: &Vector3<f64>| Vector3::new(v.x, v.y, 0.0).try_normalize(1e-6);
+    let (Some(dh), Some(ah)) = (level(d), level(axis)) else {
+        return (*hand, *d);
+    };
+    let turned = |want: Vector3<f64>| {
+        let angle = dh.cross(&want).z.atan2(dh.dot(&want));
+        let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle);
+        let about = Translation3::from(contact.coords) * r * Translation3::from(-contact.coords);
+        (angle.abs(), about * hand, r * d)
+    };
+    let reach = |p: &Isometry3<f64>| p.translation.vector.xy().norm();
+    let mut options: Vec<_> = [crossing, -crossing]
+        .into_iter()
+        .flat_map(|a| {
+            let r = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a);
+            [r * ah, -(r * ah)]
+        })
+        .map(turned)
+        .collect();
+    // The smallest turn within comfortable reach: a large turn of a
+    // knife held by the end of its handle swings its blade and works it
+    // loose in the fingers.
+    options.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let pick = options
+        .iter()
+        .find(|o| reach(&o.1) <= CUT_REACH_M)
+        .or_else(|| {
+            options
+                .iter()
+                .min_by(|a, b| reach(&a.1).total_cmp(&reach(&b.1)))
+        });
+    pick.map_or((*hand, *d), |o| (o.1, o.2))
+}
+
+/// The farthest from the base's z axis (horizontally) a cut's TCP is
+/// turned to when a smaller turn is at hand: well inside the Panda's
+/// 0.855 m reach at table height with the hand pointing down.
+const CUT_REACH_M: f64 = 0.62;
 
 /// Scoop: pick the spoon by its nearest `grasp` frame, align the scoop's y
 /// with the contain's y, enter the bowl, sweep and leave.

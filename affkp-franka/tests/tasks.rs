@@ -293,3 +293,128 @@ fn frames_json_is_parsed_and_unknown_fields_ignored() {
             .is_err()
     );
 }
+
+/// A grasp frame as a camera sees a handle lying along base y: kp3 -> kp4
+/// across it, leaning `lean` rad toward a camera on the -x side.
+fn leaning_handle(lean: f64) -> TaskFrame {
+    let y = [-lean.cos(), 0.0, lean.sin()];
+    let mut g = frame("grasp", [0.5, 0.0, 0.015], [0.0, 1.0, 0.0], y);
+    g.width_m = Some(0.02);
+    g
+}
+
+#[test]
+fn top_grasps_approach_straight_down_and_close_level() {
+    for lean in [0.0, 14f64.to_radians(), 29f64.to_radians()] {
+        let mut frames = knife();
+        frames[0] = leaning_handle(lean);
+        let wps = task_waypoints(Task::Cut, &frames, &TaskConfig::default()).unwrap();
+        let grasp = wps.iter().find(|w| w.name == "grasp").unwrap().pose;
+        let r = grasp.rotation.to_rotation_matrix().into_inner();
+        // Approach exactly down, closing along base x (the level part of
+        // the leaning y), at the frame's origin.
+        assert!(
+            (r.column(2) - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-12,
+            "{lean}"
+        );
+        assert!(r.column(1).dot(&Vector3::x()).abs() > 1.0 - 1e-12, "{lean}");
+        assert!((grasp.translation.vector - Vector3::new(0.5, 0.0, 0.015)).norm() < 1e-12);
+    }
+    // A closing axis steeper than 60 degrees keeps the frame's own axes.
+    let mut frames = knife();
+    frames[0] = leaning_handle(70f64.to_radians());
+    let wps = task_waypoints(Task::Cut, &frames, &TaskConfig::default()).unwrap();
+    let grasp = wps.iter().find(|w| w.name == "grasp").unwrap().pose;
+    let y = grasp.rotation * Vector3::y();
+    assert!((y.z.abs() - 70f64.to_radians().sin()).abs() < 1e-9, "{y}");
+}
+
+/// A knife whose (level) cutting direction points 10 degrees from base x.
+fn flat_knife() -> Vec<TaskFrame> {
+    let mut frames = knife();
+    let d = Vector3::new(10f64.to_radians().cos(), 10f64.to_radians().sin(), 0.0);
+    let c = &mut frames[1];
+    c.direction = Some(Unit::new_normalize(d));
+    c.contact = Some(c.origin() + d * 0.01);
+    frames
+}
+
+#[test]
+fn cut_across_turns_the_knife_the_least_so_the_stroke_crosses_the_axis() {
+    let frames = flat_knife();
+    let target = [0.5, 0.1, 0.012];
+    let cfg = TaskConfig {
+        cut_target: Some(target),
+        cut_across: Some([0.0, 1.0, 0.0]),
+        cut_crossing_rad: 30f64.to_radians(),
+        ..TaskConfig::default()
+    };
+    let wps = task_waypoints(Task::Cut, &frames, &cfg).unwrap();
+    let grasp = wps.iter().find(|w| w.name == "grasp").unwrap().pose;
+    let start = wps.iter().find(|w| w.name == "cut-start").unwrap().pose;
+    let end = wps.iter().find(|w| w.name == "cut-end").unwrap().pose;
+    let local = grasp.inverse() * frames[1].contact.unwrap();
+    let (a, b) = (start * local, end * local);
+    // The strokes that cross base y at 30 degrees point 60, 120, -60 and
+    // -120 degrees from x; from 10 degrees the smallest turn is 50 degrees.
+    let want = Vector3::new(60f64.to_radians().cos(), 60f64.to_radians().sin(), 0.0);
+    let stroke = b - a;
+    assert!((stroke.normalize() - want).norm() < 1e-9, "{stroke}");
+    assert!((stroke.norm() - (cfg.approach_m + cfg.cut_depth_m)).abs() < 1e-9);
+    assert!(
+        (a.coords - (Vector3::from(target) - want * cfg.approach_m)).norm() < 1e-9,
+        "{a}"
+    );
+    // The knife turned about the vertical only, by 50 degrees.
+    let turn = start.rotation * grasp.rotation.inverse();
+    assert!((turn.angle() - 50f64.to_radians()).abs() < 1e-9);
+    assert!(turn.axis().unwrap().z.abs() > 1.0 - 1e-12);
+    // Without an axis the knife keeps its yaw.
+    let keep = TaskConfig {
+        cut_across: None,
+        ..cfg
+    };
+    let wps = task_waypoints(Task::Cut, &frames, &keep).unwrap();
+    let start = wps.iter().find(|w| w.name == "cut-start").unwrap().pose;
+    assert!(start.rotation.angle_to(&grasp.rotation) < 1e-12);
+}
+
+#[test]
+fn bad_cut_axis_and_crossing_are_named() {
+    let frames = flat_knife();
+    for (cfg, name) in [
+        (
+            TaskConfig {
+                cut_across: Some([0.0, 0.0, 0.0]),
+                ..TaskConfig::default()
+            },
+            "cut_across",
+        ),
+        (
+            TaskConfig {
+                cut_across: Some([f64::NAN, 1.0, 0.0]),
+                ..TaskConfig::default()
+            },
+            "cut_across",
+        ),
+        (
+            TaskConfig {
+                cut_crossing_rad: 0.0,
+                ..TaskConfig::default()
+            },
+            "cut_crossing_rad",
+        ),
+        (
+            TaskConfig {
+                cut_crossing_rad: 2.0,
+                ..TaskConfig::default()
+            },
+            "cut_crossing_rad",
+        ),
+    ] {
+        match task_waypoints(Task::Cut, &frames, &cfg) {
+            Err(FrankaError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}

@@ -57,8 +57,8 @@ pub use plan::{
     ACROSS_FRACTION, PALM_RIM_CLEARANCE_M, PlanConfig, hand_trajectory, hand_waypoints,
 };
 pub use scene::{
-    MAX_CUP_HEIGHT_M, MAX_CUP_RADIUS_M, MAX_TOMATO_RADIUS_M, Role, SceneSpec, SimObject,
-    TrialScene, ground_truth_frames, task_objects,
+    MAX_CUP_HEIGHT_M, MAX_CUP_RADIUS_M, MAX_TOMATO_RADIUS_M, Role, SCENE_REDRAWS, SceneSpec,
+    SimObject, TrialScene, ground_truth_frames, task_objects,
 };
 pub use trajectory::{HandCommand, HandTrajectory, MotionConfig, Phase, top_down_tcp};
 pub use trial::{

@@ -18,7 +18,9 @@
 //!   above; the tomato's region is wrap-grasp, so the grasp frame is built
 //!   at its centre, closing along the wrap-grasp y made level, z up.
 //! - **cut**: the cut target ([`TaskConfig::cut_target`]) is the
-//!   sausage's centre, from its wrap-grasp frame.
+//!   sausage's centre, from its wrap-grasp frame, and the knife is turned
+//!   so that its stroke crosses the sausage's axis (the frame's x) at a
+//!   right angle ([`TaskConfig::cut_across`]).
 //! - **wrap**: the wrap-grasp frame's origin is moved onto the cup's axis,
 //!   and up toward the rim (the contain frame's opening centre) where the
 //!   tilted hand's palm would otherwise hit the rim of a tall, wide cup
@@ -36,7 +38,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, SimError};
 use crate::trajectory::{HandTrajectory, MotionConfig};
-use crate::world::{PALM_CENTER_Z, PALM_HALF};
+use crate::world::{FINGER_CENTER_Z, FINGER_HALF, PALM_CENTER_Z, PALM_HALF};
 
 /// kp1/kp2 of a wrap-grasp region lie this fraction of the radius from the
 /// axis (affkp-data's `Across` rule).
@@ -114,6 +116,54 @@ fn body_center(
     }
 }
 
+/// How far the finger pads reach past the TCP (their bottom edge below a
+/// top-down TCP), metres.
+const FINGERTIP_REACH_M: f64 = FINGER_CENTER_Z + FINGER_HALF[2];
+
+/// Least height of the fingertips above the table (z = 0) in a top-down
+/// grasp, metres.
+pub const FINGERTIP_TABLE_CLEARANCE_M: f64 = 0.001;
+
+/// A handle's grasp frame lowered onto the handle's axis, no lower than
+/// keeps the fingertips [`FINGERTIP_TABLE_CLEARANCE_M`] above the table.
+///
+/// The frame's origin (the mean of its keypoints: kp1, kp2 on top of the
+/// handle, kp3, kp4 across its middle) lies half a radius above the axis,
+/// the radius being `width_m / 1.9` ([`ACROSS_FRACTION`]). Pads closing
+/// there meet the handle with their bottom edges below its equator; the
+/// edges dig in and squeeze a round handle up between them, and the knife
+/// pitches in the hand by up to 5 degrees, which lifts or drops a blade's
+/// contact point by a centimetre at the sausage. Pads centred on the axis
+/// meet it with their faces only.
+fn on_handle_axis(g: &AffordanceFrame) -> AffordanceFrame {
+    let mut g = g.clone();
+    if let Some(w) = g.width_m {
+        let r = w / (2.0 * ACROSS_FRACTION);
+        let t = &mut g.pose.translation.vector;
+        t.z = (t.z - r / 2.0)
+            .max(FINGERTIP_REACH_M + FINGERTIP_TABLE_CLEARANCE_M)
+            .min(t.z);
+    }
+    g
+}
+
+/// How far a knife's grasp moves from the handle's middle toward the
+/// blade, metres: the shortest handle (9 cm) keeps the pads (21 mm wide)
+/// a centimetre inside its end.
+pub const KNIFE_GRASP_SHIFT_M: f64 = 0.025;
+
+/// A knife's grasp frame moved [`KNIFE_GRASP_SHIFT_M`] along the handle
+/// (the frame's x) toward `blade`, the cut frame's origin. A steel blade
+/// outweighs its handle: grasped at the handle's middle the knife's centre
+/// of mass is 8 to 10 cm out and its weight pitches it in the fingers.
+fn toward_blade(g: &AffordanceFrame, blade: &Point3<f64>) -> AffordanceFrame {
+    let mut g = g.clone();
+    let x = g.x_axis().into_inner();
+    let side = (blade - g.origin()).dot(&x).signum();
+    g.pose.translation.vector += x * (side * KNIFE_GRASP_SHIFT_M);
+    g
+}
+
 /// Clearance kept between the palm's face and a cup's rim, metres.
 pub const PALM_RIM_CLEARANCE_M: f64 = 0.005;
 
@@ -170,13 +220,15 @@ fn task_inputs(
             let s = find(task, frames, Affordance::WrapGrasp)?;
             let center = body_center(task, s, eye, 1.0)?;
             tc.cut_target = Some([center.x, center.y, center.z]);
+            let a = s.x_axis().into_inner();
+            tc.cut_across = Some([a.x, a.y, a.z]);
             let cut = find(task, frames, Affordance::Cut)?;
             let mut v = vec![cut.clone()];
             v.extend(
                 frames
                     .iter()
                     .filter(|f| f.affordance == Affordance::Grasp)
-                    .cloned(),
+                    .map(|g| toward_blade(&on_handle_axis(g), &cut.origin())),
             );
             v
         }

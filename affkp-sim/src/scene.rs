@@ -97,6 +97,10 @@ pub const MAX_CUP_HEIGHT_M: f64 = 0.10;
 /// Largest tomato radius a tomato scene draws (the hand opens 0.08 m).
 pub const MAX_TOMATO_RADIUS_M: f64 = 0.033;
 
+/// How many times [`TrialScene::random`] draws a task's tools anew when
+/// they do not fit the placement area together.
+pub const SCENE_REDRAWS: usize = 20;
+
 /// The categories of a task's objects: (held, target).
 pub const fn task_objects(task: Task) -> (ToolCategory, Option<ToolCategory>) {
     match task {
@@ -185,16 +189,61 @@ impl TrialScene {
         spec.validate()?;
         let mut rng = StdRng::seed_from_u64(seed ^ 0x5117_7a5c_0bb1_e575);
         let (held, target) = task_objects(task);
+        // A large pair (a long spoon beside a wide bowl) may not fit the
+        // area together: then the whole set is drawn again.
         let mut objects: Vec<SimObject> = Vec::new();
+        let mut missing = None;
+        for _ in 0..SCENE_REDRAWS {
+            objects.clear();
+            missing = Self::place(task, spec, held, target, &mut rng, &mut objects);
+            if missing.is_none() {
+                break;
+            }
+        }
+        if let Some(category) = missing {
+            return Err(SimError::Scene {
+                task: task.name(),
+                reason: format!(
+                    "no room for the {category} after {SCENE_REDRAWS} draws of 200 tries (seed {seed})"
+                ),
+            });
+        }
+        let target = Point3::new(spec.center_m[0], spec.center_m[1], 0.0);
+        let d = rng.random_range(spec.distance_m[0]..=spec.distance_m[1]);
+        let el = rng
+            .random_range(spec.elevation_deg[0]..=spec.elevation_deg[1])
+            .to_radians();
+        let az = rng
+            .random_range(spec.azimuth_deg[0]..=spec.azimuth_deg[1])
+            .to_radians();
+        let eye = target + Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * d;
+        Ok(TrialScene {
+            task,
+            objects,
+            camera: spec.camera,
+            camera_from_base: look_at(&eye, &target),
+        })
+    }
+
+    /// Draws the task's tools and places them in the area (200 tries
+    /// each) into `objects`; the category that found no room, if any.
+    fn place(
+        task: Task,
+        spec: &SceneSpec,
+        held: ToolCategory,
+        target: Option<ToolCategory>,
+        rng: &mut StdRng,
+        objects: &mut Vec<SimObject>,
+    ) -> Option<ToolCategory> {
         let mut circles: Vec<([f64; 2], f64)> = Vec::new();
         for (category, role) in [(Some(held), Role::Held), (target, Role::Target)] {
             let Some(category) = category else { continue };
-            let mut tool = Tool::random(category, &mut rng);
+            let mut tool = Tool::random(category, rng);
             for _ in 0..200 {
                 if fits(task, &tool) {
                     break;
                 }
-                tool = Tool::random(category, &mut rng);
+                tool = Tool::random(category, rng);
             }
             let [lo, hi] = tool.bounds();
             let c = Vector3::new((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, 0.0);
@@ -224,27 +273,10 @@ impl TrialScene {
                 break;
             }
             if !placed {
-                return Err(SimError::Scene {
-                    task: task.name(),
-                    reason: format!("no room for the {category} after 200 tries (seed {seed})"),
-                });
+                return Some(category);
             }
         }
-        let target = Point3::new(spec.center_m[0], spec.center_m[1], 0.0);
-        let d = rng.random_range(spec.distance_m[0]..=spec.distance_m[1]);
-        let el = rng
-            .random_range(spec.elevation_deg[0]..=spec.elevation_deg[1])
-            .to_radians();
-        let az = rng
-            .random_range(spec.azimuth_deg[0]..=spec.azimuth_deg[1])
-            .to_radians();
-        let eye = target + Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()) * d;
-        Ok(TrialScene {
-            task,
-            objects,
-            camera: spec.camera,
-            camera_from_base: look_at(&eye, &target),
-        })
+        None
     }
 
     /// A scene from hand-placed objects, with the camera of
