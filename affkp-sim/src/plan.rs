@@ -19,8 +19,14 @@
 //!   at its centre, closing along the wrap-grasp y made level, z up.
 //! - **cut**: the cut target ([`TaskConfig::cut_target`]) is the
 //!   sausage's centre, from its wrap-grasp frame, and the knife is turned
-//!   so that its stroke crosses the sausage's axis (the frame's x) at a
-//!   right angle ([`TaskConfig::cut_across`]).
+//!   after the lift so that its stroke crosses the sausage's axis (the
+//!   frame's x) at [`TaskConfig::cut_crossing_rad`]
+//!   ([`TaskConfig::cut_across`]; a stroke along the sausage never leaves
+//!   it). The knife is grasped on its handle's axis rather than at the
+//!   grasp frame's origin half a radius above it, and
+//!   [`KNIFE_GRASP_SHIFT_M`] toward the blade: both keep a heavy blade
+//!   from pitching in the fingers (the rule's edge must pass within half
+//!   a sausage radius of its axis, 6 to 8 mm).
 //! - **wrap**: the wrap-grasp frame's origin is moved onto the cup's axis,
 //!   and up toward the rim (the contain frame's opening centre) where the
 //!   tilted hand's palm would otherwise hit the rim of a tall, wide cup

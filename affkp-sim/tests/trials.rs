@@ -224,3 +224,45 @@ fn a_tall_wide_cup_is_grasped_with_the_palm_clear_of_its_rim() {
     let o = run_trial(Task::Wrap, &scene, &path, &TrialConfig::default()).unwrap();
     assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
+
+#[test]
+fn random_scenes_redraw_a_pair_that_does_not_fit() {
+    use affkp_sim::{SCENE_REDRAWS, SceneSpec};
+    // A long spoon beside a wide bowl overflows the default area now and
+    // then; the scene then draws both anew instead of failing the trial.
+    let spec = SceneSpec::default();
+    for seed in 0..300 {
+        let scene = TrialScene::random(Task::Scoop, &spec, seed).unwrap();
+        assert_eq!(scene.objects.len(), 2, "{seed}");
+        // Apart by the gap, within the area.
+        let centre = |o: &SimObject| {
+            let [lo, hi] = o.tool.bounds();
+            let c = o.base_from_tool * nalgebra::Point3::from((lo.coords + hi.coords) / 2.0);
+            let r = (hi.x - lo.x).hypot(hi.y - lo.y) / 2.0;
+            (c, r)
+        };
+        let ((a, ra), (b, rb)) = (centre(&scene.objects[0]), centre(&scene.objects[1]));
+        assert!(
+            (a.xy() - b.xy()).norm() >= ra + rb + spec.gap_m - 1e-9,
+            "{seed}"
+        );
+        for (p, _) in [(a, ra), (b, rb)] {
+            assert!((p.x - spec.center_m[0]).abs() <= spec.half_extent_m[0] + 1e-9);
+            assert!((p.y - spec.center_m[1]).abs() <= spec.half_extent_m[1] + 1e-9);
+        }
+    }
+    // An area no pair fits is an error that says so.
+    let tiny = SceneSpec {
+        half_extent_m: [0.0, 0.0],
+        ..SceneSpec::default()
+    };
+    match TrialScene::random(Task::Scoop, &tiny, 3) {
+        Err(SimError::Scene { reason, .. }) => {
+            assert!(
+                reason.contains(&format!("{SCENE_REDRAWS} draws")),
+                "{reason}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+}
