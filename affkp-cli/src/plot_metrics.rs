@@ -1,5 +1,7 @@
 //! `affkp plot-metrics`: a training run's `metrics.jsonl` as a picture:
-//! the training loss (both terms) on top, validation PCK@0.3 and wFb below.
+//! the training loss (the total, the keypoint term and the semantic term
+//! as weighted in the total, whatever the run's `--sem-weight`) on top,
+//! validation PCK@0.3 and wFb below.
 
 use std::path::{Path, PathBuf};
 
@@ -40,7 +42,9 @@ pub fn plot_file(metrics: &Path, out: &Path) -> Result<()> {
         rows.push([
             get("epoch"),
             get("train_loss"),
-            100.0 * get("train_loss_sem"),
+            // The semantic term as it enters the total (its weight is
+            // the run's --sem-weight): total - kp.
+            get("train_loss") - get("train_loss_kp"),
             get("train_loss_kp"),
             get("val_pck_mean") / 100.0,
             get("val_wfb_mean"),
@@ -73,7 +77,7 @@ pub fn plot_file(metrics: &Path, out: &Path) -> Result<()> {
         (0.0, max_loss * 1.05),
         &[
             series("total", [20, 20, 20], 1),
-            series("100 sem", Affordance::Grasp.color(), 2),
+            series("weighted sem", Affordance::Grasp.color(), 2),
             series("kp", Affordance::Scoop.color(), 3),
         ],
     );

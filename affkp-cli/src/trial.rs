@@ -168,10 +168,15 @@ fn one_trial(
     let scene = TrialScene::random(task, &SceneSpec::default(), seed)?;
     let truth = ground_truth_frames(&scene)?;
     let base_from_camera = scene.camera_from_base.inverse();
-    let sample = scene.to_data_scene().render(&DepthNoise::default(), seed);
+    // The camera's image, rendered only when something looks at it (the
+    // network, or the collision checks' cloud).
+    let sample = (net.is_some() || args.collisions)
+        .then(|| scene.to_data_scene().render(&DepthNoise::default(), seed));
+    let image = || sample.as_ref().context("the trial's image was not rendered");
     let frames = match net {
         None => truth.clone(),
         Some(m) => {
+            let sample = image()?;
             let config = DetectConfig {
                 num_points: m.config().num_points,
                 seed,
@@ -201,6 +206,7 @@ fn one_trial(
     // the scene's cloud with --collisions.
     let franka = affkp_franka::PlanConfig::default();
     let planned = if args.collisions {
+        let sample = image()?;
         let cloud = PointCloud::from_depth(
             &sample.depth,
             None,

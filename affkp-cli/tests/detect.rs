@@ -184,3 +184,40 @@ fn eval_reads_the_umd_layout() {
     assert!(r["wfb"]["mean"].as_f64().unwrap() > 0.7, "{r}");
     assert!(r["pck"]["mean"].is_null(), "{r}");
 }
+
+#[test]
+fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let cfg = SynthConfig {
+        scene: SceneConfig::default(),
+        scenes: 1,
+        seed: 78,
+        test_share: 1.0,
+    };
+    synthesize(&data, &cfg, &|| {}).unwrap();
+    let out = dir.path().join("eval");
+    // The shipped model was trained on 4,096 points per image.
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(&data)
+        .args(["--points", "8192", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let wfb = r["wfb"]["mean"].as_f64().unwrap();
+    assert!(wfb.is_finite() && (0.0..=1.0).contains(&wfb), "{r}");
+    // Too many points is refused by name, before any work.
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(&data)
+        .args(["--points", "100000000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--points"));
+}
