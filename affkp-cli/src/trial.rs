@@ -12,14 +12,13 @@
 //!    frames (this checks the planner and the task rules alone);
 //! 3. planning: the trial's TCP waypoints (`affkp_sim::hand_waypoints`)
 //!    planned for the Panda from `Q_READY` (IK at every waypoint, joint
-//!    limits) and, with `--collisions`, checked against the scene's point
-//!    cloud and the robot itself with RRT-Connect detours (affkp-franka's
-//!    `plan_waypoints_in_scene`; the grasped object's points and the table
-//!    at the grasp are allowed finger contacts). A trial that cannot be
-//!    planned fails with `planned: false`. Collisions are opt-in because
-//!    Franka's hand capsules are conservative: at the grasp they reach into
-//!    the object (a cup's rim, a tomato) that the simulated palm clears;
-//!    see the README;
+//!    limits), checked against the scene's point cloud and the robot
+//!    itself with RRT-Connect detours (affkp-franka's
+//!    `plan_waypoints_in_scene`; the grasped object's points may touch the
+//!    hand, MoveIt's touch links, and the fingers may touch the table on
+//!    the moves into and out of the grasp and on a knife's stroke);
+//!    `--no-collisions` plans IK and limits only. A trial that cannot be
+//!    planned fails with `planned: false`;
 //! 4. execution: the Franka Hand's fingers driven along the timed TCP path
 //!    in the physics world, and the task's success rule measured there.
 //!
@@ -93,10 +92,14 @@ pub struct Args {
     /// Output folder (created): trials.jsonl, summary.md, trial-0.png.
     #[arg(long)]
     out: PathBuf,
-    /// Also check the planned motion against the scene's point cloud and the
-    /// robot itself (RRT-Connect detours around obstacles).
-    #[arg(long)]
+    /// Check the planned motion against the scene's point cloud and the
+    /// robot itself, with RRT-Connect detours around obstacles (the
+    /// default; kept for scripts that name it).
+    #[arg(long, conflicts_with = "no_collisions")]
     collisions: bool,
+    /// Plan IK and joint limits only, without collision checks.
+    #[arg(long)]
+    no_collisions: bool,
 }
 
 /// The most trials one call runs.
@@ -146,7 +149,14 @@ fn perception_error(
 /// contacts): half the gripper width plus 4 cm (a cup's rim above its
 /// mid-height), at least 8 cm.
 fn object_radius_m(f: &AffordanceFrame) -> f64 {
-    f.width_m.map_or(0.08, |w| (0.5 * w + 0.04).max(0.08))
+    let r = f.width_m.map_or(0.08, |w| (0.5 * w + 0.04).max(0.08));
+    // A wrap-grasp frame sits on the body's side facing the camera, at
+    // mid-height: a trial's cup reaches its far rim from there.
+    if f.affordance == Affordance::WrapGrasp {
+        r.max(affkp_sim::MAX_CUP_HEIGHT_M + 0.01)
+    } else {
+        r
+    }
 }
 
 /// One trial's line of `trials.jsonl`, and its outcome's snapshots.
@@ -170,9 +180,14 @@ fn one_trial(
     let base_from_camera = scene.camera_from_base.inverse();
     // The camera's image, rendered only when something looks at it (the
     // network, or the collision checks' cloud).
-    let sample = (net.is_some() || args.collisions)
+    let check = !args.no_collisions;
+    let sample = (net.is_some() || check)
         .then(|| scene.to_data_scene().render(&DepthNoise::default(), seed));
-    let image = || sample.as_ref().context("the trial's image was not rendered");
+    let image = || {
+        sample
+            .as_ref()
+            .context("the trial's image was not rendered")
+    };
     let frames = match net {
         None => truth.clone(),
         Some(m) => {
@@ -203,9 +218,9 @@ fn one_trial(
         Err(e) => return Ok(fail(false, format!("no task waypoints: {e}"))),
     };
     // The robot's plan of those waypoints (IK, limits), checked against
-    // the scene's cloud with --collisions.
+    // the scene's cloud unless --no-collisions.
     let franka = affkp_franka::PlanConfig::default();
-    let planned = if args.collisions {
+    let planned = if check {
         let sample = image()?;
         let cloud = PointCloud::from_depth(
             &sample.depth,

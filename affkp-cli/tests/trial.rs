@@ -57,6 +57,16 @@ fn bad_trial_arguments_fail_clearly() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("juggle"));
+    // Collision checks are the default; asking for and against them at once
+    // is refused.
+    let o = affkp()
+        .args(["trial", "--task", "cut", "--trials", "1", "--collisions"])
+        .args(["--no-collisions", "--network", "ground-truth", "--out"])
+        .arg(dir.path().join("both"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--no-collisions"));
     let o = affkp()
         .args(["trial", "--task", "cut", "--trials", "1", "--model"])
         .arg(dir.path().join("no-model"))

@@ -87,6 +87,12 @@ impl Link {
     pub fn is_finger(self) -> bool {
         matches!(self, Link::LeftFinger | Link::RightFinger)
     }
+
+    /// Whether this is the Franka Hand: its housing or a finger (the links
+    /// a grasped object may touch, MoveIt's "touch links" of the hand).
+    pub fn is_hand(self) -> bool {
+        self.chain_index() == 8
+    }
 }
 
 impl fmt::Display for Link {

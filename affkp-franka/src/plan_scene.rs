@@ -7,7 +7,9 @@
 //! follows the task's commands (they act on arrival): the opening of the
 //! last command (or [`CollisionConfig::start_width_m`]); the object counts
 //! as held after a grasp and until the next opening; the fingers may touch
-//! the table on the motions into and out of the grasp waypoint.
+//! the table on the motions into and out of the grasp waypoint and on a
+//! knife's stroke along the table (into `cut-start` and `cut-end`, and out
+//! of `cut-end`).
 //!
 //! Where the straight motion into a transfer waypoint ([`Motion::Joint`])
 //! collides, [`rrt_connect`] finds a free path and its inner nodes become
@@ -145,10 +147,12 @@ pub fn plan_waypoints_in_scene(
     let mut vias = Vec::with_capacity(plan.waypoints.len());
     let mut prev = *start;
     let mut after_grasp = false;
+    let mut after_stroke = false;
     for (k, w) in plan.waypoints.iter().enumerate() {
         let into_grasp = matches!(w.waypoint.gripper, Some(Gripper::Grasp { .. }));
+        let stroke = is_table_stroke(w.waypoint.name);
         let moving = HandState {
-            fingertips_on_table: into_grasp || after_grasp,
+            fingertips_on_table: into_grasp || after_grasp || stroke || after_stroke,
             ..hand
         };
         if let Some(contact) = collides(robot, &w.q, &moving, scene)? {
@@ -192,6 +196,7 @@ pub fn plan_waypoints_in_scene(
             }
         }
         after_grasp = into_grasp;
+        after_stroke = stroke;
         match w.waypoint.gripper {
             Some(Gripper::Open { width_m }) => {
                 hand = HandState {
@@ -237,6 +242,14 @@ pub fn plan_waypoints_in_scene(
         })?;
     plan.vias = vias;
     Ok(plan)
+}
+
+/// Whether the move into this waypoint is a knife's stroke at the table
+/// (`cut-start`, `cut-end`): the blade cuts a sausage lying on the table,
+/// so the fingers holding the handle pass within the margin of it, as on
+/// the moves into and out of a grasp.
+fn is_table_stroke(name: &str) -> bool {
+    matches!(name, "cut-start" | "cut-end")
 }
 
 #[cfg(test)]

@@ -439,7 +439,7 @@ impl Scene {
                 return Some(contact(Obstacle::Point { index, point }, depth));
             }
             if !hand.holding
-                && !body.link.is_finger()
+                && !body.link.is_hand()
                 && let Some((index, depth)) = self.object.deepest(c, margin)
             {
                 let point = self.object.points[index];

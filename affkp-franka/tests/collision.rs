@@ -6,8 +6,9 @@ use std::f64::consts::FRAC_PI_4;
 use affkp_franka::nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use affkp_franka::{
     CollisionModel, EndFrame, FrankaError, HandState, Joints, Link, Motion, Obstacle, PlanConfig,
-    Q_READY, Robot, RrtConfig, Scene, SceneConfig, Task, TaskFrame, TcpWaypoint, check_path,
-    collides, plan_task, plan_task_in_scene, plan_waypoints, plan_waypoints_in_scene, rrt_connect,
+    Q_READY, Robot, RrtConfig, Scene, SceneConfig, Task, TaskConfig, TaskFrame, TcpWaypoint,
+    check_path, collides, plan_task, plan_task_in_scene, plan_waypoints, plan_waypoints_in_scene,
+    rrt_connect,
 };
 use proptest::prelude::*;
 
@@ -546,4 +547,89 @@ fn a_large_cloud_builds_and_checks() {
         collides(&Robot::panda(), &Q_READY, &HandState::default(), &scene).unwrap(),
         None
     );
+}
+
+#[test]
+fn a_knife_stroke_along_the_table_may_bring_the_fingers_to_it() {
+    let robot = Robot::panda();
+    let mut frames = flat_grasp_frames();
+    // A knife: handle grasped 1.5 cm above the table, blade 12 cm along x,
+    // its edge contact 3 mm above the table, cutting along y.
+    let r = Rotation3::from_basis_unchecked(&[Vector3::x(), Vector3::y(), Vector3::z()]);
+    let mut cut = TaskFrame::new(
+        "cut".parse().unwrap(),
+        Isometry3::from_parts(
+            Translation3::new(0.62, 0.1, 0.003),
+            UnitQuaternion::from_rotation_matrix(&r),
+        ),
+    );
+    cut.contact = Some(Point3::new(0.62, 0.09, 0.003));
+    frames[1] = cut;
+    let cfg = PlanConfig {
+        task: TaskConfig {
+            cut_target: Some([0.55, -0.05, 0.005]),
+            ..TaskConfig::default()
+        },
+        ..PlanConfig::default()
+    };
+    let plan = plan_task(&robot, Task::Cut, &frames, &Q_READY, &cfg).unwrap();
+    let table_only = Scene::new(&[], SceneConfig::default())
+        .unwrap()
+        .with_table(0.0)
+        .unwrap();
+    // The blade rides 2 mm higher than on the table: at the stroke's end
+    // the fingertips are 7 mm above it, within the 10 mm margin...
+    let end = plan
+        .waypoints
+        .iter()
+        .find(|w| w.waypoint.name == "cut-end")
+        .unwrap();
+    let held = HandState {
+        width_m: 0.03,
+        holding: true,
+        fingertips_on_table: false,
+    };
+    let c = collides(&robot, &end.q, &held, &table_only)
+        .unwrap()
+        .expect("the fingers near the table");
+    assert!(c.link.is_finger(), "{c}");
+    assert_eq!(c.obstacle, Obstacle::Table { height_m: 0.0 });
+    // ... which the planner allows on the stroke: the plan is today's.
+    let in_scene =
+        plan_task_in_scene(&robot, Task::Cut, &frames, &Q_READY, &cfg, &table_only).unwrap();
+    assert_eq!(in_scene, plan);
+}
+
+#[test]
+fn the_grasped_object_may_touch_the_hand_housing_but_not_the_arm() {
+    let robot = Robot::panda();
+    let cfg = PlanConfig::default();
+    let frames = flat_grasp_frames();
+    let plan = plan_task(&robot, Task::Tomato, &frames, &Q_READY, &cfg).unwrap();
+    let grasp = plan
+        .waypoints
+        .iter()
+        .find(|w| w.waypoint.name == "grasp")
+        .unwrap();
+    // A point 6 cm above the TCP: inside the hand's housing.
+    let tcp = robot.fk_tcp(&grasp.q);
+    let inside = tcp * Point3::new(0.0, 0.0, -0.06);
+    let open = HandState::open(0.05);
+    let as_obstacle = Scene::new(&[inside], SceneConfig::default()).unwrap();
+    let c = collides(&robot, &grasp.q, &open, &as_obstacle)
+        .unwrap()
+        .expect("the housing");
+    assert_eq!(c.link, Link::Hand, "{c}");
+    let as_object = as_obstacle.with_object(&inside, 0.01).unwrap();
+    assert_eq!(collides(&robot, &grasp.q, &open, &as_object).unwrap(), None);
+    // An object point at the elbow (joint 4's frame) is still a collision.
+    let elbow = Point3::from(robot.fk_links(&grasp.q)[4].translation.vector);
+    let at_elbow = Scene::new(&[elbow], SceneConfig::default())
+        .unwrap()
+        .with_object(&elbow, 0.01)
+        .unwrap();
+    let c = collides(&robot, &grasp.q, &open, &at_elbow)
+        .unwrap()
+        .expect("the elbow");
+    assert!(!c.link.is_hand(), "{c}");
 }
