@@ -327,6 +327,21 @@ pub fn plan_waypoints(
     start: &Joints,
     cfg: &PlanConfig,
 ) -> Result<Plan> {
+    plan_waypoints_preferring(robot, task, waypoints, start, cfg, &|_, _| true)
+}
+
+/// As [`plan_waypoints`], taking the first IK candidate group whose every
+/// configuration `accept(waypoint index, q)` accepts (e.g. free of
+/// collisions); when none is accepted, the first group that tracks, as
+/// [`plan_waypoints`] would.
+pub(crate) fn plan_waypoints_preferring(
+    robot: &Robot,
+    task: Task,
+    waypoints: &[TcpWaypoint],
+    start: &Joints,
+    cfg: &PlanConfig,
+    accept: &dyn Fn(usize, &Joints) -> bool,
+) -> Result<Plan> {
     cfg.validate()?;
     robot.check_joints(start)?;
     let ik_robot = robot.clone().with_limits(
@@ -362,6 +377,7 @@ pub fn plan_waypoints(
         };
         let mut first_err: Option<FrankaError> = None;
         let mut group = None;
+        let mut fallback = None;
         for head in heads.iter().take(cfg.continuity.max_candidates.max(1)) {
             let mut sols = vec![*head];
             let mut failed = None;
@@ -382,16 +398,19 @@ pub fn plan_waypoints(
                 }
             }
             match failed {
-                None => {
+                None if sols.iter().enumerate().all(|(j, s)| accept(i + j, &s.q)) => {
                     group = Some(sols);
                     break;
+                }
+                None => {
+                    fallback.get_or_insert(sols);
                 }
                 Some(e) => {
                     first_err.get_or_insert(e);
                 }
             }
         }
-        let Some(sols) = group else {
+        let Some(sols) = group.or(fallback) else {
             return Err(first_err.expect("at least one candidate was tried"));
         };
         for (k, sol) in (i..end).zip(sols) {

@@ -9,7 +9,10 @@
 //! as held after a grasp and until the next opening; the fingers may touch
 //! the table on the motions into and out of the grasp waypoint and on a
 //! knife's stroke along the table (into `cut-start` and `cut-end`, and out
-//! of `cut-end`).
+//! of `cut-end`). Of the IK candidates for a transfer and the straight
+//! moves after it, the first whose waypoint configurations are all free
+//! is taken (the Panda reaches most poses in several postures); only when
+//! none is free does the first that tracks go on to the checks.
 //!
 //! Where the straight motion into a transfer waypoint ([`Motion::Joint`])
 //! collides, [`rrt_connect`] finds a free path and its inner nodes become
@@ -22,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{FrankaError, Result};
 use crate::limits::Joints;
-use crate::plan::{Plan, PlanConfig, plan_waypoints};
+use crate::plan::{Plan, PlanConfig, plan_waypoints_preferring};
 use crate::robot::Robot;
 use crate::rrt::{RrtConfig, rrt_connect};
 use crate::scene::{HandState, Scene, SceneConfig, check_path, collides};
@@ -113,7 +116,7 @@ pub fn plan_task_in_scene(
     }
 }
 
-/// As [`plan_waypoints`], collision-free in `scene` (see the
+/// As [`plan_waypoints`](crate::plan_waypoints), collision-free in `scene` (see the
 /// [module docs](crate::plan_scene)).
 ///
 /// # Errors
@@ -126,8 +129,15 @@ pub fn plan_waypoints_in_scene(
     cfg: &PlanConfig,
     scene: &Scene,
 ) -> Result<Plan> {
-    let mut plan = plan_waypoints(robot, task, waypoints, start, cfg)?;
     let c = &cfg.collision;
+    let states = hand_states(waypoints, c.start_width_m);
+    // Of the IK candidates, prefer postures whose waypoints are free.
+    let free = |k: usize, q: &Joints| {
+        states
+            .get(k)
+            .is_some_and(|h| matches!(collides(robot, q, h, scene), Ok(None)))
+    };
+    let mut plan = plan_waypoints_preferring(robot, task, waypoints, start, cfg, &free)?;
     let wrap = |index: usize, e: FrankaError| FrankaError::Waypoint {
         task: task.name(),
         index,
@@ -137,7 +147,7 @@ pub fn plan_waypoints_in_scene(
     let motion_limits = robot
         .limits()
         .motion_limits(cfg.continuity.min_velocity_rad_s);
-    let mut hand = HandState::open(c.start_width_m);
+    let hand = HandState::open(c.start_width_m);
     if let Some(contact) = collides(robot, start, &hand, scene)? {
         return Err(FrankaError::InCollision {
             what: "the start configuration".to_string(),
@@ -146,15 +156,8 @@ pub fn plan_waypoints_in_scene(
     }
     let mut vias = Vec::with_capacity(plan.waypoints.len());
     let mut prev = *start;
-    let mut after_grasp = false;
-    let mut after_stroke = false;
     for (k, w) in plan.waypoints.iter().enumerate() {
-        let into_grasp = matches!(w.waypoint.gripper, Some(Gripper::Grasp { .. }));
-        let stroke = is_table_stroke(w.waypoint.name);
-        let moving = HandState {
-            fingertips_on_table: into_grasp || after_grasp || stroke || after_stroke,
-            ..hand
-        };
+        let moving = states[k];
         if let Some(contact) = collides(robot, &w.q, &moving, scene)? {
             return Err(wrap(
                 k,
@@ -195,25 +198,6 @@ pub fn plan_waypoints_in_scene(
                 vias.push(path[1..path.len() - 1].to_vec());
             }
         }
-        after_grasp = into_grasp;
-        after_stroke = stroke;
-        match w.waypoint.gripper {
-            Some(Gripper::Open { width_m }) => {
-                hand = HandState {
-                    width_m,
-                    holding: false,
-                    fingertips_on_table: false,
-                };
-            }
-            Some(Gripper::Grasp { width_m }) => {
-                hand = HandState {
-                    width_m,
-                    holding: true,
-                    fingertips_on_table: false,
-                };
-            }
-            None => {}
-        }
         prev = w.q;
     }
     if vias.iter().all(Vec::is_empty) {
@@ -242,6 +226,36 @@ pub fn plan_waypoints_in_scene(
         })?;
     plan.vias = vias;
     Ok(plan)
+}
+
+/// The hand's state on the move into each waypoint (module docs): the
+/// opening and holding of the last gripper command before it, and whether
+/// the fingers may touch the table on that move.
+fn hand_states(waypoints: &[TcpWaypoint], start_width_m: f64) -> Vec<HandState> {
+    let mut hand = HandState::open(start_width_m);
+    let (mut after_grasp, mut after_stroke) = (false, false);
+    let mut out = Vec::with_capacity(waypoints.len());
+    for w in waypoints {
+        let into_grasp = matches!(w.gripper, Some(Gripper::Grasp { .. }));
+        let stroke = is_table_stroke(w.name);
+        out.push(HandState {
+            fingertips_on_table: into_grasp || after_grasp || stroke || after_stroke,
+            ..hand
+        });
+        (after_grasp, after_stroke) = (into_grasp, stroke);
+        match w.gripper {
+            Some(Gripper::Open { width_m }) => hand = HandState::open(width_m),
+            Some(Gripper::Grasp { width_m }) => {
+                hand = HandState {
+                    width_m,
+                    holding: true,
+                    fingertips_on_table: false,
+                };
+            }
+            None => {}
+        }
+    }
+    out
 }
 
 /// Whether the move into this waypoint is a knife's stroke at the table

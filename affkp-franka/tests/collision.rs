@@ -633,3 +633,38 @@ fn the_grasped_object_may_touch_the_hand_housing_but_not_the_arm() {
         .expect("the elbow");
     assert!(!c.link.is_hand(), "{c}");
 }
+
+#[test]
+fn an_ik_posture_in_collision_gives_way_to_a_free_one() {
+    const ELBOW: usize = 3;
+    let robot = Robot::panda();
+    let cfg = PlanConfig::default();
+    let frames = flat_grasp_frames();
+    let free = plan_task(&robot, Task::Tomato, &frames, &Q_READY, &cfg).unwrap();
+    let pre = &free.waypoints[0];
+    assert_eq!(pre.waypoint.name, "pre-grasp");
+    // A point at the first posture's elbow, where another posture of the
+    // same TCP pose keeps away.
+    let elbow = Point3::from(robot.fk_links(&pre.q)[ELBOW].translation.vector);
+    let scene = Scene::new(&[elbow], SceneConfig::default()).unwrap();
+    let open = HandState::open(0.05);
+    assert!(collides(&robot, &pre.q, &open, &scene).unwrap().is_some());
+    let plan = plan_task_in_scene(&robot, Task::Tomato, &frames, &Q_READY, &cfg, &scene).unwrap();
+    // Same TCP poses, another arm posture, every waypoint free.
+    for (a, b) in plan.waypoints.iter().zip(&free.waypoints) {
+        let (pa, pb) = (robot.fk_tcp(&a.q), robot.fk_tcp(&b.q));
+        assert!((pa.translation.vector - pb.translation.vector).norm() < 1e-3);
+    }
+    let moved = plan.waypoints[0]
+        .q
+        .iter()
+        .zip(pre.q.iter())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.05, "{moved}");
+    assert!(
+        collides(&robot, &plan.waypoints[0].q, &open, &scene)
+            .unwrap()
+            .is_none()
+    );
+}
