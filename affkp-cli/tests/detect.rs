@@ -92,17 +92,23 @@ fn detect_rejects_bad_inputs_clearly() {
     fails(detect(p, &[]), "rgb.png");
 }
 
-#[test]
-fn eval_with_the_ground_truth_scores_near_perfectly_on_our_layout() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
+/// A synthetic data set of `scenes` test scenes in `dir/data`.
+fn test_set(dir: &std::path::Path, scenes: usize, seed: u64) -> std::path::PathBuf {
+    let data = dir.join("data");
     let cfg = SynthConfig {
         scene: SceneConfig::default(),
-        scenes: 3,
-        seed: 77,
+        scenes,
+        seed,
         test_share: 1.0,
     };
     synthesize(&data, &cfg, &|| {}).unwrap();
+    data
+}
+
+#[test]
+fn eval_with_the_ground_truth_scores_near_perfectly_on_our_layout() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = test_set(dir.path(), 3, 77);
     let out = dir.path().join("eval");
     let o = affkp()
         .args(["eval", "--data"])
@@ -188,14 +194,7 @@ fn eval_reads_the_umd_layout() {
 #[test]
 fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    let cfg = SynthConfig {
-        scene: SceneConfig::default(),
-        scenes: 1,
-        seed: 78,
-        test_share: 1.0,
-    };
-    synthesize(&data, &cfg, &|| {}).unwrap();
+    let data = test_set(dir.path(), 1, 78);
     let out = dir.path().join("eval");
     // The shipped model was trained on 4,096 points per image.
     let o = affkp()

@@ -5,10 +5,10 @@ use std::f64::consts::FRAC_PI_4;
 
 use affkp_franka::nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use affkp_franka::{
-    CollisionModel, EndFrame, FrankaError, HandState, Joints, Link, Motion, Obstacle, PlanConfig,
-    Q_READY, Robot, RrtConfig, Scene, SceneConfig, Task, TaskConfig, TaskFrame, TcpWaypoint,
-    check_path, collides, plan_task, plan_task_in_scene, plan_waypoints, plan_waypoints_in_scene,
-    rrt_connect,
+    CollisionModel, EndFrame, FrankaError, HandState, Joints, Link, Motion, Obstacle, Plan,
+    PlanConfig, PlannedWaypoint, Q_READY, Robot, RrtConfig, Scene, SceneConfig, Task, TaskConfig,
+    TaskFrame, TcpWaypoint, check_path, collides, plan_task, plan_task_in_scene, plan_waypoints,
+    plan_waypoints_in_scene, rrt_connect,
 };
 use proptest::prelude::*;
 
@@ -173,6 +173,14 @@ fn flat_grasp_frames() -> Vec<TaskFrame> {
     vec![g, c]
 }
 
+/// The planned waypoint of this name.
+fn waypoint<'a>(plan: &'a Plan, name: &str) -> &'a PlannedWaypoint {
+    plan.waypoints
+        .iter()
+        .find(|w| w.waypoint.name == name)
+        .unwrap_or_else(|| panic!("no {name} waypoint"))
+}
+
 /// A 1 cm grid of table points and a small box of object points around
 /// the grasp target.
 fn table_and_object() -> Vec<Point3<f64>> {
@@ -206,11 +214,7 @@ fn fingers_may_touch_the_object_and_the_table_only_where_allowed() {
     let cfg = PlanConfig::default();
     let frames = flat_grasp_frames();
     let plan = plan_task(&robot, Task::Tomato, &frames, &Q_READY, &cfg).unwrap();
-    let grasp = plan
-        .waypoints
-        .iter()
-        .find(|w| w.waypoint.name == "grasp")
-        .unwrap();
+    let grasp = waypoint(&plan, "grasp");
     let table_only = Scene::new(&[], SceneConfig::default())
         .unwrap()
         .with_table(0.0)
@@ -579,11 +583,7 @@ fn a_knife_stroke_along_the_table_may_bring_the_fingers_to_it() {
         .unwrap();
     // The blade rides 2 mm higher than on the table: at the stroke's end
     // the fingertips are 7 mm above it, within the 10 mm margin...
-    let end = plan
-        .waypoints
-        .iter()
-        .find(|w| w.waypoint.name == "cut-end")
-        .unwrap();
+    let end = waypoint(&plan, "cut-end");
     let held = HandState {
         width_m: 0.03,
         holding: true,
@@ -606,11 +606,7 @@ fn the_grasped_object_may_touch_the_hand_housing_but_not_the_arm() {
     let cfg = PlanConfig::default();
     let frames = flat_grasp_frames();
     let plan = plan_task(&robot, Task::Tomato, &frames, &Q_READY, &cfg).unwrap();
-    let grasp = plan
-        .waypoints
-        .iter()
-        .find(|w| w.waypoint.name == "grasp")
-        .unwrap();
+    let grasp = waypoint(&plan, "grasp");
     // A point 6 cm above the TCP: inside the hand's housing.
     let tcp = robot.fk_tcp(&grasp.q);
     let inside = tcp * Point3::new(0.0, 0.0, -0.06);

@@ -93,6 +93,13 @@ fn find(task: Task, frames: &[AffordanceFrame], a: Affordance) -> Result<&Afford
         })
 }
 
+/// The radius of a round body (or handle) from its frame's `width_m`, the
+/// distance between kp1/kp2 (or kp3/kp4) across it at
+/// [`ACROSS_FRACTION`] of the radius.
+fn round_radius(width_m: f64) -> f64 {
+    width_m / (2.0 * ACROSS_FRACTION)
+}
+
 /// The centre of a round body from its wrap-grasp frame (module docs):
 /// the origin moved away from `eye` by `depth` radii, perpendicular to x.
 fn body_center(
@@ -105,7 +112,7 @@ fn body_center(
         task: task.name(),
         reason: "the wrap-grasp frame has no width_m".into(),
     })?;
-    let r = w / (2.0 * ACROSS_FRACTION);
+    let r = round_radius(w);
     let x = f.x_axis().into_inner();
     let view = eye - f.origin();
     let toward = (view - x * x.dot(&view))
@@ -144,7 +151,7 @@ pub const FINGERTIP_TABLE_CLEARANCE_M: f64 = 0.001;
 fn on_handle_axis(g: &AffordanceFrame) -> AffordanceFrame {
     let mut g = g.clone();
     if let Some(w) = g.width_m {
-        let r = w / (2.0 * ACROSS_FRACTION);
+        let r = round_radius(w);
         let t = &mut g.pose.translation.vector;
         t.z = (t.z - r / 2.0)
             .max(FINGERTIP_REACH_M + FINGERTIP_TABLE_CLEARANCE_M)
@@ -253,7 +260,7 @@ fn task_inputs(
             let mut center = body_center(task, w, eye, 1.0)?;
             if let Some(c) = frames.iter().find(|f| f.affordance == Affordance::Contain) {
                 let rim_z = c.opening_center.unwrap_or_else(|| c.origin()).z;
-                let r = w.width_m.unwrap_or(0.0) / (2.0 * ACROSS_FRACTION);
+                let r = w.width_m.map_or(0.0, round_radius);
                 center.z = center.z.max(rim_z - rim_drop_max(r, tc.wrap_tilt_rad));
             }
             let mut moved = w.clone();
