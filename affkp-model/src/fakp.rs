@@ -119,6 +119,10 @@ pub struct FakpNet {
     pub seg: Head,
     /// Keypoint-offset head: 4 x 3 offsets per point.
     pub kp: Head,
+    /// [`FakpConfig::offset_scale_m`]: the head's outputs times this are
+    /// the offsets in metres.
+    #[module(skip)]
+    pub offset_scale_m: Option<f32>,
 }
 
 /// The network's raw outputs for a batch.
@@ -145,6 +149,7 @@ impl FakpNet {
             fusion: config.fuses().then(|| DenseFusion::new(config, device)),
             seg: Head::new(width, &config.seg_head, NUM_CLASSES, device),
             kp: Head::new(width, &config.kp_head, 12, device),
+            offset_scale_m: config.offset_scale_m,
         })
     }
 
@@ -177,7 +182,11 @@ impl FakpNet {
             (None, None, _) => unreachable!("validated: one branch at least"),
         };
         let logits = self.seg.forward(feat.clone());
-        let offsets = self.kp.forward(feat).reshape([b * n, 4, 3]);
+        let mut raw = self.kp.forward(feat);
+        if let Some(s) = self.offset_scale_m {
+            raw = raw.mul_scalar(s);
+        }
+        let offsets = raw.reshape([b * n, 4, 3]);
         Output { logits, offsets }
     }
 }

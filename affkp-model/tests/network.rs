@@ -360,3 +360,47 @@ fn inputs_from_a_cloud_and_bad_inputs() {
         Err(ModelError::PixelOutOfImage { index: 3, .. })
     ));
 }
+
+#[test]
+fn offset_scale_multiplies_the_keypoint_head_and_nothing_else() {
+    let mut c = tiny(256);
+    c.offset_scale_m = None;
+    let ex = example(12, 160, 120, 256);
+    let input = NetworkInput::from_example(&ex);
+    let mut net = FakpNet::new(&c, &default_device()).unwrap();
+    let raw = FakpModel::new(c.clone(), &net, default_device())
+        .predict(&input)
+        .unwrap();
+    net.offset_scale_m = Some(0.25);
+    let mut scaled_config = c.clone();
+    scaled_config.offset_scale_m = Some(0.25);
+    let scaled = FakpModel::new(scaled_config, &net, default_device())
+        .predict(&input)
+        .unwrap();
+    assert_eq!(scaled.probabilities, raw.probabilities);
+    // x 0.25 is exact in binary floating point.
+    assert_eq!(scaled.offsets, raw.offsets.mapv(|v| v * 0.25));
+    assert!(raw.offsets.iter().any(|&v| v != 0.0));
+}
+
+#[test]
+fn offset_scale_is_validated_and_absent_in_old_configs_means_metres() {
+    let small = FakpConfig::small();
+    assert_eq!(
+        small.offset_scale_m,
+        Some(affkp_model::SMALL_OFFSET_SCALE_M)
+    );
+    for bad in [0.0, -0.05, f32::NAN, f32::INFINITY] {
+        let mut c = small.clone();
+        c.offset_scale_m = Some(bad);
+        let e = c.validate().unwrap_err().to_string();
+        assert!(e.contains("offset_scale_m"), "{e}");
+    }
+    // A config written before the field existed (the RGB-only ablation model
+    // in models/) reads as raw metres.
+    let mut v = serde_json::to_value(&small).unwrap();
+    v.as_object_mut().unwrap().remove("offset_scale_m");
+    let old = affkp_model::parse_config(&v.to_string(), std::path::Path::new("c.json")).unwrap();
+    assert_eq!(old.offset_scale_m, None);
+    assert_eq!(FakpConfig::paper().offset_scale_m, None);
+}
