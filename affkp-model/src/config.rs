@@ -126,6 +126,13 @@ pub struct FakpConfig {
     /// (a few centimetres) are of order one for the layers (`None`: 1 m,
     /// the raw metres of PVN3D and of models written before this field).
     pub offset_scale_m: Option<f32>,
+    /// Divide each grouped point's offset from its centre by the ball's
+    /// radius before the shared MLP (`normalize_xyz` of the PointNet++
+    /// PyTorch implementations), so that the geometry enters the first
+    /// layer at the scale of the unit features (normals, colours) rather
+    /// than in centimetres (`None`: off, as in models written before this
+    /// field).
+    pub normalize_xyz: Option<bool>,
 }
 
 impl FakpConfig {
@@ -174,6 +181,7 @@ impl FakpConfig {
             seg_head: vec![1024, 512, 128],
             kp_head: vec![1024, 512, 256],
             offset_scale_m: None,
+            normalize_xyz: None,
         }
     }
 
@@ -181,7 +189,10 @@ impl FakpConfig {
     /// RGB input, sized so that a 2-core CPU trains it in hours: ResNet18-like
     /// at widths 16..128, PSP to 128, two upsampling stages (the map stays at
     /// half the input resolution and is sampled bilinearly at the points),
-    /// four SA levels 1024/256/64/16, DenseFusion to 448-d, heads of 128/64.
+    /// four SA levels 1024/256/64/16, DenseFusion to 448-d, heads of 128/64;
+    /// keypoint offsets in units of [`SMALL_OFFSET_SCALE_M`] and grouped
+    /// offsets in ball radii ([`FakpConfig::normalize_xyz`]: on 96 training
+    /// scenes it lowered the held-out focal loss by a quarter after 80 steps).
     pub fn small() -> Self {
         let sa = |npoint, r: [f32; 2], n: [usize; 2], mlps: [Vec<usize>; 2]| SaConfig {
             npoint,
@@ -238,6 +249,7 @@ impl FakpConfig {
             seg_head: vec![128, 64, 64],
             kp_head: vec![128, 64, 64],
             offset_scale_m: Some(SMALL_OFFSET_SCALE_M),
+            normalize_xyz: Some(true),
         }
     }
 

@@ -166,7 +166,9 @@ pub struct Grouping {
     /// Row indices into the previous level's flattened `[B * n, C]`
     /// features, `B * npoint * nsample` of them.
     pub index: Vec<i64>,
-    /// Each grouped point's offset from its centre, metres, row-major `[.., 3]`.
+    /// Each grouped point's offset from its centre, row-major `[.., 3]`:
+    /// metres, or in units of the ball's radius with
+    /// [`FakpConfig::normalize_xyz`].
     pub rel_xyz: Vec<f32>,
 }
 
@@ -204,6 +206,7 @@ impl GeometryPlan {
     /// centre count is `min(npoint, points at the previous level)`.
     pub fn new(config: &FakpConfig, batch: &[Vec<[f32; 3]>]) -> Self {
         let b = batch.len();
+        let normalize = config.normalize_xyz.unwrap_or(false);
         let mut levels: Vec<Vec<Vec<[f32; 3]>>> = vec![batch.to_vec()];
         let mut sa_plans = Vec::with_capacity(config.sa.len());
         for s in &config.sa {
@@ -227,12 +230,16 @@ impl GeometryPlan {
                     .collect();
                 for ((g, &r), &k) in groups.iter_mut().zip(&s.radii_m).zip(&s.nsamples) {
                     let idx = ball_query(pts, &centres, r, k);
+                    let unit = if normalize { 1.0 / r } else { 1.0 };
                     for (j, &i) in idx.iter().enumerate() {
                         let c = centres[j / k];
                         let p = pts[i as usize];
                         g.index.push((bi * n_prev + i as usize) as i64);
-                        g.rel_xyz
-                            .extend_from_slice(&[p[0] - c[0], p[1] - c[1], p[2] - c[2]]);
+                        g.rel_xyz.extend_from_slice(&[
+                            (p[0] - c[0]) * unit,
+                            (p[1] - c[1]) * unit,
+                            (p[2] - c[2]) * unit,
+                        ]);
                     }
                 }
                 next.push(centres);

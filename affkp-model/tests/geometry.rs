@@ -97,3 +97,52 @@ fn fps_of_a_line_takes_the_ends_first() {
     assert!(farthest_point_sample(&[], 3).is_empty());
     assert_eq!(farthest_point_sample(&p[..2], 5), vec![0, 1]);
 }
+
+#[test]
+fn normalize_xyz_divides_the_grouped_offsets_by_each_balls_radius() {
+    let mut c = affkp_model::FakpConfig::small();
+    c.sa.truncate(2);
+    c.fp.truncate(2);
+    c.sa[0].npoint = 8;
+    c.sa[1].npoint = 2;
+    let pts: Vec<[f32; 3]> = (0..40)
+        .map(|i| {
+            let t = i as f32;
+            [
+                0.01 * (t * 0.7).sin(),
+                0.002 * t,
+                0.5 + 0.01 * (t * 1.3).cos(),
+            ]
+        })
+        .collect();
+    c.normalize_xyz = Some(false);
+    let raw = affkp_model::GeometryPlan::new(&c, &[pts.clone()]);
+    c.normalize_xyz = Some(true);
+    let unit = affkp_model::GeometryPlan::new(&c, &[pts]);
+    for (l, (a, b)) in raw.sa.iter().zip(&unit.sa).enumerate() {
+        for (s, (ga, gb)) in a.groups.iter().zip(&b.groups).enumerate() {
+            let r = c.sa[l].radii_m[s];
+            assert_eq!(ga.index, gb.index, "same neighbours");
+            for (x, y) in ga.rel_xyz.iter().zip(&gb.rel_xyz) {
+                assert!(
+                    (x / r - y).abs() <= 1e-6,
+                    "level {l} scale {s}: {x} / {r} != {y}"
+                );
+                // Inside the ball, so within the unit cube once normalised.
+                assert!(y.abs() <= 1.0 + 1e-6);
+            }
+        }
+    }
+    // Absent (older model folders) means off.
+    c.normalize_xyz = None;
+    let old = affkp_model::GeometryPlan::new(
+        &c,
+        &[(0..40).map(|i| [0.0, 0.002 * i as f32, 0.5]).collect()],
+    );
+    assert!(
+        old.sa[0].groups[0]
+            .rel_xyz
+            .iter()
+            .all(|v| v.abs() <= 0.02 + 1e-6)
+    );
+}

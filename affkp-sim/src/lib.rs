@@ -54,8 +54,8 @@ pub use convex::{ConvexPiece, SHELL_BANDS, WALL_SECTORS, convex_pieces};
 pub use error::{Result, SimError};
 pub use picture::{RenderConfig, render_trial, save_trial_png};
 pub use plan::{
-    ACROSS_FRACTION, FINGERTIP_TABLE_CLEARANCE_M, KNIFE_GRASP_SHIFT_M, PALM_RIM_CLEARANCE_M,
-    PlanConfig, hand_trajectory, hand_waypoints,
+    ACROSS_FRACTION, CUT_CROSSING_RAD, FINGERTIP_TABLE_CLEARANCE_M, KNIFE_GRASP_SHIFT_M,
+    PALM_RIM_CLEARANCE_M, PlanConfig, hand_trajectory, hand_waypoints,
 };
 pub use scene::{
     MAX_CUP_HEIGHT_M, MAX_CUP_RADIUS_M, MAX_TOMATO_RADIUS_M, Role, SCENE_REDRAWS, SceneSpec,

@@ -20,9 +20,9 @@
 //! - **cut**: the cut target ([`TaskConfig::cut_target`]) is the
 //!   sausage's centre, from its wrap-grasp frame, and the knife is turned
 //!   after the lift so that its stroke crosses the sausage's axis (the
-//!   frame's x) at [`TaskConfig::cut_crossing_rad`]
-//!   ([`TaskConfig::cut_across`]; a stroke along the sausage never leaves
-//!   it). The knife is grasped on its handle's axis rather than at the
+//!   frame's x) at [`TaskConfig::cut_crossing_rad`] ([`CUT_CROSSING_RAD`]
+//!   here; [`TaskConfig::cut_across`]; a stroke along the sausage never
+//!   leaves it). The knife is grasped on its handle's axis rather than at the
 //!   grasp frame's origin half a radius above it, and
 //!   [`KNIFE_GRASP_SHIFT_M`] toward the blade: both keep a heavy blade
 //!   from pitching in the fingers (the rule's edge must pass within half
@@ -50,6 +50,20 @@ use crate::world::{FINGER_CENTER_Z, FINGER_HALF, PALM_CENTER_Z, PALM_HALF};
 /// axis (affkp-data's `Across` rule).
 pub const ACROSS_FRACTION: f64 = 0.95;
 
+/// The angle at which a knife's stroke crosses the sausage in a trial
+/// (affkp-franka's [`TaskConfig::cut_crossing_rad`], whose default is 30
+/// degrees): 20 degrees.
+///
+/// The blade's long side is across the stroke, the handle at one end of it,
+/// a half blade `L` (5 to 10 cm in affkp-data's catalog) from the contact
+/// point. A sausage crossing the stroke at `a` reaches `h sin(a) + r_s`
+/// across it (half length `h` up to 5.5 cm, radius `r_s` up to 1.6 cm),
+/// and the handle (radius `r_h` up to 1.2 cm) sweeps from `L - r_h` on:
+/// they stay apart when `h sin(a) < L - r_h - r_s`, `sin(a) < 0.4` for the
+/// shortest blade. At 30 degrees the handle's root pushed the longest
+/// sausages aside in the stroke (2 to 4 of 30 trials); at 20 degrees none.
+pub const CUT_CROSSING_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
+
 /// How a task's frames become a hand trajectory.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -72,6 +86,7 @@ impl Default for PlanConfig {
             scoop_depth_m: 0.012,
             scoop_sweep_m: 0.03,
             cut_depth_m: 0.08,
+            cut_crossing_rad: CUT_CROSSING_RAD,
             ..TaskConfig::default()
         };
         PlanConfig {

@@ -176,6 +176,23 @@ const OTHERS: Group = Group::GROUP_3;
 const BLADES: Group = Group::GROUP_1;
 const SAUSAGES: Group = Group::GROUP_2;
 
+/// Physics hooks that change nothing; the hand's colliders ask for them so
+/// that rapier computes their contacts afresh every step.
+///
+/// Rapier's contact recycling (on by default) keeps a collider pair's
+/// contact points while the pair's relative pose drifts less than 5 cm, and
+/// never recycles a pair with active hooks. A hand squeezing a handle moves
+/// a few millimetres against it, so with recycling the pads' contacts stayed
+/// where they first touched: a knife pitched 4 to 12 degrees and slid up to
+/// 6 mm in the fingers during the lift, and 4 to 5 cut trials in 30 failed
+/// with the ground truth. With fresh contacts all 90 trials of three seeds
+/// held (and the other tasks' 270).
+struct FreshHandContacts;
+
+impl PhysicsHooks for FreshHandContacts {
+    fn modify_solver_contacts(&self, _context: &mut ContactModificationContext) {}
+}
+
 /// A trial's physics world.
 pub struct SimWorld {
     world: PhysicsWorld,
@@ -287,7 +304,9 @@ impl SimWorld {
             world.colliders.insert_with_parent(
                 ColliderBuilder::cuboid(half[0] as f32, half[1] as f32, half[2] as f32)
                     .friction(cfg.finger_friction as f32)
-                    .friction_combine_rule(CoefficientCombineRule::Max),
+                    .friction_combine_rule(CoefficientCombineRule::Max)
+                    // Fresh contacts every step (see `FreshHandContacts`).
+                    .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
                 h,
                 &mut world.bodies,
             );
@@ -315,7 +334,7 @@ impl SimWorld {
                 b.set_next_kinematic_position(to_pose(p));
             }
         }
-        self.world.step();
+        self.world.step_with_events(&FreshHandContacts, &());
     }
 
     /// The objects' poses (base frame), in scene order.

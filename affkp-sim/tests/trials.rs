@@ -266,3 +266,63 @@ fn random_scenes_redraw_a_pair_that_does_not_fit() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A ground-truth cut trial on the CLI's random scene `mix(seed, index)`.
+fn random_cut(seed: u64, index: u64, plan: &PlanConfig) -> TrialOutcome {
+    let scene = TrialScene::random(
+        Task::Cut,
+        &affkp_sim::SceneSpec::default(),
+        affkp_data::mix(seed, index),
+    )
+    .unwrap();
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = hand_trajectory(Task::Cut, &frames, &scene.camera_position(), plan).unwrap();
+    run_trial(Task::Cut, &scene, &path, &TrialConfig::default()).unwrap()
+}
+
+#[test]
+fn the_fingers_hold_a_heavy_bladed_knife_without_pitching() {
+    // `affkp trial --task cut` scenes (seed, trial) where the knife pitched
+    // 8 to 12 degrees in the fingers while rapier recycled the pads'
+    // contact points; with fresh hand contacts it turns under 2 degrees.
+    for (seed, index) in [(0, 3), (1, 8), (1, 24)] {
+        let o = random_cut(seed, index, &PlanConfig::default());
+        assert!(
+            o.success,
+            "({seed}, {index}): {:?} {:?}",
+            o.reason, o.metrics
+        );
+        let turn = o.metrics.in_hand_rad.unwrap().to_degrees();
+        assert!(turn < 2.0, "({seed}, {index}): turned {turn:.1} degrees");
+        assert!(o.metrics.in_hand_m.unwrap() < 0.003, "{:?}", o.metrics);
+    }
+}
+
+#[test]
+fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
+    // Scenes where a stroke crossing at 30 degrees drove the handle's root
+    // into the sausage's end and pushed it aside mid-stroke (the edge then
+    // stops inside it); at `CUT_CROSSING_RAD` (20 degrees) the edge cuts.
+    let steep = PlanConfig {
+        task: affkp_franka::TaskConfig {
+            cut_crossing_rad: 30f64.to_radians(),
+            ..PlanConfig::default().task
+        },
+        ..PlanConfig::default()
+    };
+    assert!((affkp_sim::CUT_CROSSING_RAD.to_degrees() - 20.0).abs() < 1e-9);
+    for index in [13, 16] {
+        let o = random_cut(2, index, &PlanConfig::default());
+        assert!(o.success, "(2, {index}): {:?} {:?}", o.reason, o.metrics);
+        let s = random_cut(2, index, &steep);
+        assert!(!s.success, "(2, {index}) at 30 degrees: {:?}", s.metrics);
+        assert!(
+            s.reason
+                .as_deref()
+                .unwrap_or("")
+                .contains("starts or stops inside"),
+            "{:?}",
+            s.reason
+        );
+    }
+}
