@@ -116,7 +116,7 @@ fn normalize_xyz_divides_the_grouped_offsets_by_each_balls_radius() {
         })
         .collect();
     c.normalize_xyz = Some(false);
-    let raw = affkp_model::GeometryPlan::new(&c, &[pts.clone()]);
+    let raw = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
     c.normalize_xyz = Some(true);
     let unit = affkp_model::GeometryPlan::new(&c, &[pts]);
     for (l, (a, b)) in raw.sa.iter().zip(&unit.sa).enumerate() {

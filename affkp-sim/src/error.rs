@@ -67,3 +67,18 @@ pub enum SimError {
 
 /// The crate's result type.
 pub type Result<T> = std::result::Result<T, SimError>;
+
+/// Checks that each `(name, value, lo, hi)` is finite and within
+/// `lo..=hi`: [`SimError::InvalidParameter`] naming the first that is not.
+pub(crate) fn check_fields(fields: &[(&'static str, f64, f64, f64)]) -> Result<()> {
+    for &(name, value, lo, hi) in fields {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            return Err(SimError::InvalidParameter {
+                name,
+                value,
+                expected: "finite and within its documented range",
+            });
+        }
+    }
+    Ok(())
+}

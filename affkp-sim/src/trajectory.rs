@@ -5,7 +5,7 @@ use affkp_franka::{EndFrame, FRANKA_HAND_MAX_WIDTH_M, Gripper, Motion, Plan, Rob
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Result, SimError};
+use crate::error::{Result, SimError, check_fields};
 
 /// One command of the hand: at time `t_s` the TCP is at `tcp` (robot base
 /// frame, the Franka Hand TCP convention of affkp-frames: z toward the
@@ -84,23 +84,14 @@ impl MotionConfig {
     /// # Errors
     /// [`SimError::InvalidParameter`] naming the field.
     pub fn validate(&self) -> Result<()> {
-        for (name, v, lo, hi) in [
+        check_fields(&[
             ("speed_m_s", self.speed_m_s, 1e-3, 5.0),
             ("turn_rad_s", self.turn_rad_s, 1e-3, 20.0),
             ("min_move_s", self.min_move_s, 0.0, 10.0),
             ("gripper_s", self.gripper_s, 0.0, 10.0),
             ("squeeze_m", self.squeeze_m, 0.0, 0.02),
             ("transfer_clearance_m", self.transfer_clearance_m, 0.0, 1.0),
-        ] {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "finite and within its documented range",
-                });
-            }
-        }
-        Ok(())
+        ])
     }
 }
 

@@ -13,7 +13,7 @@ use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::convex::{ConvexPiece, convex_pieces, y_to_z};
-use crate::error::{Result, SimError};
+use crate::error::{Result, SimError, check_fields};
 use crate::scene::TrialScene;
 
 /// The Franka Hand's geometry in the TCP frame (metres): each finger pad is
@@ -80,7 +80,7 @@ impl PhysicsConfig {
     /// # Errors
     /// [`SimError::InvalidParameter`] naming the field.
     pub fn validate(&self) -> Result<()> {
-        for (name, v, lo, hi) in [
+        check_fields(&[
             ("dt_s", self.dt_s, 1e-4, 0.02),
             (
                 "solver_iterations",
@@ -101,16 +101,7 @@ impl PhysicsConfig {
             ("steel_density", self.steel_density, 1.0, 30_000.0),
             ("ceramic_density", self.ceramic_density, 1.0, 30_000.0),
             ("food_density", self.food_density, 1.0, 30_000.0),
-        ] {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(SimError::InvalidParameter {
-                    name,
-                    value: v,
-                    expected: "finite and within its documented range",
-                });
-            }
-        }
-        Ok(())
+        ])
     }
 
     fn density(&self, category: ToolCategory, label: Affordance) -> f64 {
