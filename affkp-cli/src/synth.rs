@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use affkp_core::{MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE};
-use affkp_data::{MAX_SCENES, SceneConfig, SynthConfig, synthesize};
+use affkp_data::{MAX_SCENES, SceneConfig, SynthConfig, ToolCategory, synthesize};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -28,6 +28,34 @@ pub struct Args {
     /// Image height in pixels.
     #[arg(long, default_value_t = 480)]
     height: u32,
+    /// The tool categories scenes draw from, comma-separated names
+    /// (`knife,sausage,...`), or `all` (the 15 UMD-like categories and the
+    /// sausage); default: the 15 categories without the sausage, so that
+    /// data sets written before it keep their seeds.
+    #[arg(long)]
+    categories: Option<String>,
+}
+
+/// The categories `--categories` names.
+fn parse_categories(spec: &str) -> Result<Vec<ToolCategory>> {
+    if spec.trim().eq_ignore_ascii_case("all") {
+        return Ok(ToolCategory::ALL.to_vec());
+    }
+    let mut out = Vec::new();
+    for name in spec.split(',') {
+        let c: ToolCategory = name.parse().map_err(|_| {
+            let allowed: Vec<&str> = ToolCategory::ALL.iter().map(|c| c.name()).collect();
+            crate::output::bad_flag(
+                "--categories",
+                name,
+                format!("allowed: all, or names from {}", allowed.join(", ")),
+            )
+        })?;
+        if !out.contains(&c) {
+            out.push(c);
+        }
+    }
+    Ok(out)
 }
 
 /// Runs `affkp synth`: generates the scenes in parallel with a progress bar
@@ -63,7 +91,10 @@ pub fn run(args: Args) -> Result<()> {
             "the test share must be in [0, 1]",
         ));
     }
-    let scene = SceneConfig::with_size(args.width, args.height)?;
+    let mut scene = SceneConfig::with_size(args.width, args.height)?;
+    if let Some(spec) = &args.categories {
+        scene.categories = parse_categories(spec)?;
+    }
     let config = SynthConfig {
         scene,
         scenes: args.scenes,

@@ -172,3 +172,50 @@ fn bad_input_exits_non_zero_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("camera.json"));
 }
+
+#[test]
+fn synth_categories_limits_the_tools_and_a_bad_name_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("sausages");
+    let out = affkp()
+        .args(["synth", "--out"])
+        .arg(&data)
+        .args([
+            "--scenes", "3", "--seed", "4", "--width", "160", "--height", "120",
+        ])
+        .args(["--categories", "sausage,Knife"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let ds = Dataset::open(&data, Split::All).unwrap();
+    let mut tools = std::collections::BTreeSet::new();
+    for id in ds.ids() {
+        let text = std::fs::read_to_string(data.join(format!("{id}_keypoints.json"))).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for r in v["regions"].as_array().unwrap() {
+            tools.insert(r["tool"].as_str().unwrap().to_string());
+        }
+    }
+    assert!(!tools.is_empty());
+    assert!(
+        tools.iter().all(|t| t == "sausage" || t == "knife"),
+        "{tools:?}"
+    );
+    let out = affkp()
+        .args(["synth", "--out"])
+        .arg(dir.path().join("bad"))
+        .args(["--scenes", "1", "--categories", "knife,spork"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--categories") && err.contains("spork"),
+        "{err}"
+    );
+    assert!(!dir.path().join("bad").join("train.txt").exists());
+}
