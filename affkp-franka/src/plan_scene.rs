@@ -8,8 +8,9 @@
 //! last command (or [`CollisionConfig::start_width_m`]); the object counts
 //! as held after a grasp and until the next opening; the fingers may touch
 //! the table on the motions into and out of the grasp waypoint and on a
-//! knife's stroke along the table (into `cut-start` and `cut-end`, and out
-//! of `cut-end`). Of the IK candidates for a transfer and the straight
+//! knife's stroke along the table (the moves into and out of waypoints
+//! marked [`TcpWaypoint::at_table`]: the cut task's `cut-start` and
+//! `cut-end`). Of the IK candidates for a transfer and the straight
 //! moves after it, the first whose waypoint configurations are all free
 //! is taken (the Panda reaches most poses in several postures); only when
 //! none is free does the first that tracks go on to the checks.
@@ -237,7 +238,7 @@ fn hand_states(waypoints: &[TcpWaypoint], start_width_m: f64) -> Vec<HandState> 
     let mut out = Vec::with_capacity(waypoints.len());
     for w in waypoints {
         let into_grasp = matches!(w.gripper, Some(Gripper::Grasp { .. }));
-        let stroke = is_table_stroke(w.name);
+        let stroke = w.at_table;
         out.push(HandState {
             fingertips_on_table: into_grasp || after_grasp || stroke || after_stroke,
             ..hand
@@ -256,14 +257,6 @@ fn hand_states(waypoints: &[TcpWaypoint], start_width_m: f64) -> Vec<HandState> 
         }
     }
     out
-}
-
-/// Whether the move into this waypoint is a knife's stroke at the table
-/// (`cut-start`, `cut-end`): the blade cuts a sausage lying on the table,
-/// so the fingers holding the handle pass within the margin of it, as on
-/// the moves into and out of a grasp.
-fn is_table_stroke(name: &str) -> bool {
-    matches!(name, "cut-start" | "cut-end")
 }
 
 #[cfg(test)]

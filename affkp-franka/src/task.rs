@@ -190,6 +190,11 @@ pub struct TcpWaypoint {
     pub gripper: Option<Gripper>,
     /// Dwell time on arrival (s).
     pub dwell_s: f64,
+    /// The hand works at the table's surface here (a knife's stroke
+    /// through a sausage lying on it): on the moves into and out of this
+    /// waypoint the fingers may come within the collision margin of the
+    /// table, as they may on the moves into and out of a grasp.
+    pub at_table: bool,
 }
 
 fn find(
@@ -314,6 +319,15 @@ fn wp(
         motion,
         gripper,
         dwell_s,
+        at_table: false,
+    }
+}
+
+/// A waypoint of a knife's stroke at the table ([`TcpWaypoint::at_table`]).
+fn stroke(name: &'static str, pose: Isometry3<f64>, motion: Motion) -> TcpWaypoint {
+    TcpWaypoint {
+        at_table: true,
+        ..wp(name, pose, motion, None, 0.0)
     }
 }
 
@@ -591,7 +605,7 @@ fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<V
         ),
         None => (lifted, d),
     };
-    let (start, stroke) = match cfg.cut_target {
+    let (start, length) = match cfg.cut_target {
         Some(t) => {
             let t = Vector3::from(t);
             (
@@ -601,13 +615,11 @@ fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<V
         }
         None => (lifted, cfg.cut_depth_m),
     };
-    out.push(wp("cut-start", start, Motion::Joint, None, 0.0));
-    out.push(wp(
+    out.push(stroke("cut-start", start, Motion::Joint));
+    out.push(stroke(
         "cut-end",
-        shifted(&start, d * stroke),
+        shifted(&start, d * length),
         Motion::Linear,
-        None,
-        0.0,
     ));
     out.push(wp(
         "retreat",

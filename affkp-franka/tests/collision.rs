@@ -363,6 +363,7 @@ fn a_planned_transfer_detours_around_the_wall_and_stays_timed() {
         motion: Motion::Joint,
         gripper: None,
         dwell_s: 0.0,
+        at_table: false,
     }];
     let free = plan_waypoints(&robot, Task::Tomato, &waypoints, &WALL_START, &cfg).unwrap();
     let hand = HandState::default();
@@ -598,6 +599,20 @@ fn a_knife_stroke_along_the_table_may_bring_the_fingers_to_it() {
     let in_scene =
         plan_task_in_scene(&robot, Task::Cut, &frames, &Q_READY, &cfg, &table_only).unwrap();
     assert_eq!(in_scene, plan);
+    // The allowance is the waypoints' `at_table` mark, not their names:
+    // the cut task marks exactly its stroke, and without the marks the
+    // same waypoints collide with the table.
+    let mut wps = affkp_franka::task_waypoints(Task::Cut, &frames, &cfg.task).unwrap();
+    let marked: Vec<&str> = wps.iter().filter(|w| w.at_table).map(|w| w.name).collect();
+    assert_eq!(marked, ["cut-start", "cut-end"]);
+    plan_waypoints_in_scene(&robot, Task::Cut, &wps, &Q_READY, &cfg, &table_only).unwrap();
+    for w in &mut wps {
+        w.at_table = false;
+    }
+    let e = plan_waypoints_in_scene(&robot, Task::Cut, &wps, &Q_READY, &cfg, &table_only)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cut-") && e.contains("table"), "{e}");
 }
 
 #[test]
