@@ -395,10 +395,8 @@ pub fn run(args: Args) -> Result<()> {
         let (mut sum, mut sum_sem, mut sum_kp, mut count) = (0.0, 0.0, 0.0, 0usize);
         let mut skipped = 0usize;
         let mut lr = schedule.at(state.step);
-        // Batch k + 1 is read and prepared on another thread while batch k
-        // steps (the examples depend on the seeds only, not on the timing).
-        let load = |chunk: &[usize]| -> Vec<(usize, Result<TrainingExample>)> {
-            chunk
+        for (k, chunk) in ord.chunks(args.batch).enumerate() {
+            let loaded: Vec<(usize, Result<TrainingExample>)> = chunk
                 .par_iter()
                 .map(|&i| {
                     let item = &sources.items[i];
@@ -411,13 +409,7 @@ pub fn run(args: Args) -> Result<()> {
                     });
                     (i, r)
                 })
-                .collect()
-        };
-        let chunks: Vec<&[usize]> = ord.chunks(args.batch).collect();
-        let mut next = chunks.first().map(|c| load(c));
-        for k in 0..chunks.len() {
-            let chunk = chunks[k];
-            let loaded = next.take().unwrap_or_default();
+                .collect();
             let mut examples = Vec::with_capacity(chunk.len());
             for (i, r) in loaded {
                 match r {
@@ -429,32 +421,15 @@ pub fn run(args: Args) -> Result<()> {
                     }
                 }
             }
-            let refs: Vec<&TrainingExample> = examples.iter().collect();
-            let step_lr = schedule.at(state.step);
-            let stepped = std::thread::scope(|scope| -> Result<_> {
-                let ahead = chunks.get(k + 1).map(|c| scope.spawn(|| load(c)));
-                let l = if refs.is_empty() {
-                    None
-                } else {
-                    Some(trainer.step(&refs, step_lr))
-                };
-                next = match ahead {
-                    Some(h) => Some(h.join().map_err(|_| {
-                        anyhow::anyhow!(
-                            "epoch {epoch}: reading batch {} failed (a thread panicked)",
-                            k + 1
-                        )
-                    })?),
-                    None => None,
-                };
-                Ok(l)
-            })?;
-            let Some(l) = stepped else {
+            if examples.is_empty() {
                 bar.inc(chunk.len() as u64);
                 continue;
-            };
-            lr = step_lr;
-            let l = l.with_context(|| format!("epoch {epoch}, step {k}"))?;
+            }
+            lr = schedule.at(state.step);
+            let refs: Vec<&TrainingExample> = examples.iter().collect();
+            let l = trainer
+                .step(&refs, lr)
+                .with_context(|| format!("epoch {epoch}, step {k}"))?;
             state.step += 1;
             let nb = refs.len();
             sum += l.total * nb as f64;
