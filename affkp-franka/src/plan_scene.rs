@@ -234,16 +234,16 @@ pub fn plan_waypoints_in_scene(
 /// the fingers may touch the table on that move.
 fn hand_states(waypoints: &[TcpWaypoint], start_width_m: f64) -> Vec<HandState> {
     let mut hand = HandState::open(start_width_m);
-    let (mut after_grasp, mut after_stroke) = (false, false);
+    // Whether the previous waypoint was a grasp or a stroke at the table.
+    let mut after_table = false;
     let mut out = Vec::with_capacity(waypoints.len());
     for w in waypoints {
-        let into_grasp = matches!(w.gripper, Some(Gripper::Grasp { .. }));
-        let stroke = w.at_table;
+        let at_table = w.at_table || matches!(w.gripper, Some(Gripper::Grasp { .. }));
         out.push(HandState {
-            fingertips_on_table: into_grasp || after_grasp || stroke || after_stroke,
+            fingertips_on_table: at_table || after_table,
             ..hand
         });
-        (after_grasp, after_stroke) = (into_grasp, stroke);
+        after_table = at_table;
         match w.gripper {
             Some(Gripper::Open { width_m }) => hand = HandState::open(width_m),
             Some(Gripper::Grasp { width_m }) => {
