@@ -102,6 +102,11 @@ pub struct Args {
     /// points inside regions (PVN3D's code).
     #[arg(long, value_enum, default_value_t = OffsetNormArg::AllPoints)]
     offset_norm: OffsetNormArg,
+    /// Draw this share (0..1) of each training sample's points from pixels
+    /// inside affordance regions, the rest from the others (default: uniform,
+    /// PVN3D's sampling). Validation samples uniformly, as inference does.
+    #[arg(long)]
+    foreground_share: Option<f64>,
 }
 
 /// `--offset-norm`.
@@ -157,6 +162,9 @@ struct State {
     /// The model folder the run started from (`--init`), if any.
     #[serde(default)]
     init: Option<PathBuf>,
+    /// `--foreground-share` (runs before this field existed sampled uniformly).
+    #[serde(default)]
+    foreground_share: Option<f64>,
 }
 
 fn load_config(spec: &str) -> Result<FakpConfig> {
@@ -203,6 +211,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     if !(0.0..1.0).contains(&args.val_share) {
         bail!("--val-share {}: must be in [0, 1)", args.val_share);
+    }
+    if let Some(f) = args.foreground_share
+        && !(0.0..=1.0).contains(&f)
+    {
+        bail!("--foreground-share {f}: must be in [0, 1]");
     }
     let config = load_config(&args.config)?;
     let sources = Sources::open(&args.data, SplitArg::Train)?;
@@ -268,6 +281,14 @@ pub fn run(args: Args) -> Result<()> {
                 args.out.display(),
                 st.loss,
                 args.loss()
+            );
+        }
+        if st.foreground_share != args.foreground_share {
+            bail!(
+                "--resume: {} samples with --foreground-share {:?}, not {:?} (repeat the run's value)",
+                args.out.display(),
+                st.foreground_share,
+                args.foreground_share
             );
         }
         trainer = Trainer::from_net(
@@ -354,6 +375,7 @@ pub fn run(args: Args) -> Result<()> {
             batch: args.batch,
             loss: args.loss(),
             init: args.init.clone(),
+            foreground_share: args.foreground_share,
         }
     };
     let schedule = state.schedule;
@@ -363,6 +385,7 @@ pub fn run(args: Args) -> Result<()> {
             ..CloudConfig::default()
         },
         augment: Augment::training(),
+        foreground_share: state.foreground_share,
     };
 
     eprintln!(

@@ -138,6 +138,7 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     let o = train(&data, &config, &tuned, 1, &["--init"])
         .arg(&best)
         .args(["--offset-norm", "region-points", "--sem-weight", "10"])
+        .args(["--foreground-share", "0.5"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -154,12 +155,38 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert_eq!(state["loss"]["semantic_weight"], 10.0);
     assert_eq!(state["loss"]["offset_normalisation"], "region-points");
     assert!(state["init"].as_str().unwrap().ends_with("best"));
+    assert_eq!(state["foreground_share"], 0.5);
     let o = train(&data, &config, &tuned, 2, &["--resume"])
         .output()
         .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--sem-weight"), "{err}");
+    let same_loss = [
+        "--resume",
+        "--offset-norm",
+        "region-points",
+        "--sem-weight",
+        "10",
+    ];
+    let o = train(&data, &config, &tuned, 2, &same_loss)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--foreground-share"), "{err}");
+    let o = train(
+        &data,
+        &config,
+        &dir.path().join("bad-share"),
+        1,
+        &["--foreground-share", "2"],
+    )
+    .output()
+    .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--foreground-share 2"), "{err}");
     // --init from a folder of another config names both.
     let o = train(
         &data,

@@ -139,11 +139,7 @@ impl PointCloud {
         camera: &CameraIntrinsics,
         config: &CloudConfig,
     ) -> Result<Self> {
-        camera.validate()?;
-        depth.check_camera(camera)?;
-        if let Some(rgb) = rgb {
-            rgb.check_camera(camera)?;
-        }
+        check_inputs(depth, rgb, camera, config)?;
         if config.num_points == Some(0) {
             return Err(CoreError::InvalidConfig("num_points must be > 0".into()));
         }
@@ -155,10 +151,6 @@ impl PointCloud {
                 max: crate::limits::MAX_CLOUD_POINTS,
             });
         }
-        if let Some(n) = &config.normals {
-            n.validate()?;
-        }
-        let (w, _) = depth.size();
         let d = depth.as_slice();
         let max = config.max_depth_mm;
         let is_valid = |z: u16| z != 0 && z <= max;
@@ -212,48 +204,66 @@ impl PointCloud {
                 (0..n).map(|i| valid[i % valid.len()]).collect()
             }
         };
+        Ok(assemble(depth, rgb, camera, config, &chosen))
+    }
 
-        let pixels: Vec<[u32; 2]> = chosen
-            .iter()
-            .map(|&i| [i % w as u32, i / w as u32])
-            .collect();
-        let points = pixels
-            .iter()
-            .zip(&chosen)
-            .map(|(&[u, v], &i)| {
-                camera.backproject(
-                    f64::from(u),
-                    f64::from(v),
-                    f64::from(d[i as usize]) / 1000.0,
-                )
-            })
-            .collect();
-        let normals = config.normals.map(|cfg| {
-            let est = NormalEstimator::new(depth, camera, max, &cfg);
-            pixels
-                .iter()
-                .map(|&[u, v]| {
-                    let n = est.at(u as usize, v as usize);
-                    Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]))
-                })
-                .collect()
-        });
-        let colors = rgb.map(|rgb| {
-            let a = rgb.as_array();
-            pixels
-                .iter()
-                .map(|&[u, v]| {
-                    let (u, v) = (u as usize, v as usize);
-                    [a[[v, u, 0]], a[[v, u, 1]], a[[v, u, 2]]]
-                })
-                .collect()
-        });
-        Ok(PointCloud {
-            points,
-            normals,
-            colors,
-            pixels: Some(pixels),
-        })
+    /// A cloud of the given pixels of a depth image, each back-projected
+    /// with its normal, colour and pixel exactly as [`PointCloud::from_depth`]
+    /// does: for callers that choose the pixels themselves (e.g. a training
+    /// loader that draws more points from labelled regions). `pixels` are
+    /// raster indices `v * width + u`, in the order the points should have
+    /// (repeats allowed); `config.num_points`, `seed` and `min_valid` are
+    /// not used, `max_depth_mm` and `normals` are.
+    ///
+    /// # Errors
+    /// The camera and size errors of [`PointCloud::from_depth`];
+    /// [`CoreError::EmptyCloud`] for no pixels; [`CoreError::TooManyPoints`]
+    /// above [`crate::MAX_CLOUD_POINTS`]; [`CoreError::InvalidConfig`]
+    /// naming the first pixel outside the image or without valid depth.
+    ///
+    /// ```
+    /// use affkp_core::{CameraIntrinsics, CloudConfig, DepthImage, PointCloud};
+    /// let cam = CameraIntrinsics::new(500.0, 500.0, 32.0, 24.0, 64, 48).unwrap();
+    /// let depth = DepthImage::from_vec(64, 48, vec![800; 64 * 48]).unwrap();
+    /// let cfg = CloudConfig::default();
+    /// let cloud = PointCloud::from_depth_pixels(&depth, None, &cam, &cfg, &[0, 65]).unwrap();
+    /// assert_eq!(cloud.pixels().unwrap(), &[[0, 0], [1, 1]]);
+    /// ```
+    pub fn from_depth_pixels(
+        depth: &DepthImage,
+        rgb: Option<&RgbImage>,
+        camera: &CameraIntrinsics,
+        config: &CloudConfig,
+        pixels: &[u32],
+    ) -> Result<Self> {
+        check_inputs(depth, rgb, camera, config)?;
+        if pixels.is_empty() {
+            return Err(CoreError::EmptyCloud);
+        }
+        if pixels.len() > crate::limits::MAX_CLOUD_POINTS {
+            return Err(CoreError::TooManyPoints {
+                requested: pixels.len(),
+                max: crate::limits::MAX_CLOUD_POINTS,
+            });
+        }
+        let (w, h) = depth.size();
+        let d = depth.as_slice();
+        for (k, &i) in pixels.iter().enumerate() {
+            match d.get(i as usize) {
+                None => {
+                    return Err(CoreError::InvalidConfig(format!(
+                        "pixel {k} (raster index {i}) lies outside the {w}x{h} image"
+                    )));
+                }
+                Some(&z) if z == 0 || z > config.max_depth_mm => {
+                    return Err(CoreError::InvalidConfig(format!(
+                        "pixel {k} (raster index {i}) has no valid depth ({z} mm)"
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
+        Ok(assemble(depth, rgb, camera, config, pixels))
     }
 
     /// Number of points.
@@ -308,5 +318,77 @@ impl PointCloud {
             row[2] = n.z;
         }
         Some(a)
+    }
+}
+
+/// The checks both constructors from a depth image share.
+fn check_inputs(
+    depth: &DepthImage,
+    rgb: Option<&RgbImage>,
+    camera: &CameraIntrinsics,
+    config: &CloudConfig,
+) -> Result<()> {
+    camera.validate()?;
+    depth.check_camera(camera)?;
+    if let Some(rgb) = rgb {
+        rgb.check_camera(camera)?;
+    }
+    if let Some(n) = &config.normals {
+        n.validate()?;
+    }
+    Ok(())
+}
+
+/// The cloud of the chosen raster indices (in the image, with valid depth).
+fn assemble(
+    depth: &DepthImage,
+    rgb: Option<&RgbImage>,
+    camera: &CameraIntrinsics,
+    config: &CloudConfig,
+    chosen: &[u32],
+) -> PointCloud {
+    let (w, _) = depth.size();
+    let d = depth.as_slice();
+    let max = config.max_depth_mm;
+    let pixels: Vec<[u32; 2]> = chosen
+        .iter()
+        .map(|&i| [i % w as u32, i / w as u32])
+        .collect();
+    let points = pixels
+        .iter()
+        .zip(chosen)
+        .map(|(&[u, v], &i)| {
+            camera.backproject(
+                f64::from(u),
+                f64::from(v),
+                f64::from(d[i as usize]) / 1000.0,
+            )
+        })
+        .collect();
+    let normals = config.normals.map(|cfg| {
+        let est = NormalEstimator::new(depth, camera, max, &cfg);
+        pixels
+            .iter()
+            .map(|&[u, v]| {
+                let n = est.at(u as usize, v as usize);
+                Vector3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]))
+            })
+            .collect()
+    });
+    let colors = rgb.map(|rgb| {
+        let a = rgb.as_array();
+        pixels
+            .iter()
+            .map(|&[u, v]| {
+                let (u, v) = (u as usize, v as usize);
+                [a[[v, u, 0]], a[[v, u, 1]], a[[v, u, 2]]]
+            })
+            .collect()
+    });
+    PointCloud {
+        points,
+        normals,
+        colors,
+        pixels: Some(pixels),
     }
 }

@@ -218,3 +218,62 @@ fn colours_follow_pixels() {
     assert_eq!(arr.shape(), &[100, 3]);
     assert_eq!(arr[[5, 2]], cloud.points()[5].z);
 }
+
+#[test]
+fn chosen_pixels_give_the_same_points_normals_and_colours_as_sampling_them() {
+    let cam = small_cam();
+    let (depth, valid) = holey_depth();
+    let rgb =
+        RgbImage::from_vec(40, 30, (0..40 * 30 * 3).map(|i| (i % 251) as u8).collect()).unwrap();
+    let cfg = config(Some(200), 7);
+    let sampled = PointCloud::from_depth(&depth, Some(&rgb), &cam, &cfg).unwrap();
+    let raster: Vec<u32> = sampled
+        .pixels()
+        .unwrap()
+        .iter()
+        .map(|p| p[1] * 40 + p[0])
+        .collect();
+    let chosen = PointCloud::from_depth_pixels(&depth, Some(&rgb), &cam, &cfg, &raster).unwrap();
+    assert_eq!(chosen, sampled);
+    // Any order, with repeats: each point is its own pixel's back-projection.
+    let (u, v) = *valid.iter().next().unwrap();
+    let k = v * 40 + u;
+    let twice =
+        PointCloud::from_depth_pixels(&depth, None, &cam, &cfg, &[k, raster[3], k]).unwrap();
+    assert_eq!(
+        twice.pixels().unwrap(),
+        &[[u, v], sampled.pixels().unwrap()[3], [u, v]]
+    );
+    let z = f64::from(depth.as_slice()[k as usize]) / 1000.0;
+    let want = cam.backproject(f64::from(u), f64::from(v), z);
+    assert!((twice.points()[0] - want).norm() < 1e-12);
+    assert_eq!(twice.points()[1], sampled.points()[3]);
+}
+
+#[test]
+fn chosen_pixels_outside_the_image_or_without_depth_are_named() {
+    let cam = small_cam();
+    let (depth, _) = holey_depth();
+    let cfg = config(None, 0);
+    let hole = 0u32; // (0, 0): (u + v) % 3 == 0, depth 0
+    let far = 10 * 40 + 1; // row 10: 3000 mm, beyond the 2 m maximum
+    for (pixels, needle) in [
+        (
+            vec![41, 40 * 30],
+            "pixel 1 (raster index 1200) lies outside",
+        ),
+        (
+            vec![hole],
+            "pixel 0 (raster index 0) has no valid depth (0 mm)",
+        ),
+        (vec![41, far], "has no valid depth (3000 mm)"),
+    ] {
+        let e = PointCloud::from_depth_pixels(&depth, None, &cam, &cfg, &pixels).unwrap_err();
+        assert!(matches!(e, CoreError::InvalidConfig(_)), "{e}");
+        assert!(e.to_string().contains(needle), "{e}");
+    }
+    assert!(matches!(
+        PointCloud::from_depth_pixels(&depth, None, &cam, &cfg, &[]),
+        Err(CoreError::EmptyCloud)
+    ));
+}

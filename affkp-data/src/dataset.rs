@@ -13,6 +13,7 @@ use crate::augment::Augment;
 use crate::error::{DataError, Result};
 use crate::rng::mix;
 use crate::sample::{Sample, SampleRegion, parse_split};
+use rand::SeedableRng;
 
 /// How to turn a sample into a training example.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -23,6 +24,16 @@ pub struct ExampleConfig {
     pub cloud: CloudConfig,
     /// Augmentations applied to the sample first.
     pub augment: Augment,
+    /// Draw this share of the `cloud.num_points` points from pixels inside
+    /// affordance regions (label != 0) and the rest from the other valid
+    /// pixels, each part uniformly without replacement, instead of drawing
+    /// all of them uniformly (`None`, PVN3D's sampling). For training only:
+    /// on cluttered table scenes regions cover a few per cent of the image,
+    /// so uniform sampling puts a few per cent of the points, and of the
+    /// keypoint-offset supervision, on them. When one part has too few
+    /// pixels the other makes up the count; with fewer valid pixels than
+    /// points, or no `num_points`, sampling is uniform. Must lie in [0, 1].
+    pub foreground_share: Option<f64>,
 }
 
 /// One network input with its targets, for N sampled points.
@@ -71,8 +82,27 @@ pub fn training_example(
         seed: mix(seed, 2),
         ..config.cloud
     };
-    let cloud =
-        PointCloud::from_depth(&sample.depth, Some(&sample.rgb), &sample.camera, &cloud_cfg)?;
+    let chosen = match (config.foreground_share, cloud_cfg.num_points) {
+        (Some(f), _) if !(0.0..=1.0).contains(&f) => {
+            return Err(DataError::InvalidConfig(format!(
+                "foreground_share must lie in [0, 1], got {f}"
+            )));
+        }
+        (Some(f), Some(n)) => stratified_pixels(&sample, &cloud_cfg, n, f),
+        _ => None,
+    };
+    let cloud = match chosen {
+        Some(px) => PointCloud::from_depth_pixels(
+            &sample.depth,
+            Some(&sample.rgb),
+            &sample.camera,
+            &cloud_cfg,
+            &px,
+        )?,
+        None => {
+            PointCloud::from_depth(&sample.depth, Some(&sample.rgb), &sample.camera, &cloud_cfg)?
+        }
+    };
     let n = cloud.len();
     let pixels = cloud
         .pixels()
@@ -131,6 +161,39 @@ pub fn training_example(
         region,
         offsets,
     })
+}
+
+/// `n` valid pixels (raster indices, raster order), `round(share n)` of
+/// them labelled, for [`ExampleConfig::foreground_share`]; `None` when the
+/// image has fewer than `n` valid pixels or fewer than the config's
+/// minimum (uniform sampling then pads or reports it).
+fn stratified_pixels(sample: &Sample, cfg: &CloudConfig, n: usize, share: f64) -> Option<Vec<u32>> {
+    let max = cfg.max_depth_mm;
+    let width = sample.depth.size().0;
+    let (mut fg, mut bg) = (Vec::new(), Vec::new());
+    for (i, &z) in sample.depth.as_slice().iter().enumerate() {
+        if z == 0 || z > max {
+            continue;
+        }
+        let l = sample.label.get(i % width, i / width).unwrap_or(0);
+        if l == 0 { &mut bg } else { &mut fg }.push(i as u32);
+    }
+    if fg.len() + bg.len() < n.max(cfg.min_valid) {
+        return None;
+    }
+    let want = ((share * n as f64).round() as usize).min(n);
+    let n_fg = want.min(fg.len()).max(n.saturating_sub(bg.len()));
+    let mut rng = rand::rngs::StdRng::seed_from_u64(cfg.seed);
+    let mut pick = |from: &[u32], k: usize| -> Vec<u32> {
+        rand::seq::index::sample(&mut rng, from.len(), k)
+            .into_iter()
+            .map(|j| from[j])
+            .collect()
+    };
+    let mut px = pick(&fg, n_fg);
+    px.extend(pick(&bg, n - n_fg));
+    px.sort_unstable();
+    Some(px)
 }
 
 /// Which samples of a data set folder to use.

@@ -13,6 +13,7 @@ fn config(augment: Augment) -> ExampleConfig {
             ..CloudConfig::default()
         },
         augment,
+        foreground_share: None,
     }
 }
 
@@ -110,4 +111,76 @@ fn too_little_depth_is_a_typed_error() {
             ..
         }))
     ));
+}
+
+#[test]
+fn foreground_share_draws_that_share_of_points_from_labelled_pixels() {
+    let sample = generate(&SceneConfig::with_size(160, 120).unwrap(), 3).unwrap();
+    let valid: Vec<(usize, usize)> = (0..120)
+        .flat_map(|v| (0..160).map(move |u| (u, v)))
+        .filter(|&(u, v)| sample.depth.get(u, v).is_some_and(|z| z > 0 && z <= 2000))
+        .collect();
+    let fg = valid
+        .iter()
+        .filter(|&&(u, v)| sample.label.get(u, v) != Some(0))
+        .count();
+    let n = 1000;
+    assert!(
+        fg > 300 && valid.len() - fg > n,
+        "scene: {fg} labelled of {}",
+        valid.len()
+    );
+    let cfg = |share| ExampleConfig {
+        cloud: CloudConfig {
+            num_points: Some(n),
+            min_valid: 100,
+            ..CloudConfig::default()
+        },
+        augment: Augment::default(),
+        foreground_share: share,
+    };
+    let labelled = |ex: &affkp_data::TrainingExample| ex.labels.iter().filter(|&&l| l != 0).count();
+    for (share, want) in [(0.3, 300), (0.0, 0), (1.0, fg)] {
+        let ex = training_example(&sample, &cfg(Some(share)), 5).unwrap();
+        assert_eq!(ex.points.dim(), (n, 3));
+        // With too few labelled pixels (share 1) all of them are taken and
+        // the rest comes from the background.
+        assert_eq!(labelled(&ex), want, "share {share}");
+        let mut px: Vec<(u32, u32)> = (0..n)
+            .map(|i| (ex.pixels[[i, 1]], ex.pixels[[i, 0]]))
+            .collect();
+        let sorted = px.clone();
+        px.sort_unstable();
+        assert_eq!(px, sorted, "raster order");
+        px.dedup();
+        assert_eq!(px.len(), n, "without replacement");
+        for i in 0..n {
+            let (u, v) = (ex.pixels[[i, 0]] as usize, ex.pixels[[i, 1]] as usize);
+            assert_eq!(Some(ex.labels[i]), sample.label.get(u, v));
+            // Offsets still point at the region's keypoints.
+            if ex.region[i] >= 0 {
+                let kp = &sample.regions[ex.region[i] as usize].keypoints.0[0];
+                for a in 0..3 {
+                    let want = (kp[a] - f64::from(ex.points[[i, a]])) as f32;
+                    assert!((ex.offsets[[i, 0, a]] - want).abs() < 1e-5);
+                }
+            }
+        }
+        assert_eq!(
+            ex,
+            training_example(&sample, &cfg(Some(share)), 5).unwrap(),
+            "seeded"
+        );
+    }
+    // Uniform sampling puts about the labelled pixels' own share there.
+    let uniform = labelled(&training_example(&sample, &cfg(None), 5).unwrap());
+    let expect = n as f64 * fg as f64 / valid.len() as f64;
+    assert!(
+        (uniform as f64 - expect).abs() < 5.0 * expect.sqrt() + 5.0,
+        "{uniform} vs {expect}"
+    );
+    for bad in [-0.1, 1.5, f64::NAN] {
+        let e = training_example(&sample, &cfg(Some(bad)), 5).unwrap_err();
+        assert!(e.to_string().contains("foreground_share"), "{e}");
+    }
 }
