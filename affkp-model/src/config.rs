@@ -133,6 +133,15 @@ pub struct FakpConfig {
     /// than in centimetres (`None`: off, as in models written before this
     /// field).
     pub normalize_xyz: Option<bool>,
+    /// Give each feature-propagation MLP, besides the interpolated coarse
+    /// feature and the skip feature, the fine point's offsets from its three
+    /// coarse neighbours (9 numbers, nearest first, in units of that coarse
+    /// level's largest ball radius). A coarse centre's feature can describe
+    /// where the keypoints lie from the centre (`kp - c`); the offset a point
+    /// must predict is `kp - x = (kp - c) + (c - x)`, and standard PointNet++
+    /// feature propagation hands the point no `c - x` at all (`None`: off,
+    /// as in PVN3D and in models written before this field).
+    pub fp_rel_xyz: Option<bool>,
 }
 
 impl FakpConfig {
@@ -182,6 +191,7 @@ impl FakpConfig {
             kp_head: vec![1024, 512, 256],
             offset_scale_m: None,
             normalize_xyz: None,
+            fp_rel_xyz: None,
         }
     }
 
@@ -192,7 +202,9 @@ impl FakpConfig {
     /// four SA levels 1024/256/64/16, DenseFusion to 448-d, heads of 128/64;
     /// keypoint offsets in units of [`SMALL_OFFSET_SCALE_M`] and grouped
     /// offsets in ball radii ([`FakpConfig::normalize_xyz`]: on 96 training
-    /// scenes it lowered the held-out focal loss by a quarter after 80 steps).
+    /// scenes it lowered the held-out focal loss by a quarter after 80 steps);
+    /// feature propagation with the points' offsets from their coarse
+    /// neighbours ([`FakpConfig::fp_rel_xyz`]).
     pub fn small() -> Self {
         let sa = |npoint, r: [f32; 2], n: [usize; 2], mlps: [Vec<usize>; 2]| SaConfig {
             npoint,
@@ -250,6 +262,7 @@ impl FakpConfig {
             kp_head: vec![128, 64, 64],
             offset_scale_m: Some(SMALL_OFFSET_SCALE_M),
             normalize_xyz: Some(true),
+            fp_rel_xyz: Some(true),
         }
     }
 

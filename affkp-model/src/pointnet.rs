@@ -103,7 +103,8 @@ impl PointNet2 {
                 .enumerate()
                 .map(|(k, m)| {
                     let skip = widths[levels - 1 - k];
-                    let mlp = SharedMlp::new(coarse + skip, m, device);
+                    let rel = if c.fp_rel_xyz.unwrap_or(false) { 9 } else { 0 };
+                    let mlp = SharedMlp::new(coarse + skip + rel, m, device);
                     coarse = *m.last().expect("validated");
                     mlp
                 })
@@ -147,10 +148,27 @@ impl PointNet2 {
             let w =
                 Tensor::<3>::from_data(TensorData::new(fp.weight.clone(), [rows, 3, 1]), &device);
             let interp = (gathered * w).sum_dim(1).reshape([rows, c]);
-            cur = mlp.forward(Tensor::cat(vec![interp, skip], 1));
+            let mut parts = vec![interp, skip];
+            if !fp.rel_xyz.is_empty() {
+                parts.push(Tensor::<2>::from_data(
+                    TensorData::new(fp.rel_xyz.clone(), [rows, 9]),
+                    &device,
+                ));
+            }
+            cur = mlp.forward(Tensor::cat(parts, 1));
         }
         cur
     }
+}
+
+/// The unit of an FP step's relative offsets ([`FakpConfig::fp_rel_xyz`]):
+/// the largest ball radius of the SA level whose centres are the coarse
+/// points; `None` when the option is off.
+fn rel_unit(config: &FakpConfig, level: usize) -> Option<f32> {
+    if !config.fp_rel_xyz.unwrap_or(false) {
+        return None;
+    }
+    config.sa[level].radii_m.iter().copied().reduce(f32::max)
 }
 
 /// An index tensor on `device`.
@@ -188,6 +206,10 @@ pub struct FpPlan {
     pub index: Vec<i64>,
     /// Inverse-distance weights, 3 per fine point (each triple sums to 1).
     pub weight: Vec<f32>,
+    /// With [`FakpConfig::fp_rel_xyz`]: each fine point's offset from each
+    /// of its three coarse neighbours (nearest first), in units of the
+    /// coarse level's largest ball radius, row-major `[.., 9]`; else empty.
+    pub rel_xyz: Vec<f32>,
 }
 
 /// Every index PointNet++ needs for one batch: per SA level the ball-query
@@ -256,9 +278,25 @@ impl GeometryPlan {
             let mut plan = FpPlan {
                 index: Vec::new(),
                 weight: Vec::new(),
+                rel_xyz: Vec::new(),
             };
+            // The coarse points of FP step k are the centres of SA level
+            // nl - 1 - k.
+            let unit = rel_unit(config, nl - 1 - k);
             for (bi, (c, f)) in coarse.iter().zip(fine).enumerate() {
                 let (idx, w) = three_nn(c, f);
+                if let Some(u) = unit {
+                    for (q, row) in f.iter().zip(idx.chunks(3)) {
+                        for &i in row {
+                            let p = c[i as usize];
+                            plan.rel_xyz.extend_from_slice(&[
+                                (q[0] - p[0]) / u,
+                                (q[1] - p[1]) / u,
+                                (q[2] - p[2]) / u,
+                            ]);
+                        }
+                    }
+                }
                 plan.index
                     .extend(idx.iter().map(|&i| (bi * n_coarse + i as usize) as i64));
                 plan.weight.extend_from_slice(&w);

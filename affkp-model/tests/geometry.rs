@@ -99,6 +99,61 @@ fn fps_of_a_line_takes_the_ends_first() {
 }
 
 #[test]
+fn fp_rel_xyz_gives_each_point_its_offsets_from_its_three_coarse_neighbours() {
+    let mut c = affkp_model::FakpConfig::small();
+    c.sa.truncate(2);
+    c.fp.truncate(2);
+    c.sa[0].npoint = 8;
+    c.sa[1].npoint = 2;
+    let pts: Vec<[f32; 3]> = (0..40)
+        .map(|i| {
+            let t = i as f32;
+            [
+                0.03 * (t * 0.7).sin(),
+                0.004 * t,
+                0.5 + 0.02 * (t * 1.3).cos(),
+            ]
+        })
+        .collect();
+    c.fp_rel_xyz = Some(true);
+    let plan = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
+    // The last FP step interpolates SA level 0's centres (FPS of the input)
+    // back to the input points; the unit is that level's largest radius.
+    let centres: Vec<[f32; 3]> = farthest_point_sample(&pts, 8)
+        .into_iter()
+        .map(|i| pts[i as usize])
+        .collect();
+    let unit = c.sa[0].radii_m.iter().copied().fold(0.0, f32::max);
+    let last = &plan.fp[1];
+    assert_eq!(last.rel_xyz.len(), pts.len() * 9);
+    for (q, p) in pts.iter().enumerate() {
+        let (nn, _) = three_nn_brute(&centres, std::slice::from_ref(p));
+        for j in 0..3 {
+            let k = last.index[3 * q + j] as usize;
+            // Ties may pick either centre; the distance must be the brute
+            // force's j-th nearest.
+            assert!((d2(*p, centres[k]) - d2(*p, centres[nn[j] as usize])).abs() < 1e-9);
+            for a in 0..3 {
+                let want = (p[a] - centres[k][a]) / unit;
+                let got = last.rel_xyz[9 * q + 3 * j + a];
+                assert!(
+                    (want - got).abs() <= 1e-5,
+                    "point {q} nn {j} axis {a}: {got} != {want}"
+                );
+            }
+        }
+    }
+    // Each FP step has one row of 9 per fine point.
+    assert_eq!(plan.fp[0].rel_xyz.len(), 8 * 9);
+    // Off, or absent (older model folders): no offsets.
+    for off in [Some(false), None] {
+        c.fp_rel_xyz = off;
+        let plan = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
+        assert!(plan.fp.iter().all(|f| f.rel_xyz.is_empty()));
+    }
+}
+
+#[test]
 fn normalize_xyz_divides_the_grouped_offsets_by_each_balls_radius() {
     let mut c = affkp_model::FakpConfig::small();
     c.sa.truncate(2);

@@ -399,8 +399,13 @@ fn offset_scale_is_validated_and_absent_in_old_configs_means_metres() {
     // A config written before the field existed (the RGB-only ablation model
     // in models/) reads as raw metres.
     let mut v = serde_json::to_value(&small).unwrap();
-    v.as_object_mut().unwrap().remove("offset_scale_m");
+    for field in ["offset_scale_m", "normalize_xyz", "fp_rel_xyz"] {
+        v.as_object_mut().unwrap().remove(field);
+    }
     let old = affkp_model::parse_config(&v.to_string(), std::path::Path::new("c.json")).unwrap();
     assert_eq!(old.offset_scale_m, None);
+    assert_eq!((old.normalize_xyz, old.fp_rel_xyz), (None, None));
     assert_eq!(FakpConfig::paper().offset_scale_m, None);
+    assert_eq!(FakpConfig::paper().fp_rel_xyz, None);
+    assert_eq!(small.fp_rel_xyz, Some(true));
 }
