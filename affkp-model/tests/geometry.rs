@@ -98,23 +98,30 @@ fn fps_of_a_line_takes_the_ends_first() {
     assert_eq!(farthest_point_sample(&p[..2], 5), vec![0, 1]);
 }
 
-#[test]
-fn fp_rel_xyz_gives_each_point_its_offsets_from_its_three_coarse_neighbours() {
+/// The `small` preset cut to two SA levels of 8 and 2 centres, and a
+/// curled line of 40 points around z = 0.5 m whose size `scale` multiplies.
+fn two_levels(scale: f32) -> (affkp_model::FakpConfig, Vec<[f32; 3]>) {
     let mut c = affkp_model::FakpConfig::small();
     c.sa.truncate(2);
     c.fp.truncate(2);
     c.sa[0].npoint = 8;
     c.sa[1].npoint = 2;
-    let pts: Vec<[f32; 3]> = (0..40)
+    let pts = (0..40)
         .map(|i| {
             let t = i as f32;
             [
-                0.03 * (t * 0.7).sin(),
-                0.004 * t,
-                0.5 + 0.02 * (t * 1.3).cos(),
+                scale * 0.01 * (t * 0.7).sin(),
+                scale * 0.002 * t,
+                0.5 + scale * 0.01 * (t * 1.3).cos(),
             ]
         })
         .collect();
+    (c, pts)
+}
+
+#[test]
+fn fp_rel_xyz_gives_each_point_its_offsets_from_its_three_coarse_neighbours() {
+    let (mut c, pts) = two_levels(2.0);
     c.fp_rel_xyz = Some(true);
     let plan = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
     // The last FP step interpolates SA level 0's centres (FPS of the input)
@@ -155,21 +162,7 @@ fn fp_rel_xyz_gives_each_point_its_offsets_from_its_three_coarse_neighbours() {
 
 #[test]
 fn normalize_xyz_divides_the_grouped_offsets_by_each_balls_radius() {
-    let mut c = affkp_model::FakpConfig::small();
-    c.sa.truncate(2);
-    c.fp.truncate(2);
-    c.sa[0].npoint = 8;
-    c.sa[1].npoint = 2;
-    let pts: Vec<[f32; 3]> = (0..40)
-        .map(|i| {
-            let t = i as f32;
-            [
-                0.01 * (t * 0.7).sin(),
-                0.002 * t,
-                0.5 + 0.01 * (t * 1.3).cos(),
-            ]
-        })
-        .collect();
+    let (mut c, pts) = two_levels(1.0);
     c.normalize_xyz = Some(false);
     let raw = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
     c.normalize_xyz = Some(true);
