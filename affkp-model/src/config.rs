@@ -142,6 +142,15 @@ pub struct FakpConfig {
     /// feature propagation hands the point no `c - x` at all (`None`: off,
     /// as in PVN3D and in models written before this field).
     pub fp_rel_xyz: Option<bool>,
+    /// Added to the 7 class logits (label order: background, grasp, cut,
+    /// scoop, contain, pound, wrap-grasp) at inference, before the softmax;
+    /// training never applies it. A prior correction (logit adjustment,
+    /// Menon et al. 2021, "Long-tail learning via logit adjustment") for a
+    /// model trained on another class mix than the one it meets, such as
+    /// one trained with `affkp train --foreground-share`: entry c is
+    /// `ln(pi_infer(c) / pi_train(c))` for the class shares `pi` of the
+    /// points (`None`: no shift).
+    pub class_logit_bias: Option<Vec<f32>>,
 }
 
 impl FakpConfig {
@@ -192,6 +201,7 @@ impl FakpConfig {
             offset_scale_m: None,
             normalize_xyz: None,
             fp_rel_xyz: None,
+            class_logit_bias: None,
         }
     }
 
@@ -263,6 +273,7 @@ impl FakpConfig {
             offset_scale_m: Some(SMALL_OFFSET_SCALE_M),
             normalize_xyz: Some(true),
             fp_rel_xyz: Some(true),
+            class_logit_bias: None,
         }
     }
 
@@ -406,6 +417,14 @@ impl FakpConfig {
             && !(s.is_finite() && s > 0.0)
         {
             return bad("offset_scale_m", "must be finite and > 0 (or absent: 1 m)");
+        }
+        if let Some(b) = &self.class_logit_bias
+            && (b.len() != crate::input::NUM_CLASSES || !b.iter().all(|x| x.is_finite()))
+        {
+            return bad(
+                "class_logit_bias",
+                "needs 7 finite numbers, one per class in label order (or absent)",
+            );
         }
         Ok(())
     }

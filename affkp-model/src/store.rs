@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use burn::module::Module;
 use burn::store::{BurnpackStore, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore};
-use burn::tensor::Device;
+use burn::tensor::{Device, Tensor, TensorData};
 
 use crate::config::{FORMAT_VERSION, FakpConfig};
 use crate::error::{ModelError, Result};
@@ -292,7 +292,12 @@ impl FakpModel {
 impl AffordanceNetwork for FakpModel {
     fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
         let batch = Batch::new(&self.config, &[input], &self.device)?;
-        let out = self.net.forward(&batch);
+        let mut out = self.net.forward(&batch);
+        if let Some(b) = &self.config.class_logit_bias {
+            let bias =
+                Tensor::<2>::from_data(TensorData::new(b.clone(), [1, b.len()]), &self.device);
+            out.logits = out.logits + bias;
+        }
         to_prediction(out, input.len())
     }
 

@@ -399,13 +399,59 @@ fn offset_scale_is_validated_and_absent_in_old_configs_means_metres() {
     // A config written before the field existed (the RGB-only ablation model
     // in models/) reads as raw metres.
     let mut v = serde_json::to_value(&small).unwrap();
-    for field in ["offset_scale_m", "normalize_xyz", "fp_rel_xyz"] {
+    for field in [
+        "offset_scale_m",
+        "normalize_xyz",
+        "fp_rel_xyz",
+        "class_logit_bias",
+    ] {
         v.as_object_mut().unwrap().remove(field);
     }
     let old = affkp_model::parse_config(&v.to_string(), std::path::Path::new("c.json")).unwrap();
     assert_eq!(old.offset_scale_m, None);
     assert_eq!((old.normalize_xyz, old.fp_rel_xyz), (None, None));
+    assert_eq!(old.class_logit_bias, None);
     assert_eq!(FakpConfig::paper().offset_scale_m, None);
     assert_eq!(FakpConfig::paper().fp_rel_xyz, None);
     assert_eq!(small.fp_rel_xyz, Some(true));
+}
+
+#[test]
+fn class_logit_bias_reweights_the_probabilities_by_its_exponentials_at_inference() {
+    let c = tiny(256);
+    let ex = example(4, 160, 120, 256);
+    let net = FakpNet::new(&c, &default_device()).unwrap();
+    let input = NetworkInput::from_example(&ex);
+    let plain = FakpModel::new(c.clone(), &net, default_device())
+        .predict(&input)
+        .unwrap();
+    let bias = [2f32.ln(), 0.0, 0.0, 0.0, 0.0, 0.0, -1.0];
+    let mut shifted_config = c.clone();
+    shifted_config.class_logit_bias = Some(bias.to_vec());
+    let shifted = FakpModel::new(shifted_config, &net, default_device())
+        .predict(&input)
+        .unwrap();
+    // softmax(z + b)_c = p_c e^{b_c} / sum_k p_k e^{b_k}.
+    for (p, q) in plain
+        .probabilities
+        .rows()
+        .into_iter()
+        .zip(shifted.probabilities.rows())
+    {
+        let z: f32 = p.iter().zip(&bias).map(|(x, b)| x * b.exp()).sum();
+        for k in 0..7 {
+            let want = p[k] * bias[k].exp() / z;
+            assert!((q[k] - want).abs() < 1e-5, "{} vs {want}", q[k]);
+        }
+    }
+    // Offsets are untouched.
+    assert_eq!(plain.offsets, shifted.offsets);
+    // Validated: seven finite numbers.
+    for bad in [vec![0.0; 6], vec![0.0, 0.0, 0.0, f32::NAN, 0.0, 0.0, 0.0]] {
+        let mut b = c.clone();
+        b.class_logit_bias = Some(bad);
+        let e = b.validate().unwrap_err().to_string();
+        assert!(e.contains("class_logit_bias"), "{e}");
+    }
+    assert_eq!(FakpConfig::small().class_logit_bias, None);
 }
