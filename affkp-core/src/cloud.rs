@@ -33,6 +33,14 @@ pub struct CloudConfig {
     pub normals: Option<NormalConfig>,
 }
 
+impl CloudConfig {
+    /// Whether a depth reading (millimetres) is valid for a cloud:
+    /// `0 < z <= max_depth_mm`.
+    pub fn is_valid_depth(&self, z: u16) -> bool {
+        z != 0 && z <= self.max_depth_mm
+    }
+}
+
 impl Default for CloudConfig {
     /// PVN3D's input: 12,288 points, at least 400 valid pixels, depth up to
     /// 2 m, seed 0, normals on.
@@ -152,8 +160,7 @@ impl PointCloud {
             });
         }
         let d = depth.as_slice();
-        let max = config.max_depth_mm;
-        let is_valid = |z: u16| z != 0 && z <= max;
+        let is_valid = |z: u16| config.is_valid_depth(z);
         // A branch-free count first: sampling then needs only the valid
         // pixels of the drawn ranks, not a list of every valid pixel.
         let n_valid = d.iter().filter(|&&z| is_valid(z)).count();
@@ -255,7 +262,7 @@ impl PointCloud {
                         "pixel {k} (raster index {i}) lies outside the {w}x{h} image"
                     )));
                 }
-                Some(&z) if z == 0 || z > config.max_depth_mm => {
+                Some(&z) if !config.is_valid_depth(z) => {
                     return Err(CoreError::InvalidConfig(format!(
                         "pixel {k} (raster index {i}) has no valid depth ({z} mm)"
                     )));

@@ -168,11 +168,10 @@ pub fn training_example(
 /// image has fewer than `n` valid pixels or fewer than the config's
 /// minimum (uniform sampling then pads or reports it).
 fn stratified_pixels(sample: &Sample, cfg: &CloudConfig, n: usize, share: f64) -> Option<Vec<u32>> {
-    let max = cfg.max_depth_mm;
     let width = sample.depth.size().0;
     let (mut fg, mut bg) = (Vec::new(), Vec::new());
     for (i, &z) in sample.depth.as_slice().iter().enumerate() {
-        if z == 0 || z > max {
+        if !cfg.is_valid_depth(z) {
             continue;
         }
         let l = sample.label.get(i % width, i / width).unwrap_or(0);

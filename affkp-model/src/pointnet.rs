@@ -103,7 +103,11 @@ impl PointNet2 {
                 .enumerate()
                 .map(|(k, m)| {
                     let skip = widths[levels - 1 - k];
-                    let rel = if c.fp_rel_xyz.unwrap_or(false) { 9 } else { 0 };
+                    let rel = if c.fp_rel_xyz.unwrap_or(false) {
+                        FP_REL_FEATURES
+                    } else {
+                        0
+                    };
                     let mlp = SharedMlp::new(coarse + skip + rel, m, device);
                     coarse = *m.last().expect("validated");
                     mlp
@@ -151,7 +155,7 @@ impl PointNet2 {
             let mut parts = vec![interp, skip];
             if !fp.rel_xyz.is_empty() {
                 parts.push(Tensor::<2>::from_data(
-                    TensorData::new(fp.rel_xyz.clone(), [rows, 9]),
+                    TensorData::new(fp.rel_xyz.clone(), [rows, FP_REL_FEATURES]),
                     &device,
                 ));
             }
@@ -160,6 +164,10 @@ impl PointNet2 {
         cur
     }
 }
+
+/// The width [`FakpConfig::fp_rel_xyz`] adds to each FP MLP's input: a
+/// fine point's 3-d offsets from its three coarse neighbours.
+const FP_REL_FEATURES: usize = 9;
 
 /// The unit of an FP step's relative offsets ([`FakpConfig::fp_rel_xyz`]):
 /// the largest ball radius of the SA level whose centres are the coarse
