@@ -21,7 +21,9 @@ use std::time::Instant;
 
 use affkp_core::CloudConfig;
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
-use affkp_model::{FakpConfig, LossConfig, LrSchedule, OffsetNormalisation, Trainer, parse_config};
+use affkp_model::{
+    FakpConfig, LossConfig, LrSchedule, OffsetNormalisation, OffsetSymmetry, Trainer, parse_config,
+};
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -102,6 +104,11 @@ pub struct Args {
     /// points inside regions (PVN3D's code).
     #[arg(long, value_enum, default_value_t = OffsetNormArg::AllPoints)]
     offset_norm: OffsetNormArg,
+    /// How the offset loss orders keypoint pairs that a region's symmetry
+    /// lets swap: as stored (the paper) or, per region, the allowed order
+    /// nearest the prediction (as the metrics score it).
+    #[arg(long, value_enum, default_value_t = OffsetSymmetryArg::Fixed)]
+    offset_symmetry: OffsetSymmetryArg,
     /// Draw this share (0..1) of each training sample's points from pixels
     /// inside affordance regions, the rest from the others (default: uniform,
     /// PVN3D's sampling). Validation samples uniformly, as inference does.
@@ -118,6 +125,15 @@ pub enum OffsetNormArg {
     RegionPoints,
 }
 
+/// `--offset-symmetry`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OffsetSymmetryArg {
+    /// The stored keypoint order (paper, PVN3D).
+    Fixed,
+    /// Per region, the allowed order nearest the prediction.
+    BestOrdering,
+}
+
 impl Args {
     fn loss(&self) -> LossConfig {
         LossConfig {
@@ -125,6 +141,10 @@ impl Args {
             offset_normalisation: match self.offset_norm {
                 OffsetNormArg::AllPoints => OffsetNormalisation::AllPoints,
                 OffsetNormArg::RegionPoints => OffsetNormalisation::RegionPoints,
+            },
+            offset_symmetry: match self.offset_symmetry {
+                OffsetSymmetryArg::Fixed => OffsetSymmetry::Fixed,
+                OffsetSymmetryArg::BestOrdering => OffsetSymmetry::BestOrdering,
             },
         }
     }
@@ -277,7 +297,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         if st.loss != args.loss() {
             bail!(
-                "--resume: {} trains with the loss {:?}, not {:?} (repeat the run's --sem-weight / --offset-norm)",
+                "--resume: {} trains with the loss {:?}, not {:?} (repeat the run's --sem-weight / --offset-norm / --offset-symmetry)",
                 args.out.display(),
                 st.loss,
                 args.loss()

@@ -138,6 +138,7 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     let o = train(&data, &config, &tuned, 1, &["--init"])
         .arg(&best)
         .args(["--offset-norm", "region-points", "--sem-weight", "10"])
+        .args(["--offset-symmetry", "best-ordering"])
         .args(["--foreground-share", "0.5"])
         .output()
         .unwrap();
@@ -154,6 +155,7 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
         serde_json::from_str(&std::fs::read_to_string(tuned.join("state.json")).unwrap()).unwrap();
     assert_eq!(state["loss"]["semantic_weight"], 10.0);
     assert_eq!(state["loss"]["offset_normalisation"], "region-points");
+    assert_eq!(state["loss"]["offset_symmetry"], "best-ordering");
     assert!(state["init"].as_str().unwrap().ends_with("best"));
     assert_eq!(state["foreground_share"], 0.5);
     let o = train(&data, &config, &tuned, 2, &["--resume"])
@@ -162,12 +164,15 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--sem-weight"), "{err}");
+    assert!(err.contains("--offset-symmetry"), "{err}");
     let same_loss = [
         "--resume",
         "--offset-norm",
         "region-points",
         "--sem-weight",
         "10",
+        "--offset-symmetry",
+        "best-ordering",
     ];
     let o = train(&data, &config, &tuned, 2, &same_loss)
         .output()

@@ -7,14 +7,19 @@
 //!   are computed from the noisy points, so `kp = x + offset` still holds.
 //! - In-plane flips mirror all images together, the keypoints with them
 //!   (`x -> -x` for a left-right flip, `y -> -y` for an up-down flip), and
-//!   the principal point (`cx -> (W - 1) - cx`). A mirror keeps every
-//!   keypoint's meaning in the conventions of [`affkp_core::Keypoints`]:
-//!   each keypoint is named
-//!   by the part it sits on (free end, junction, spine, edge, tip, rim
-//!   ends, facing side), never by a handedness, and frames are rebuilt from
-//!   the keypoints. A flip is therefore applied only when every region's
-//!   affordance is in [`Augment::flip_safe`] (all six by default; remove one
-//!   whose convention a user makes chiral).
+//!   the principal point (`cx -> (W - 1) - cx`). A mirror keeps the meaning
+//!   of every keypoint that the conventions of [`affkp_core::Keypoints`]
+//!   name by the part it sits on (free end, junction, spine, edge, tip,
+//!   far and near rim, facing side), and frames are rebuilt from the
+//!   keypoints. The two points of a pair that a region's
+//!   [`affkp_core::Symmetry`] lets swap have no such name (the contacts
+//!   across a handle, the ends of a round rim's diameter across the line of
+//!   sight): the generator orders them by handedness, and one mirror
+//!   exchanges them. The metrics take the best allowed ordering; train with
+//!   `affkp_model`'s `OffsetSymmetry::BestOrdering` so that the keypoint
+//!   loss does too. A flip is applied only when every region's affordance
+//!   is in [`Augment::flip_safe`] (all six by default; remove one whose
+//!   part-named keypoints a user makes chiral).
 
 use affkp_core::{Affordance, DepthImage, LabelImage, RgbImage};
 use nalgebra::Point3;

@@ -88,7 +88,7 @@ pub use fakp::{
     Batch, DenseFusion, FakpNet, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps, feature_map_size,
 };
 pub use input::{NUM_CLASSES, NetworkInput, Prediction, class_names};
-pub use loss::{LossConfig, OffsetNormalisation};
+pub use loss::{LossConfig, OffsetNormalisation, OffsetSymmetry};
 pub use network::{AffordanceNetwork, GroundTruthNetwork};
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};

@@ -4,8 +4,10 @@
 
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
+use affkp_core::Symmetry;
 use serde::{Deserialize, Serialize};
 
+use crate::error::{ModelError, Result};
 use crate::input::NUM_CLASSES;
 
 /// The focal loss's class balance alpha, in label order (background, grasp,
@@ -83,6 +85,144 @@ pub enum OffsetNormalisation {
     RegionPoints,
 }
 
+/// How the offset loss orders the keypoints of a region whose [`Symmetry`]
+/// lets pairs swap.
+///
+/// A pair that may swap has no part-based name (the two contact points
+/// across a handle, the two ends of a round rim's diameter), so data sets
+/// name its two points by handedness, "the one on the left": AffKp's
+/// UMDGT labels and this workspace's generator (`a x view`) alike. An image
+/// mirror (the flips of training augmentation) exchanges left and right,
+/// and a shape that looks the same turned half a turn (a round cup, a
+/// symmetric tray) gives the network nothing that tells the pair apart.
+/// With the stored order such targets are two-valued, and an L1 regressor
+/// settles between the two points, on neither. The metrics (NMSE, PCK3D)
+/// take the best allowed ordering; [`OffsetSymmetry::BestOrdering`] makes
+/// the loss do the same, per region, in the spirit of the
+/// symmetry-aware ADD-S loss of DenseFusion / PoseCNN.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OffsetSymmetry {
+    /// The targets in their stored order (the paper, PVN3D; the default).
+    #[default]
+    Fixed,
+    /// Each region's targets in the ordering its symmetry allows that lies
+    /// nearest the current prediction: the one with the least L1 error
+    /// summed over the region's points (the identity on ties). One
+    /// ordering per region, so that its points vote for the same keypoint.
+    /// See [`align_to_symmetry`].
+    BestOrdering,
+}
+
+/// Reorders, in place, the target offsets of every region to the ordering
+/// its symmetry allows that is nearest the predicted offsets
+/// ([`OffsetSymmetry::BestOrdering`]).
+///
+/// - `pred`, `target`: `[M, 4, 3]` row-major (M * 12 numbers), the same
+///   units;
+/// - `region`: `[M]`, the index of each point's region into `symmetry`, or
+///   any negative number for points outside regions (left alone);
+/// - `symmetry`: each region's allowed swaps.
+///
+/// For region r and each ordering o of [`Symmetry::orderings`] the cost is
+/// `sum_{i in r} sum_j ||pred_i^j - target_i^{o(j)}||_1`; the least cost
+/// wins, the identity on ties. Returns the chosen ordering of each region
+/// as `(swap_12, swap_34)`.
+///
+/// # Errors
+/// [`ModelError::Batch`] when the lengths disagree or a region index is
+/// out of range.
+///
+/// ```
+/// use affkp_core::Symmetry;
+/// use affkp_model::loss::align_to_symmetry;
+///
+/// // One point whose region lets kp1/kp2 swap; the prediction has them
+/// // the other way round, so the targets are swapped to match it.
+/// let target = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0_f32];
+/// let pred = [0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0_f32];
+/// let mut t = target;
+/// let chosen = align_to_symmetry(&pred, &mut t, &[0], &[Symmetry::Swap12])?;
+/// assert_eq!(chosen, vec![(true, false)]);
+/// assert_eq!(t, pred);
+/// # Ok::<(), affkp_model::ModelError>(())
+/// ```
+pub fn align_to_symmetry(
+    pred: &[f32],
+    target: &mut [f32],
+    region: &[i32],
+    symmetry: &[Symmetry],
+) -> Result<Vec<(bool, bool)>> {
+    let m = region.len();
+    if pred.len() != m * 12 || target.len() != m * 12 {
+        return Err(ModelError::Batch(format!(
+            "align_to_symmetry: {} points but {} predicted and {} target numbers (want {})",
+            m,
+            pred.len(),
+            target.len(),
+            m * 12
+        )));
+    }
+    let index = |r: i32| -> Result<Option<usize>> {
+        match usize::try_from(r) {
+            Err(_) => Ok(None),
+            Ok(k) if k < symmetry.len() => Ok(Some(k)),
+            Ok(k) => Err(ModelError::Batch(format!(
+                "align_to_symmetry: region {k} of {} regions",
+                symmetry.len()
+            ))),
+        }
+    };
+    let source = |(s12, s34): (bool, bool), j: usize| match j {
+        0 | 1 if s12 => 1 - j,
+        2 | 3 if s34 => 5 - j,
+        _ => j,
+    };
+    let mut cost = vec![[0.0_f64; 4]; symmetry.len()];
+    for (i, &r) in region.iter().enumerate() {
+        let Some(k) = index(r)? else { continue };
+        let (p, t) = (&pred[i * 12..i * 12 + 12], &target[i * 12..i * 12 + 12]);
+        for (o, &ord) in symmetry[k].orderings().iter().enumerate() {
+            let mut c = 0.0_f64;
+            for j in 0..4 {
+                let s = source(ord, j);
+                for a in 0..3 {
+                    c += f64::from((p[j * 3 + a] - t[s * 3 + a]).abs());
+                }
+            }
+            cost[k][o] += c;
+        }
+    }
+    let chosen: Vec<(bool, bool)> = symmetry
+        .iter()
+        .zip(&cost)
+        .map(|(sym, c)| {
+            let ords = sym.orderings();
+            let mut best = 0;
+            for o in 1..ords.len() {
+                if c[o] < c[best] {
+                    best = o;
+                }
+            }
+            ords[best]
+        })
+        .collect();
+    for (i, &r) in region.iter().enumerate() {
+        let Some(k) = index(r)? else { continue };
+        let ord = chosen[k];
+        if ord == (false, false) {
+            continue;
+        }
+        let row = &mut target[i * 12..i * 12 + 12];
+        let old: [f32; 12] = std::array::from_fn(|x| row[x]);
+        for j in 0..4 {
+            let s = source(ord, j);
+            row[j * 3..j * 3 + 3].copy_from_slice(&old[s * 3..s * 3 + 3]);
+        }
+    }
+    Ok(chosen)
+}
+
 /// The weights of the multi-task loss `L = L_kp + lambda L_sem`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -92,6 +232,10 @@ pub struct LossConfig {
     /// The offset loss's denominator.
     #[serde(default)]
     pub offset_normalisation: OffsetNormalisation,
+    /// How keypoint pairs that may swap are ordered in the offset loss
+    /// (configs written before this field: [`OffsetSymmetry::Fixed`]).
+    #[serde(default)]
+    pub offset_symmetry: OffsetSymmetry,
 }
 
 impl Default for LossConfig {
@@ -100,6 +244,7 @@ impl Default for LossConfig {
         LossConfig {
             semantic_weight: SEMANTIC_WEIGHT,
             offset_normalisation: OffsetNormalisation::AllPoints,
+            offset_symmetry: OffsetSymmetry::Fixed,
         }
     }
 }

@@ -16,7 +16,9 @@ use crate::config::FakpConfig;
 use crate::error::{ModelError, Result};
 use crate::fakp::{Batch, FakpNet};
 use crate::input::NetworkInput;
-use crate::loss::{LossConfig, LossValues, Targets, multi_task_loss_with};
+use crate::loss::{
+    LossConfig, LossValues, OffsetSymmetry, Targets, align_to_symmetry, multi_task_loss_with,
+};
 use crate::store::{FakpModel, WEIGHTS_FILE, default_device, load_weights, temp_path};
 
 /// The learning rate over training.
@@ -172,8 +174,9 @@ impl Trainer {
     pub fn loss(&self, examples: &[&TrainingExample]) -> Result<LossValues> {
         let inner = default_device();
         let net = self.net.valid();
-        let (batch, targets) = prepare(&self.config, examples, &inner)?;
+        let (batch, raw) = prepare(&self.config, examples, &inner)?;
         let out = net.forward(&batch);
+        let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &inner)?;
         let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
         Ok(LossValues {
             total: scalar(total)?,
@@ -189,8 +192,9 @@ impl Trainer {
     /// [`ModelError::Batch`] for an empty batch or mixed point counts;
     /// the input errors of [`NetworkInput::validate`].
     pub fn step(&mut self, examples: &[&TrainingExample], lr: f64) -> Result<LossValues> {
-        let (batch, targets) = prepare(&self.config, examples, &self.device)?;
+        let (batch, raw) = prepare(&self.config, examples, &self.device)?;
         let out = self.net.forward(&batch);
+        let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &self.device)?;
         let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
         let values = LossValues {
             total: scalar(total.clone())?,
@@ -284,21 +288,64 @@ impl Trainer {
 /// The optimiser-state file of a training checkpoint.
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
+/// The targets of a batch as flat numbers, before any reordering.
+struct RawTargets {
+    labels: Vec<u8>,
+    /// `[M, 4, 3]` row-major.
+    offsets: Vec<f32>,
+    in_region: Vec<bool>,
+    /// Each point's region as an index into `symmetry` (over the whole
+    /// batch), -1 for none.
+    region: Vec<i32>,
+    symmetry: Vec<affkp_core::Symmetry>,
+}
+
+impl RawTargets {
+    /// The target tensors; with [`OffsetSymmetry::BestOrdering`] each
+    /// region's keypoints are first reordered to match `pred` (its values
+    /// only: the reordering is not differentiated).
+    fn targets(
+        mut self,
+        pred: &burn::tensor::Tensor<3>,
+        symmetry: OffsetSymmetry,
+        device: &Device,
+    ) -> Result<Targets> {
+        if symmetry == OffsetSymmetry::BestOrdering {
+            let p = pred
+                .clone()
+                .into_data()
+                .to_vec::<f32>()
+                .map_err(|e| ModelError::Batch(format!("{e:?}")))?;
+            align_to_symmetry(&p, &mut self.offsets, &self.region, &self.symmetry)?;
+        }
+        Ok(Targets::new(
+            &self.labels,
+            self.offsets,
+            &self.in_region,
+            device,
+        ))
+    }
+}
+
 /// A batch and its targets from training examples.
 fn prepare(
     config: &FakpConfig,
     examples: &[&TrainingExample],
     device: &Device,
-) -> Result<(Batch, Targets)> {
+) -> Result<(Batch, RawTargets)> {
     let inputs: Vec<NetworkInput> = examples
         .iter()
         .map(|e| NetworkInput::from_example(e))
         .collect();
     let refs: Vec<&NetworkInput> = inputs.iter().collect();
     let batch = Batch::new(config, &refs, device)?;
-    let mut labels = Vec::with_capacity(batch.b * batch.n);
-    let mut offsets = Vec::with_capacity(batch.b * batch.n * 12);
-    let mut in_region = Vec::with_capacity(batch.b * batch.n);
+    let mut raw = RawTargets {
+        labels: Vec::with_capacity(batch.b * batch.n),
+        offsets: Vec::with_capacity(batch.b * batch.n * 12),
+        in_region: Vec::with_capacity(batch.b * batch.n),
+        region: Vec::with_capacity(batch.b * batch.n),
+        symmetry: Vec::new(),
+    };
     for e in examples {
         if e.labels.len() != batch.n
             || e.offsets.dim() != (batch.n, 4, 3)
@@ -308,11 +355,25 @@ fn prepare(
                 "an example's targets do not match its points".into(),
             ));
         }
-        labels.extend(e.labels.iter().map(|&l| l.min(6)));
-        offsets.extend(e.offsets.iter().copied());
-        in_region.extend(e.region.iter().map(|&r| r >= 0));
+        let base = i32::try_from(raw.symmetry.len())
+            .map_err(|_| ModelError::Batch("too many regions in one batch".into()))?;
+        let regions = e.sample.regions.len();
+        for &r in &e.region {
+            if usize::try_from(r).is_ok_and(|k| k >= regions) {
+                return Err(ModelError::Batch(format!(
+                    "a point's region {r} is not one of the sample's {regions}"
+                )));
+            }
+        }
+        raw.labels.extend(e.labels.iter().map(|&l| l.min(6)));
+        raw.offsets.extend(e.offsets.iter().copied());
+        raw.in_region.extend(e.region.iter().map(|&r| r >= 0));
+        raw.region
+            .extend(e.region.iter().map(|&r| if r >= 0 { base + r } else { -1 }));
+        raw.symmetry
+            .extend(e.sample.regions.iter().map(|g| g.symmetry));
     }
-    Ok((batch, Targets::new(&labels, offsets, &in_region, device)))
+    Ok((batch, raw))
 }
 
 fn scalar(t: burn::tensor::Tensor<1>) -> Result<f64> {

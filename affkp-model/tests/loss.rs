@@ -1,10 +1,14 @@
 //! The paper's losses against values computed by hand.
 
 use affkp_model::burn::tensor::{Int, Tensor, TensorData};
+use affkp_core::Symmetry;
+use affkp_model::ModelError;
 use affkp_model::loss::{
-    FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, Targets, focal_loss,
-    multi_task_loss, multi_task_loss_with, offset_loss, offset_loss_normalised,
+    FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, OffsetSymmetry, Targets,
+    align_to_symmetry, focal_loss, multi_task_loss, multi_task_loss_with, offset_loss,
+    offset_loss_normalised,
 };
+use proptest::prelude::*;
 
 fn value(t: Tensor<1>) -> f64 {
     f64::from(t.into_data().try_to_vec::<f32>().unwrap()[0])
@@ -127,6 +131,7 @@ fn multi_task_loss_with_weights_from_its_config() {
     let config = LossConfig {
         semantic_weight: 10.0,
         offset_normalisation: OffsetNormalisation::RegionPoints,
+        offset_symmetry: OffsetSymmetry::BestOrdering,
     };
     let (total, sem, kp) = multi_task_loss_with(logits(), pred, &t, &config);
     let (total, sem, kp) = (value(total), value(sem), value(kp));
@@ -139,6 +144,120 @@ fn multi_task_loss_with_weights_from_its_config() {
         LossConfig::default().offset_normalisation,
         OffsetNormalisation::AllPoints
     );
+    assert_eq!(LossConfig::default().offset_symmetry, OffsetSymmetry::Fixed);
+    // A config written before `offset_symmetry` existed reads as Fixed.
+    let old: LossConfig =
+        serde_json::from_str(r#"{"semantic_weight": 100.0, "offset_normalisation": "region-points"}"#)
+            .unwrap();
+    assert_eq!(old.offset_symmetry, OffsetSymmetry::Fixed);
     let json = serde_json::to_string(&config).unwrap();
     assert_eq!(serde_json::from_str::<LossConfig>(&json).unwrap(), config);
+}
+
+/// The L1 cost of one point's 12 predicted numbers against its targets
+/// read in the ordering `(swap_12, swap_34)`, written out longhand.
+fn cost_by_hand(p: &[f32], t: &[f32], (s12, s34): (bool, bool)) -> f64 {
+    let order: [usize; 4] = [
+        if s12 { 1 } else { 0 },
+        if s12 { 0 } else { 1 },
+        if s34 { 3 } else { 2 },
+        if s34 { 2 } else { 3 },
+    ];
+    let mut c = 0.0;
+    for (j, &src) in order.iter().enumerate() {
+        for a in 0..3 {
+            c += f64::from((p[j * 3 + a] - t[src * 3 + a]).abs());
+        }
+    }
+    c
+}
+
+#[test]
+fn alignment_swaps_only_the_pairs_a_region_allows_and_only_when_nearer() {
+    // Two points of one region with Symmetry::Both; the prediction is the
+    // target with kp3/kp4 exchanged, so only that swap is chosen.
+    let t: Vec<f32> = (0..24).map(|x| x as f32).collect();
+    let mut p = t.clone();
+    for i in 0..2 {
+        for a in 0..3 {
+            p.swap(i * 12 + 6 + a, i * 12 + 9 + a);
+        }
+    }
+    let mut got = t.clone();
+    let chosen = align_to_symmetry(&p, &mut got, &[0, 0], &[Symmetry::Both]).unwrap();
+    assert_eq!(chosen, vec![(false, true)]);
+    assert_eq!(got, p);
+    // The same prediction for a region whose symmetry allows only kp1/kp2:
+    // no allowed ordering is nearer, the targets stay.
+    let mut got = t.clone();
+    let chosen = align_to_symmetry(&p, &mut got, &[0, 0], &[Symmetry::Swap12]).unwrap();
+    assert_eq!(chosen, vec![(false, false)]);
+    assert_eq!(got, t);
+    // Points outside regions (-1) are never touched, and an exact tie
+    // keeps the stored order.
+    let mut got = t.clone();
+    let chosen =
+        align_to_symmetry(&vec![0.0; 24], &mut got, &[-1, 0], &[Symmetry::Both]).unwrap();
+    assert_eq!(got, t);
+    assert_eq!(chosen, vec![(false, false)]);
+}
+
+#[test]
+fn alignment_reports_bad_lengths_and_regions() {
+    let mut t = vec![0.0f32; 24];
+    let e = align_to_symmetry(&[0.0; 12], &mut t, &[0, 0], &[Symmetry::Both]).unwrap_err();
+    assert!(matches!(e, ModelError::Batch(_)), "{e}");
+    let e = align_to_symmetry(&[0.0; 24], &mut t, &[0, 1], &[Symmetry::Both]).unwrap_err();
+    assert!(e.to_string().contains("region 1 of 1"), "{e}");
+}
+
+fn symmetry() -> impl Strategy<Value = Symmetry> {
+    prop_oneof![
+        Just(Symmetry::None),
+        Just(Symmetry::Swap12),
+        Just(Symmetry::Swap34),
+        Just(Symmetry::Both),
+    ]
+}
+
+proptest! {
+    /// Against a brute force over the orderings of every region: each
+    /// region ends in an allowed ordering of its stored targets, the same
+    /// one for all its points, at the least summed cost.
+    #[test]
+    fn alignment_is_the_least_cost_allowed_ordering_per_region(
+        syms in prop::collection::vec(symmetry(), 1..4),
+        pts in prop::collection::vec((-1i32..4, prop::collection::vec(-1.0f32..1.0, 24)), 1..30),
+    ) {
+        let k = syms.len() as i32;
+        let region: Vec<i32> = pts.iter().map(|(r, _)| if *r >= k { -1 } else { *r }).collect();
+        let pred: Vec<f32> = pts.iter().flat_map(|(_, v)| v[..12].to_vec()).collect();
+        let target: Vec<f32> = pts.iter().flat_map(|(_, v)| v[12..].to_vec()).collect();
+        let mut got = target.clone();
+        let chosen = align_to_symmetry(&pred, &mut got, &region, &syms).unwrap();
+        prop_assert_eq!(chosen.len(), syms.len());
+        for (r, sym) in syms.iter().enumerate() {
+            let members: Vec<usize> =
+                (0..region.len()).filter(|&i| region[i] == r as i32).collect();
+            let total = |ord| -> f64 {
+                members
+                    .iter()
+                    .map(|&i| cost_by_hand(&pred[i * 12..i * 12 + 12], &target[i * 12..i * 12 + 12], ord))
+                    .sum()
+            };
+            let best = sym.orderings().iter().map(|&o| total(o)).fold(f64::INFINITY, f64::min);
+            prop_assert!(sym.orderings().contains(&chosen[r]));
+            prop_assert!((total(chosen[r]) - best).abs() <= 1e-9 * (1.0 + best));
+            for &i in &members {
+                let want = cost_by_hand(&pred[i * 12..i * 12 + 12], &target[i * 12..i * 12 + 12], chosen[r]);
+                let now = cost_by_hand(&pred[i * 12..i * 12 + 12], &got[i * 12..i * 12 + 12], (false, false));
+                prop_assert!((want - now).abs() < 1e-9);
+            }
+        }
+        for (i, &r) in region.iter().enumerate() {
+            if r < 0 {
+                prop_assert_eq!(&got[i * 12..i * 12 + 12], &target[i * 12..i * 12 + 12]);
+            }
+        }
+    }
 }

@@ -455,3 +455,73 @@ fn class_logit_bias_reweights_the_probabilities_by_its_exponentials_at_inference
     }
     assert_eq!(FakpConfig::small().class_logit_bias, None);
 }
+
+/// `example` with every region's keypoints stored in the other order its
+/// symmetry allows (both pairs where it allows both), targets to match.
+fn stored_the_other_way(ex: &affkp_data::TrainingExample) -> affkp_data::TrainingExample {
+    let mut out = ex.clone();
+    let swaps: Vec<(bool, bool)> = out
+        .sample
+        .regions
+        .iter()
+        .map(|g| *g.symmetry.orderings().last().unwrap())
+        .collect();
+    for (g, &(a, b)) in out.sample.regions.iter_mut().zip(&swaps) {
+        g.truth.keypoints = g.truth.keypoints.swapped(a, b);
+    }
+    for i in 0..out.region.len() {
+        let Ok(r) = usize::try_from(out.region[i]) else {
+            continue;
+        };
+        let (a, b) = swaps[r];
+        let row: Vec<f32> = out.offsets.slice(ndarray::s![i, .., ..]).iter().copied().collect();
+        let src = [usize::from(a), usize::from(!a), 2 + usize::from(!b), 2 + usize::from(b)];
+        for (j, &s) in src.iter().enumerate() {
+            for c in 0..3 {
+                out.offsets[[i, j, c]] = row[s * 3 + c];
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn best_ordering_makes_the_keypoint_loss_blind_to_the_stored_order_of_symmetric_pairs() {
+    use affkp_model::{LossConfig, OffsetSymmetry};
+    let c = tiny(512);
+    let ex = example(5, 160, 120, 512);
+    let swappable = ex
+        .sample
+        .regions
+        .iter()
+        .filter(|g| g.symmetry.orderings().len() > 1)
+        .count();
+    assert!(swappable > 0, "the scene needs a region whose pairs may swap");
+    let other = stored_the_other_way(&ex);
+    assert_ne!(ex.offsets, other.offsets);
+    let mut tr = Trainer::new(&c, 4).unwrap();
+    for _ in 0..3 {
+        tr.step(&[&ex], 2e-3).unwrap();
+    }
+    let with = |s| {
+        let t = Trainer::from_net(
+            c.clone(),
+            tr.net().clone(),
+            tr.device().clone(),
+            affkp_model::DEFAULT_CLIP_NORM,
+        )
+        .with_loss(LossConfig {
+            offset_symmetry: s,
+            ..LossConfig::default()
+        });
+        (t.loss(&[&ex]).unwrap(), t.loss(&[&other]).unwrap())
+    };
+    let (fixed, fixed_other) = with(OffsetSymmetry::Fixed);
+    let (best, best_other) = with(OffsetSymmetry::BestOrdering);
+    // The stored order matters to the paper's loss, not to the aligned one.
+    assert!((fixed.keypoints - fixed_other.keypoints).abs() > 1e-6);
+    assert_eq!(best.keypoints, best_other.keypoints);
+    // Aligning can only lower it, and the semantic term is untouched.
+    assert!(best.keypoints <= fixed.keypoints.min(fixed_other.keypoints) + 1e-7);
+    assert_eq!(best.semantic, fixed.semantic);
+}
