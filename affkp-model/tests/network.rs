@@ -475,7 +475,7 @@ fn stored_the_other_way(ex: &affkp_data::TrainingExample) -> affkp_data::Trainin
         };
         let (a, b) = swaps[r];
         let row: Vec<f32> = out.offsets.slice(ndarray::s![i, .., ..]).iter().copied().collect();
-        let src = [usize::from(a), usize::from(!a), 2 + usize::from(!b), 2 + usize::from(b)];
+        let src = [usize::from(a), usize::from(!a), 2 + usize::from(b), 2 + usize::from(!b)];
         for (j, &s) in src.iter().enumerate() {
             for c in 0..3 {
                 out.offsets[[i, j, c]] = row[s * 3 + c];
@@ -499,6 +499,19 @@ fn best_ordering_makes_the_keypoint_loss_blind_to_the_stored_order_of_symmetric_
     assert!(swappable > 0, "the scene needs a region whose pairs may swap");
     let other = stored_the_other_way(&ex);
     assert_ne!(ex.offsets, other.offsets);
+    // The reordered targets still point from each point to its region's
+    // (reordered) keypoints.
+    for i in 0..other.region.len() {
+        let Ok(r) = usize::try_from(other.region[i]) else {
+            continue;
+        };
+        for (j, kp) in other.sample.regions[r].keypoints.0.iter().enumerate() {
+            for c in 0..3 {
+                let v = f64::from(other.points[[i, c]] + other.offsets[[i, j, c]]);
+                assert!((v - kp[c]).abs() < 1e-5, "point {i} keypoint {j}");
+            }
+        }
+    }
     let mut tr = Trainer::new(&c, 4).unwrap();
     for _ in 0..3 {
         tr.step(&[&ex], 2e-3).unwrap();
