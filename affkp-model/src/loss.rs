@@ -2,9 +2,9 @@
 //! probabilities, the L1 loss on the keypoint offsets of points inside
 //! affordance regions, and the multi-task sum `L = L_kp + 100 L_sem`.
 
+use affkp_core::Symmetry;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use affkp_core::Symmetry;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, Result};

@@ -314,7 +314,7 @@ impl RawTargets {
             let p = pred
                 .clone()
                 .into_data()
-                .to_vec::<f32>()
+                .try_to_vec::<f32>()
                 .map_err(|e| ModelError::Batch(format!("{e:?}")))?;
             align_to_symmetry(&p, &mut self.offsets, &self.region, &self.symmetry)?;
         }

@@ -1,8 +1,8 @@
 //! The paper's losses against values computed by hand.
 
-use affkp_model::burn::tensor::{Int, Tensor, TensorData};
 use affkp_core::Symmetry;
 use affkp_model::ModelError;
+use affkp_model::burn::tensor::{Int, Tensor, TensorData};
 use affkp_model::loss::{
     FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, OffsetSymmetry, Targets,
     align_to_symmetry, focal_loss, multi_task_loss, multi_task_loss_with, offset_loss,
@@ -146,9 +146,10 @@ fn multi_task_loss_with_weights_from_its_config() {
     );
     assert_eq!(LossConfig::default().offset_symmetry, OffsetSymmetry::Fixed);
     // A config written before `offset_symmetry` existed reads as Fixed.
-    let old: LossConfig =
-        serde_json::from_str(r#"{"semantic_weight": 100.0, "offset_normalisation": "region-points"}"#)
-            .unwrap();
+    let old: LossConfig = serde_json::from_str(
+        r#"{"semantic_weight": 100.0, "offset_normalisation": "region-points"}"#,
+    )
+    .unwrap();
     assert_eq!(old.offset_symmetry, OffsetSymmetry::Fixed);
     let json = serde_json::to_string(&config).unwrap();
     assert_eq!(serde_json::from_str::<LossConfig>(&json).unwrap(), config);
@@ -196,8 +197,7 @@ fn alignment_swaps_only_the_pairs_a_region_allows_and_only_when_nearer() {
     // Points outside regions (-1) are never touched, and an exact tie
     // keeps the stored order.
     let mut got = t.clone();
-    let chosen =
-        align_to_symmetry(&vec![0.0; 24], &mut got, &[-1, 0], &[Symmetry::Both]).unwrap();
+    let chosen = align_to_symmetry(&[0.0; 24], &mut got, &[-1, 0], &[Symmetry::Both]).unwrap();
     assert_eq!(got, t);
     assert_eq!(chosen, vec![(false, false)]);
 }

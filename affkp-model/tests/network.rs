@@ -474,8 +474,18 @@ fn stored_the_other_way(ex: &affkp_data::TrainingExample) -> affkp_data::Trainin
             continue;
         };
         let (a, b) = swaps[r];
-        let row: Vec<f32> = out.offsets.slice(ndarray::s![i, .., ..]).iter().copied().collect();
-        let src = [usize::from(a), usize::from(!a), 2 + usize::from(b), 2 + usize::from(!b)];
+        let row: Vec<f32> = out
+            .offsets
+            .slice(ndarray::s![i, .., ..])
+            .iter()
+            .copied()
+            .collect();
+        let src = [
+            usize::from(a),
+            usize::from(!a),
+            2 + usize::from(b),
+            2 + usize::from(!b),
+        ];
         for (j, &s) in src.iter().enumerate() {
             for c in 0..3 {
                 out.offsets[[i, j, c]] = row[s * 3 + c];
@@ -496,7 +506,10 @@ fn best_ordering_makes_the_keypoint_loss_blind_to_the_stored_order_of_symmetric_
         .iter()
         .filter(|g| g.symmetry.orderings().len() > 1)
         .count();
-    assert!(swappable > 0, "the scene needs a region whose pairs may swap");
+    assert!(
+        swappable > 0,
+        "the scene needs a region whose pairs may swap"
+    );
     let other = stored_the_other_way(&ex);
     assert_ne!(ex.offsets, other.offsets);
     // The reordered targets still point from each point to its region's
