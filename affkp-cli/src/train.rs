@@ -22,7 +22,8 @@ use std::time::Instant;
 use affkp_core::CloudConfig;
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
 use affkp_model::{
-    FakpConfig, LossConfig, LrSchedule, OffsetNormalisation, OffsetSymmetry, Trainer, parse_config,
+    FakpConfig, FakpModel, LossConfig, LrSchedule, OffsetNormalisation, OffsetSymmetry, Trainer,
+    default_device, parse_config, prior_correction, save_model,
 };
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
@@ -111,7 +112,12 @@ pub struct Args {
     offset_symmetry: OffsetSymmetryArg,
     /// Draw this share (0..1) of each training sample's points from pixels
     /// inside affordance regions, the rest from the others (default: uniform,
-    /// PVN3D's sampling). Validation samples uniformly, as inference does.
+    /// PVN3D's sampling). Validation samples uniformly, as inference does,
+    /// with the class prior corrected: each epoch measures the class shares
+    /// of the points it trained on and of the same samples' valid pixels,
+    /// validates with `class_logit_bias` = ln(pixel share / trained share)
+    /// and writes it into `best/config.json` (the run's own config stays
+    /// without it).
     #[arg(long)]
     foreground_share: Option<f64>,
 }
@@ -185,6 +191,32 @@ struct State {
     /// `--foreground-share` (runs before this field existed sampled uniformly).
     #[serde(default)]
     foreground_share: Option<f64>,
+}
+
+/// Class counts of one epoch for the prior correction of
+/// `--foreground-share`.
+#[derive(Default)]
+struct PriorCounts {
+    /// The labels of the points training sampled.
+    sampled: [u64; 7],
+    /// The labels of the same samples' valid pixels, which uniform
+    /// sampling (validation, inference) draws from.
+    pixels: [u64; 7],
+}
+
+impl PriorCounts {
+    fn add(&mut self, e: &TrainingExample, cloud: &CloudConfig) {
+        for &l in &e.labels {
+            self.sampled[usize::from(l.min(6))] += 1;
+        }
+        let width = e.sample.depth.size().0;
+        for (i, &z) in e.sample.depth.as_slice().iter().enumerate() {
+            if cloud.is_valid_depth(z) {
+                let l = e.sample.label.get(i % width, i / width).unwrap_or(0);
+                self.pixels[usize::from(l.min(6))] += 1;
+            }
+        }
+    }
 }
 
 fn load_config(spec: &str) -> Result<FakpConfig> {
@@ -436,6 +468,7 @@ pub fn run(args: Args) -> Result<()> {
         );
         bar.set_prefix(format!("{epoch}/{}", args.epochs));
         let (mut sum, mut sum_sem, mut sum_kp, mut count) = (0.0, 0.0, 0.0, 0usize);
+        let mut prior = PriorCounts::default();
         let mut skipped = 0usize;
         let mut lr = schedule.at(state.step);
         for (k, chunk) in ord.chunks(args.batch).enumerate() {
@@ -468,6 +501,11 @@ pub fn run(args: Args) -> Result<()> {
                 bar.inc(chunk.len() as u64);
                 continue;
             }
+            if state.foreground_share.is_some() {
+                for e in &examples {
+                    prior.add(e, &example_config.cloud);
+                }
+            }
             lr = schedule.at(state.step);
             let refs: Vec<&TrainingExample> = examples.iter().collect();
             let l = trainer
@@ -490,8 +528,13 @@ pub fn run(args: Args) -> Result<()> {
         bar.finish_and_clear();
         let train_seconds = t_epoch.elapsed().as_secs_f64();
 
-        // Validation.
-        let model = trainer.model();
+        // Validation, with the prior correction of --foreground-share: the
+        // points of this epoch's samples against their valid pixels.
+        let mut infer_config = config.clone();
+        if state.foreground_share.is_some() {
+            infer_config.class_logit_bias = Some(prior_correction(&prior.pixels, &prior.sampled));
+        }
+        let model = FakpModel::new(infer_config.clone(), trainer.net(), default_device());
         let mut eval = Evaluation::new();
         let vote_config = VoteConfig::default();
         let vbar = ProgressBar::new(val_idx.len() as u64);
@@ -534,7 +577,7 @@ pub fn run(args: Args) -> Result<()> {
         };
         if improved {
             let fresh = args.out.join(format!("best-{epoch:04}"));
-            trainer.save_model(&fresh)?;
+            save_model(&fresh, &infer_config, trainer.net())?;
             let best = args.out.join("best");
             let old = args.out.join("best.old");
             if best.exists() {
@@ -567,6 +610,7 @@ pub fn run(args: Args) -> Result<()> {
             "train_samples": count,
             "skipped": skipped,
             "val_samples": eval.gt.len(),
+            "class_logit_bias": infer_config.class_logit_bias,
         });
         {
             let mut f = std::fs::OpenOptions::new()

@@ -158,6 +158,23 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert_eq!(state["loss"]["offset_symmetry"], "best-ordering");
     assert!(state["init"].as_str().unwrap().ends_with("best"));
     assert_eq!(state["foreground_share"], 0.5);
+    // The best folder carries the prior correction for half the points on
+    // regions: the background, rarer under uniform sampling, is raised and
+    // every affordance that was seen is lowered; the run's config is not.
+    let best_cfg = affkp_model::read_config(&tuned.join("best/config.json")).unwrap();
+    let bias = best_cfg.class_logit_bias.expect("a prior correction");
+    assert_eq!(bias.len(), 7);
+    assert!(bias[0] > 0.0, "{bias:?}");
+    assert!(
+        bias[1..].iter().all(|&b| b <= 0.0) && bias[1..].iter().any(|&b| b < 0.0),
+        "{bias:?}"
+    );
+    assert_eq!(t[0]["class_logit_bias"].as_array().unwrap().len(), 7);
+    assert!(
+        state["config"]["class_logit_bias"].is_null(),
+        "{}",
+        state["config"]
+    );
     let o = train(&data, &config, &tuned, 2, &["--resume"])
         .output()
         .unwrap();

@@ -429,3 +429,38 @@ impl FakpConfig {
         Ok(())
     }
 }
+
+/// The logit adjustment for [`FakpConfig::class_logit_bias`] from class
+/// counts: entry c is `ln(pi_infer(c) / pi_train(c))`, with `pi` each
+/// count over its total (Menon et al. 2021). `infer` counts the points of
+/// each class as inference meets them (for uniform sampling: the valid
+/// pixels' labels), `train` as training saw them (the sampled points'
+/// labels). A class absent from either side gets 0 (nothing to correct),
+/// as do all classes when either side is empty.
+///
+/// ```
+/// use affkp_model::prior_correction;
+///
+/// // Training saw the foreground 5 times as often as inference will.
+/// let b = prior_correction(&[90, 10, 0, 0, 0, 0, 0], &[50, 50, 0, 0, 0, 0, 0]);
+/// assert!((b[0] - (0.9f32 / 0.5).ln()).abs() < 1e-6);
+/// assert!((b[1] - (0.1f32 / 0.5).ln()).abs() < 1e-6);
+/// assert_eq!(&b[2..], &[0.0; 5]);
+/// ```
+pub fn prior_correction(
+    infer: &[u64; crate::input::NUM_CLASSES],
+    train: &[u64; crate::input::NUM_CLASSES],
+) -> Vec<f32> {
+    let (ti, tt) = (infer.iter().sum::<u64>(), train.iter().sum::<u64>());
+    infer
+        .iter()
+        .zip(train)
+        .map(|(&i, &t)| {
+            if i == 0 || t == 0 || ti == 0 || tt == 0 {
+                0.0
+            } else {
+                ((i as f64 / ti as f64) / (t as f64 / tt as f64)).ln() as f32
+            }
+        })
+        .collect()
+}

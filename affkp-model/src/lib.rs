@@ -82,7 +82,7 @@ mod rgb;
 mod store;
 mod train;
 
-pub use config::{FORMAT_VERSION, FakpConfig, SMALL_OFFSET_SCALE_M, SaConfig};
+pub use config::{FORMAT_VERSION, FakpConfig, SMALL_OFFSET_SCALE_M, SaConfig, prior_correction};
 pub use error::{ModelError, Result};
 pub use fakp::{
     Batch, DenseFusion, FakpNet, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps, feature_map_size,
