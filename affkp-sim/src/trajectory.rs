@@ -54,10 +54,12 @@ pub struct MotionConfig {
     pub min_move_s: f64,
     /// Time for a gripper command that comes without a dwell, seconds.
     pub gripper_s: f64,
-    /// A `Grasp { width_m }` closes the fingers to `width_m - squeeze_m`.
+    /// A `Grasp { width_m }` commands the fingers to `width_m - squeeze_m`.
     /// The Franka Hand's grasp closes until it feels the object and then
-    /// holds a force; a kinematic finger cannot hold a force, so it closes
-    /// slightly past the surface and the contact's stiffness makes the grip.
+    /// holds a force; in the simulation the fingers stop
+    /// [`crate::PhysicsConfig::grip_squeeze_m`] past the width at which
+    /// both pads meet the object ([`crate::SimWorld::step`]), so this
+    /// margin only says how much too wide a width may be.
     pub squeeze_m: f64,
     /// Clearance of a transfer (a `Motion::Joint` waypoint) above the
     /// higher of its two ends: the hand rises, moves level and descends,

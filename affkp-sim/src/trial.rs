@@ -258,7 +258,7 @@ pub fn run_trial(
             snapshots.push(Snapshot {
                 t_s: t,
                 tcp,
-                width_m: w,
+                width_m: world.width_m(),
                 objects: objects.clone(),
             });
         }

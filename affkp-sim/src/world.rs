@@ -55,6 +55,11 @@ pub struct PhysicsConfig {
     pub ceramic_density: f64,
     /// Density of food (tomato, sausage), kg/m^3.
     pub food_density: f64,
+    /// How far past the width where both pads first touch an object a
+    /// closing hand goes, metres (see [`SimWorld::step`]): the Franka
+    /// Hand's grasp stops at the object and holds a force, and a kinematic
+    /// pad grips by this overlap with the soft contact instead.
+    pub grip_squeeze_m: f64,
 }
 
 impl Default for PhysicsConfig {
@@ -70,6 +75,7 @@ impl Default for PhysicsConfig {
             steel_density: 7800.0,
             ceramic_density: 2300.0,
             food_density: 1000.0,
+            grip_squeeze_m: 0.006,
         }
     }
 }
@@ -101,6 +107,7 @@ impl PhysicsConfig {
             ("steel_density", self.steel_density, 1.0, 30_000.0),
             ("ceramic_density", self.ceramic_density, 1.0, 30_000.0),
             ("food_density", self.food_density, 1.0, 30_000.0),
+            ("grip_squeeze_m", self.grip_squeeze_m, 0.0, 0.02),
         ])
     }
 
@@ -190,6 +197,14 @@ pub struct SimWorld {
     objects: Vec<RigidBodyHandle>,
     palm: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
+    pads: [ColliderHandle; 2],
+    grip_squeeze_m: f64,
+    /// The last commanded opening.
+    commanded_m: f64,
+    /// The opening the hand is at.
+    width_m: f64,
+    /// Where a closing hand stopped on an object, until it opens again.
+    stall_m: Option<f64>,
 }
 
 /// The palm's and the two fingers' poses for a TCP pose and opening.
@@ -292,7 +307,7 @@ impl SimWorld {
             let h = world
                 .bodies
                 .insert(RigidBodyBuilder::kinematic_position_based().pose(to_pose(pose)));
-            world.colliders.insert_with_parent(
+            let c = world.colliders.insert_with_parent(
                 ColliderBuilder::cuboid(half[0] as f32, half[1] as f32, half[2] as f32)
                     .friction(cfg.finger_friction as f32)
                     .friction_combine_rule(CoefficientCombineRule::Max)
@@ -301,21 +316,46 @@ impl SimWorld {
                 h,
                 &mut world.bodies,
             );
-            h
+            (h, c)
         };
-        let palm = kinematic(&poses[0], PALM_HALF, &mut world);
-        let f1 = kinematic(&poses[1], FINGER_HALF, &mut world);
-        let f2 = kinematic(&poses[2], FINGER_HALF, &mut world);
+        let (palm, _) = kinematic(&poses[0], PALM_HALF, &mut world);
+        let (f1, c1) = kinematic(&poses[1], FINGER_HALF, &mut world);
+        let (f2, c2) = kinematic(&poses[2], FINGER_HALF, &mut world);
         Ok(SimWorld {
             world,
             objects,
             palm,
             fingers: [f1, f2],
+            pads: [c1, c2],
+            grip_squeeze_m: cfg.grip_squeeze_m,
+            commanded_m: width_m,
+            width_m,
+            stall_m: None,
         })
     }
 
-    /// Moves the hand to `tcp` at `width_m` over the next step and steps.
+    /// Moves the hand to `tcp` with the fingers commanded to `width_m`
+    /// over the next step, and steps.
+    ///
+    /// The fingers close like the Franka Hand's grasp, which stops where
+    /// it meets the object: once both pads touch an object (a contact at
+    /// zero distance or deeper) while the command closes, the opening
+    /// stops [`PhysicsConfig::grip_squeeze_m`] inside the width at which
+    /// they met, however far the command goes on; a command that opens
+    /// again releases it. A command that stops before the object is
+    /// followed as it is (the hand closes on air, as a grasp whose width
+    /// is too large does).
     pub fn step(&mut self, tcp: &Isometry3<f64>, width_m: f64) {
+        if width_m > self.commanded_m {
+            self.stall_m = None;
+        }
+        let closing = width_m < self.commanded_m;
+        self.commanded_m = width_m;
+        let width_m = match self.stall_m {
+            Some(s) => width_m.max(s),
+            None => width_m,
+        };
+        self.width_m = width_m;
         let poses = hand_part_poses(tcp, width_m);
         for (h, p) in [self.palm, self.fingers[0], self.fingers[1]]
             .into_iter()
@@ -326,6 +366,36 @@ impl SimWorld {
             }
         }
         self.world.step_with_events(&FreshHandContacts, &());
+        if closing && self.stall_m.is_none() && self.pads.iter().all(|&c| self.pad_touches(c)) {
+            self.stall_m = Some((width_m - self.grip_squeeze_m).max(0.0));
+        }
+    }
+
+    /// The opening the fingers are at (the command, or where a grasp
+    /// stopped on an object), metres.
+    pub fn width_m(&self) -> f64 {
+        self.width_m
+    }
+
+    /// Whether the pad collider `pad` touches (or overlaps) an object.
+    fn pad_touches(&self, pad: ColliderHandle) -> bool {
+        self.world.contact_pairs_with(pad).any(|pair| {
+            let other = if pair.collider1 == pad {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            let on_object = self
+                .world
+                .colliders
+                .get(other)
+                .and_then(|c| c.parent())
+                .is_some_and(|b| self.objects.contains(&b));
+            on_object
+                && pair
+                    .find_deepest_contact()
+                    .is_some_and(|(_, c)| c.dist <= 0.0)
+        })
     }
 
     /// The objects' poses (base frame), in scene order.

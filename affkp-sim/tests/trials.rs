@@ -300,9 +300,12 @@ fn the_fingers_hold_a_heavy_bladed_knife_without_pitching() {
 
 #[test]
 fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
-    // Scenes where a stroke crossing at 30 degrees drove the handle's root
-    // into the sausage's end and pushed it aside mid-stroke (the edge then
-    // stops inside it); at `CUT_CROSSING_RAD` (20 degrees) the edge cuts.
+    // A scene where a stroke crossing at 30 degrees drives the handle's
+    // root into the sausage's end and pushes it aside mid-stroke (the edge
+    // then stops inside it); at `CUT_CROSSING_RAD` (20 degrees) the edge
+    // cuts. Of the CLI's scenes (seeds 0..5, trials 0..30) it is the one
+    // that fails at 30 degrees and not at 20 since the pads stop at the
+    // handle (before, (2, 16) failed too); all 150 cut at 20 degrees.
     let steep = PlanConfig {
         task: affkp_franka::TaskConfig {
             cut_crossing_rad: 30f64.to_radians(),
@@ -311,7 +314,7 @@ fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
         ..PlanConfig::default()
     };
     assert!((affkp_sim::CUT_CROSSING_RAD.to_degrees() - 20.0).abs() < 1e-9);
-    for index in [13, 16] {
+    for index in [13] {
         let o = random_cut(2, index, &PlanConfig::default());
         assert!(o.success, "(2, {index}): {:?} {:?}", o.reason, o.metrics);
         let s = random_cut(2, index, &steep);
@@ -325,4 +328,60 @@ fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
             s.reason
         );
     }
+}
+
+#[test]
+fn a_grasp_commanded_too_narrow_stops_at_the_cup_and_holds_it() {
+    // The ground-truth path, with every finger command narrower than the
+    // open hand cut to 60 %: the pads are told to close 1.5 cm or more
+    // inside the cup's wall on each side.
+    let scene = scene(Task::Wrap);
+    let frames = ground_truth_frames(&scene).unwrap();
+    let truth = frames.iter().find_map(|f| f.width_m).unwrap();
+    let path = hand_trajectory(
+        Task::Wrap,
+        &frames,
+        &scene.camera_position(),
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    let open = path.commands()[0].width_m;
+    let narrow: Vec<HandCommand> = path
+        .commands()
+        .iter()
+        .map(|c| HandCommand {
+            width_m: if c.width_m < open {
+                0.6 * c.width_m
+            } else {
+                c.width_m
+            },
+            ..*c
+        })
+        .collect();
+    let commanded = narrow
+        .iter()
+        .map(|c| c.width_m)
+        .fold(f64::INFINITY, f64::min);
+    let path = HandTrajectory::new(narrow, path.phases().to_vec()).unwrap();
+    let cfg = TrialConfig {
+        snapshots: 400,
+        ..TrialConfig::default()
+    };
+    let o = run_trial(Task::Wrap, &scene, &path, &cfg).unwrap();
+    // kp1-kp2 lie 0.95 of the diameter apart (`ACROSS_FRACTION`).
+    let diameter = truth / 0.95;
+    assert!(commanded < diameter - 0.03, "{commanded} vs {diameter}");
+    let squeeze = affkp_sim::PhysicsConfig::default().grip_squeeze_m;
+    let narrowest = o
+        .snapshots
+        .iter()
+        .map(|s| s.width_m)
+        .fold(f64::INFINITY, f64::min);
+    // The pads stop at the cup, `squeeze` inside it, give or take a step's
+    // travel (the command closes at most 8 cm in 0.5 s, 0.7 mm a step).
+    assert!(
+        (narrowest - (diameter - squeeze)).abs() < 1.5e-3,
+        "the fingers closed to {narrowest} m on a cup {diameter} m wide"
+    );
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
