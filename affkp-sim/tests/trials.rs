@@ -314,20 +314,18 @@ fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
         ..PlanConfig::default()
     };
     assert!((affkp_sim::CUT_CROSSING_RAD.to_degrees() - 20.0).abs() < 1e-9);
-    for index in [13] {
-        let o = random_cut(2, index, &PlanConfig::default());
-        assert!(o.success, "(2, {index}): {:?} {:?}", o.reason, o.metrics);
-        let s = random_cut(2, index, &steep);
-        assert!(!s.success, "(2, {index}) at 30 degrees: {:?}", s.metrics);
-        assert!(
-            s.reason
-                .as_deref()
-                .unwrap_or("")
-                .contains("starts or stops inside"),
-            "{:?}",
-            s.reason
-        );
-    }
+    let o = random_cut(2, 13, &PlanConfig::default());
+    assert!(o.success, "(2, 13): {:?} {:?}", o.reason, o.metrics);
+    let s = random_cut(2, 13, &steep);
+    assert!(!s.success, "(2, 13) at 30 degrees: {:?}", s.metrics);
+    assert!(
+        s.reason
+            .as_deref()
+            .unwrap_or("")
+            .contains("starts or stops inside"),
+        "{:?}",
+        s.reason
+    );
 }
 
 #[test]
