@@ -48,16 +48,25 @@ fn scene(task: Task) -> TrialScene {
     TrialScene::new(task, objects)
 }
 
-fn run(task: Task) -> TrialOutcome {
-    let scene = scene(task);
-    let frames = ground_truth_frames(&scene).unwrap();
-    let path = hand_trajectory(
+/// The trajectory the default planner makes for `frames` of `scene`.
+fn default_path(
+    task: Task,
+    scene: &TrialScene,
+    frames: &[affkp_frames::AffordanceFrame],
+) -> HandTrajectory {
+    hand_trajectory(
         task,
-        &frames,
+        frames,
         &scene.camera_position(),
         &PlanConfig::default(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn run(task: Task) -> TrialOutcome {
+    let scene = scene(task);
+    let frames = ground_truth_frames(&scene).unwrap();
+    let path = default_path(task, &scene, &frames);
     run_trial(task, &scene, &path, &TrialConfig::default()).unwrap()
 }
 
@@ -102,13 +111,7 @@ fn a_wrap_grasp_5_cm_short_of_the_cup_misses() {
         let toward_base = -Vector3::new(o.x, o.y, 0.0).normalize();
         f.pose.translation.vector += toward_base * 0.05;
     }
-    let path = hand_trajectory(
-        Task::Wrap,
-        &frames,
-        &scene.camera_position(),
-        &PlanConfig::default(),
-    )
-    .unwrap();
+    let path = default_path(Task::Wrap, &scene, &frames);
     let o = run_trial(Task::Wrap, &scene, &path, &TrialConfig::default()).unwrap();
     assert!(!o.success);
     assert!(o.metrics.lift_m.unwrap() < 0.10, "{:?}", o.metrics);
@@ -120,13 +123,7 @@ fn a_tomato_released_beside_the_bowl_fails() {
     let mut scene = scene(Task::Tomato);
     // Swap the bowl far away after planning: the release misses it.
     let frames = ground_truth_frames(&scene).unwrap();
-    let path = hand_trajectory(
-        Task::Tomato,
-        &frames,
-        &scene.camera_position(),
-        &PlanConfig::default(),
-    )
-    .unwrap();
+    let path = default_path(Task::Tomato, &scene, &frames);
     scene.objects[1].base_from_tool = at(0.5, 0.35, 0.0);
     let o = run_trial(Task::Tomato, &scene, &path, &TrialConfig::default()).unwrap();
     assert!(!o.success);
@@ -137,13 +134,7 @@ fn a_tomato_released_beside_the_bowl_fails() {
 fn trials_are_deterministic() {
     let scene = scene(Task::Wrap);
     let frames = ground_truth_frames(&scene).unwrap();
-    let path = hand_trajectory(
-        Task::Wrap,
-        &frames,
-        &scene.camera_position(),
-        &PlanConfig::default(),
-    )
-    .unwrap();
+    let path = default_path(Task::Wrap, &scene, &frames);
     let cfg = TrialConfig::default();
     let (a, b) = (
         run_trial(Task::Wrap, &scene, &path, &cfg).unwrap(),
@@ -214,13 +205,7 @@ fn a_tall_wide_cup_is_grasped_with_the_palm_clear_of_its_rim() {
     // cup away before the fingers closed.
     let scene = TrialScene::random(Task::Wrap, &affkp_sim::SceneSpec::default(), 0).unwrap();
     let frames = ground_truth_frames(&scene).unwrap();
-    let path = hand_trajectory(
-        Task::Wrap,
-        &frames,
-        &scene.camera_position(),
-        &PlanConfig::default(),
-    )
-    .unwrap();
+    let path = default_path(Task::Wrap, &scene, &frames);
     let o = run_trial(Task::Wrap, &scene, &path, &TrialConfig::default()).unwrap();
     assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
@@ -336,13 +321,7 @@ fn a_grasp_commanded_too_narrow_stops_at_the_cup_and_holds_it() {
     let scene = scene(Task::Wrap);
     let frames = ground_truth_frames(&scene).unwrap();
     let truth = frames.iter().find_map(|f| f.width_m).unwrap();
-    let path = hand_trajectory(
-        Task::Wrap,
-        &frames,
-        &scene.camera_position(),
-        &PlanConfig::default(),
-    )
-    .unwrap();
+    let path = default_path(Task::Wrap, &scene, &frames);
     let open = path.commands()[0].width_m;
     let narrow: Vec<HandCommand> = path
         .commands()
