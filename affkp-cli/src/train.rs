@@ -22,8 +22,8 @@ use std::time::Instant;
 use affkp_core::CloudConfig;
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
 use affkp_model::{
-    FakpConfig, FakpModel, LossConfig, LrSchedule, OffsetNormalisation, OffsetSymmetry, Trainer,
-    default_device, parse_config, prior_correction, save_model,
+    FakpConfig, FakpModel, LossConfig, LrSchedule, NUM_CLASSES, OffsetNormalisation,
+    OffsetSymmetry, Trainer, default_device, parse_config, prior_correction, save_model,
 };
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
@@ -198,22 +198,22 @@ struct State {
 #[derive(Default)]
 struct PriorCounts {
     /// The labels of the points training sampled.
-    sampled: [u64; 7],
+    sampled: [u64; NUM_CLASSES],
     /// The labels of the same samples' valid pixels, which uniform
     /// sampling (validation, inference) draws from.
-    pixels: [u64; 7],
+    pixels: [u64; NUM_CLASSES],
 }
 
 impl PriorCounts {
     fn add(&mut self, e: &TrainingExample, cloud: &CloudConfig) {
+        let class = |l: u8| usize::from(l).min(NUM_CLASSES - 1);
         for &l in &e.labels {
-            self.sampled[usize::from(l.min(6))] += 1;
+            self.sampled[class(l)] += 1;
         }
-        let width = e.sample.depth.size().0;
-        for (i, &z) in e.sample.depth.as_slice().iter().enumerate() {
+        let depth = e.sample.depth.as_slice();
+        for (&z, &l) in depth.iter().zip(e.sample.label.as_slice()) {
             if cloud.is_valid_depth(z) {
-                let l = e.sample.label.get(i % width, i / width).unwrap_or(0);
-                self.pixels[usize::from(l.min(6))] += 1;
+                self.pixels[class(l)] += 1;
             }
         }
     }

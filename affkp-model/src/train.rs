@@ -293,7 +293,6 @@ struct RawTargets {
     labels: Vec<u8>,
     /// `[M, 4, 3]` row-major.
     offsets: Vec<f32>,
-    in_region: Vec<bool>,
     /// Each point's region as an index into `symmetry` (over the whole
     /// batch), -1 for none.
     region: Vec<i32>,
@@ -318,12 +317,8 @@ impl RawTargets {
                 .map_err(|e| ModelError::Batch(format!("{e:?}")))?;
             align_to_symmetry(&p, &mut self.offsets, &self.region, &self.symmetry)?;
         }
-        Ok(Targets::new(
-            &self.labels,
-            self.offsets,
-            &self.in_region,
-            device,
-        ))
+        let in_region: Vec<bool> = self.region.iter().map(|&r| r >= 0).collect();
+        Ok(Targets::new(&self.labels, self.offsets, &in_region, device))
     }
 }
 
@@ -342,7 +337,6 @@ fn prepare(
     let mut raw = RawTargets {
         labels: Vec::with_capacity(batch.b * batch.n),
         offsets: Vec::with_capacity(batch.b * batch.n * 12),
-        in_region: Vec::with_capacity(batch.b * batch.n),
         region: Vec::with_capacity(batch.b * batch.n),
         symmetry: Vec::new(),
     };
@@ -367,7 +361,6 @@ fn prepare(
         }
         raw.labels.extend(e.labels.iter().map(|&l| l.min(6)));
         raw.offsets.extend(e.offsets.iter().copied());
-        raw.in_region.extend(e.region.iter().map(|&r| r >= 0));
         raw.region
             .extend(e.region.iter().map(|&r| if r >= 0 { base + r } else { -1 }));
         raw.symmetry

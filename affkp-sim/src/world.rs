@@ -201,8 +201,6 @@ pub struct SimWorld {
     grip_squeeze_m: f64,
     /// The last commanded opening.
     commanded_m: f64,
-    /// The opening the hand is at.
-    width_m: f64,
     /// Where a closing hand stopped on an object, until it opens again.
     stall_m: Option<f64>,
 }
@@ -329,7 +327,6 @@ impl SimWorld {
             pads: [c1, c2],
             grip_squeeze_m: cfg.grip_squeeze_m,
             commanded_m: width_m,
-            width_m,
             stall_m: None,
         })
     }
@@ -351,11 +348,7 @@ impl SimWorld {
         }
         let closing = width_m < self.commanded_m;
         self.commanded_m = width_m;
-        let width_m = match self.stall_m {
-            Some(s) => width_m.max(s),
-            None => width_m,
-        };
-        self.width_m = width_m;
+        let width_m = self.width_m();
         let poses = hand_part_poses(tcp, width_m);
         for (h, p) in [self.palm, self.fingers[0], self.fingers[1]]
             .into_iter()
@@ -374,7 +367,8 @@ impl SimWorld {
     /// The opening the fingers are at (the command, or where a grasp
     /// stopped on an object), metres.
     pub fn width_m(&self) -> f64 {
-        self.width_m
+        self.stall_m
+            .map_or(self.commanded_m, |s| self.commanded_m.max(s))
     }
 
     /// Whether the pad collider `pad` touches (or overlaps) an object.
