@@ -23,8 +23,9 @@
 //!    in the physics world, and the task's success rule measured there.
 //!
 //! Output: `OUT/trials.jsonl` (one line per trial: `task`, `trial`,
-//! `seed`, `planned`, `success`, `reason`, `perception_error_m`, the rule's
-//! `metrics`), `OUT/summary.md` (Table III's form, also printed) and
+//! `seed`, `planned`, `success`, `reason`, `perception_error_m`, `frames`
+//! (how many frames perception gave), `affordances` (their names), the
+//! rule's `metrics`), `OUT/summary.md` (Table III's form, also printed) and
 //! `OUT/trial-0.png` (snapshots of the first trial).
 
 use std::io::Write;
@@ -89,6 +90,14 @@ pub struct Args {
     /// (ground-truth: checks the planner and the task rules).
     #[arg(long, value_enum, default_value_t = NetworkArg::Fakp)]
     network: NetworkArg,
+    /// Points sampled per image for the network (default 12,288, the
+    /// collision checks' cloud). A model may be run on more points than it
+    /// was trained with (its layers sample and interpolate to any N). The
+    /// shipped model's own 4,096 leave a small object (a tomato) so few
+    /// points that voting's `min_points` (20) often drops its region: of
+    /// 30 tomato trials (seed 0) 4,096 points planned 16, 12,288 all 30.
+    #[arg(long, default_value_t = 12_288)]
+    points: usize,
     /// Output folder (created): trials.jsonl, summary.md, trial-0.png.
     #[arg(long)]
     out: PathBuf,
@@ -193,7 +202,7 @@ fn one_trial(
         Some(m) => {
             let sample = image()?;
             let config = DetectConfig {
-                num_points: m.config().num_points,
+                num_points: args.points,
                 seed,
                 ..DetectConfig::default()
             };
@@ -202,11 +211,13 @@ fn one_trial(
         }
     };
     let error = perception_error(task, &truth, &frames);
+    // What perception found, by name, in the order of `frames`.
+    let found: Vec<&str> = frames.iter().map(|f| f.affordance.name()).collect();
     let fail = |planned: bool, reason: String| Record {
         line: serde_json::json!({
             "task": task.name(), "trial": index, "seed": seed, "planned": planned,
             "success": false, "reason": reason, "perception_error_m": error,
-            "frames": frames.len(),
+            "frames": frames.len(), "affordances": found,
         }),
         success: false,
         planned,
@@ -269,7 +280,7 @@ fn one_trial(
         line: serde_json::json!({
             "task": task.name(), "trial": index, "seed": seed, "planned": true,
             "success": outcome.success, "reason": outcome.reason,
-            "perception_error_m": error, "frames": frames.len(),
+            "perception_error_m": error, "frames": frames.len(), "affordances": found,
             "metrics": outcome.metrics, "sim_time_s": outcome.sim_time_s,
         }),
         success: outcome.success,
@@ -285,6 +296,10 @@ pub fn run(args: Args) -> Result<()> {
         MAX_TRIALS,
         "a run of trials stays bounded",
     )?;
+    crate::output::check_count("--points", args.points, 1 << 22, "points per image")?;
+    if args.points == 0 {
+        return Err(crate::output::bad_flag("--points", 0, "at least 1"));
+    }
     let net = match args.network {
         NetworkArg::GroundTruth => None,
         NetworkArg::Fakp => Some(crate::detect::load(args.model.as_deref())?),

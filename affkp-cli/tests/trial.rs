@@ -36,6 +36,10 @@ fn ground_truth_trials_write_their_lines_summary_and_picture() {
         assert_eq!(l["reason"].is_null(), ok, "{l}");
         // The truth's frames are the frames: no perception error.
         assert_eq!(l["perception_error_m"].as_f64(), Some(0.0), "{l}");
+        // The frames perception gave, counted and named: the cup's own.
+        let names = l["affordances"].as_array().unwrap();
+        assert_eq!(Some(names.len() as u64), l["frames"].as_u64(), "{l}");
+        assert!(names.iter().any(|n| n == "wrap-grasp"), "{l}");
         successes += usize::from(ok);
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
@@ -93,4 +97,17 @@ fn bad_trial_arguments_fail_clearly() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--trials"));
+    for points in ["0", "4194305"] {
+        let o = affkp()
+            .args([
+                "trial", "--task", "wrap", "--trials", "1", "--points", points,
+            ])
+            .arg("--out")
+            .arg(dir.path().join("o3"))
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--points") && err.contains(points), "{err}");
+    }
 }
