@@ -6,8 +6,8 @@
 //!
 //! - **tomato**: after the trajectory and [`TrialConfig::settle_s`], the
 //!   tomato's centre lies inside the bowl (closer to the bowl's axis than
-//!   the rim's radius, below the rim) and it is at rest (slower than
-//!   `rest_speed_m_s`).
+//!   the rim's radius, below the rim, above the table top) and it is at
+//!   rest (slower than `rest_speed_m_s`).
 //! - **wrap**: when the hand arrives at `lift`, the cup is at least
 //!   `min_lift_m` above where it stood; the hand then holds it for
 //!   `hold_s`, and the cup's position in the hand's frame moves by at most
@@ -451,7 +451,20 @@ impl Rule {
                 center,
                 rim: (rc, rr),
             } => {
-                let c = end.objects[bowl].inverse() * (end.objects[held] * center);
+                let world = end.objects[held] * center;
+                // A tomato under the table top went through the slab (a
+                // finger pressed it in, or it tunnelled): not in the bowl,
+                // even where it lies below the bowl's rim circle.
+                if world.z < 0.0 {
+                    return fail(
+                        m,
+                        format!(
+                            "the tomato fell through the table: its centre ended {:.1} cm below the table top",
+                            -world.z * 100.0
+                        ),
+                    );
+                }
+                let c = end.objects[bowl].inverse() * world;
                 let d = (c.x - rc.x).hypot(c.y - rc.y);
                 let above = c.z - rc.z;
                 let v = speeds.get(held).copied().unwrap_or(0.0);
@@ -651,5 +664,52 @@ impl Rule {
                 (None, m)
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::MotionConfig;
+
+    /// The tomato rule's verdict on a tomato (radius 3 cm) at rest at
+    /// height `z` on the axis of a bowl standing at (0.5, 0, 0) with its
+    /// rim 6 cm up, radius 8 cm.
+    fn tomato_at(z: f64) -> Option<String> {
+        let rule = Rule::Tomato {
+            held: 0,
+            bowl: 1,
+            center: Point3::origin(),
+            rim: (Point3::new(0.0, 0.0, 0.06), 0.08),
+        };
+        let objects = vec![
+            Isometry3::translation(0.5, 0.0, z),
+            Isometry3::translation(0.5, 0.0, 0.0),
+        ];
+        let trace = Trace {
+            samples: vec![Sample {
+                t: 0.0,
+                tcp: Isometry3::identity(),
+                objects,
+            }],
+        };
+        let start = Isometry3::translation(0.3, 0.0, 0.4);
+        let traj =
+            HandTrajectory::from_waypoints(&start, 0.08, &[], &MotionConfig::default()).unwrap();
+        rule.judge(&traj, &trace, &[0.0, 0.0], &SuccessRules::default())
+            .0
+    }
+
+    #[test]
+    fn a_tomato_in_the_bowl_succeeds_and_one_under_the_table_fell_through() {
+        assert_eq!(tomato_at(0.035), None);
+        assert!(tomato_at(0.09).unwrap().contains("above the bowl's rim"));
+        // Straight under the bowl, inside its rim circle and below its rim:
+        // only the table top tells it is not in the bowl.
+        let r = tomato_at(-0.3).unwrap();
+        assert!(
+            r.contains("fell through the table") && r.contains("30.0 cm"),
+            "{r}"
+        );
     }
 }

@@ -16,6 +16,11 @@ use crate::convex::{ConvexPiece, convex_pieces, y_to_z};
 use crate::error::{Result, SimError, check_fields};
 use crate::scene::TrialScene;
 
+/// Thickness of the table slab, metres. Its top is the base frame's
+/// z = 0 plane (the Panda stands on the table); it spans 1.2 m in x (from
+/// -0.15 m to 1.05 m) and 1.4 m in y.
+pub const TABLE_THICKNESS_M: f64 = 0.05;
+
 /// The Franka Hand's geometry in the TCP frame (metres): each finger pad is
 /// a box `2 * FINGER_HALF` centred `FINGER_CENTER_Z` along the TCP z, its
 /// inner face at `y = +-width / 2`; the palm a box `2 * PALM_HALF` centred
@@ -250,11 +255,12 @@ impl SimWorld {
                 .static_contact_softness
                 .natural_frequency,
         );
+        let half = (0.5 * TABLE_THICKNESS_M) as f32;
         let table = world
             .bodies
-            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.45, 0.0, -0.025)));
+            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.45, 0.0, -half)));
         world.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(0.6, 0.7, 0.025).friction(cfg.table_friction as f32),
+            ColliderBuilder::cuboid(0.6, 0.7, half).friction(cfg.table_friction as f32),
             table,
             &mut world.bodies,
         );
