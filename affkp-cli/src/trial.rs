@@ -24,9 +24,12 @@
 //!
 //! Output: `OUT/trials.jsonl` (one line per trial: `task`, `trial`,
 //! `seed`, `planned`, `success`, `reason`, `perception_error_m`, `frames`
-//! (how many frames perception gave), `affordances` (their names), the
-//! rule's `metrics`), `OUT/summary.md` (Table III's form, also printed) and
-//! `OUT/trial-0.png` (snapshots of the first trial).
+//! (how many frames perception gave), `affordances` (their names),
+//! `frame_errors` (for each true frame the task uses, its `affordance` and
+//! `error_m`, the distance to the nearest found frame of that affordance,
+//! null when none was found), the rule's `metrics`), `OUT/summary.md` (Table III's form, also printed) and
+//! `OUT/trial-0.png` (snapshots of the first trial; `--picture K` draws
+//! trial K instead, to look at a failure).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -98,9 +101,13 @@ pub struct Args {
     /// 30 tomato trials (seed 0) 4,096 points planned 16, 12,288 all 30.
     #[arg(long, default_value_t = 12_288)]
     points: usize,
-    /// Output folder (created): trials.jsonl, summary.md, trial-0.png.
+    /// Output folder (created): trials.jsonl, summary.md, trial-K.png.
     #[arg(long)]
     out: PathBuf,
+    /// The trial whose simulation is drawn to `trial-K.png` (a trial that
+    /// is not planned draws nothing).
+    #[arg(long, default_value_t = 0)]
+    picture: usize,
     /// Check the planned motion against the scene's point cloud and the
     /// robot itself, with RRT-Connect detours around obstacles (the
     /// default; kept for scripts that name it).
@@ -125,32 +132,33 @@ fn task_affordances(task: Task) -> &'static [Affordance] {
     }
 }
 
-/// Mean over the truth's frames of the task's affordances of the distance
-/// from each to the nearest predicted frame of its affordance (metres);
-/// `None` when an affordance was not detected at all.
-fn perception_error(
+/// For each of the truth's frames of the task's affordances, its
+/// affordance and the distance from it to the nearest predicted frame of
+/// that affordance (metres; infinite when none was detected).
+fn frame_errors(
     task: Task,
     truth: &[AffordanceFrame],
     found: &[AffordanceFrame],
-) -> Option<f64> {
-    let mut sum = 0.0;
-    let mut n = 0usize;
-    for t in truth
+) -> Vec<(Affordance, f64)> {
+    truth
         .iter()
         .filter(|t| task_affordances(task).contains(&t.affordance))
-    {
-        let d = found
-            .iter()
-            .filter(|f| f.affordance == t.affordance)
-            .map(|f| (f.origin() - t.origin()).norm())
-            .fold(f64::INFINITY, f64::min);
-        if !d.is_finite() {
-            return None;
-        }
-        sum += d;
-        n += 1;
-    }
-    (n > 0).then(|| sum / n as f64)
+        .map(|t| {
+            let d = found
+                .iter()
+                .filter(|f| f.affordance == t.affordance)
+                .map(|f| (f.origin() - t.origin()).norm())
+                .fold(f64::INFINITY, f64::min);
+            (t.affordance, d)
+        })
+        .collect()
+}
+
+/// Mean of [`frame_errors`] (metres); `None` when an affordance was not
+/// detected at all or the task has no such frame.
+fn perception_error(errors: &[(Affordance, f64)]) -> Option<f64> {
+    let sum: f64 = errors.iter().map(|e| e.1).sum();
+    (!errors.is_empty() && sum.is_finite()).then(|| sum / errors.len() as f64)
 }
 
 /// The radius around a grasp or wrap-grasp frame's origin whose cloud
@@ -210,14 +218,20 @@ fn one_trial(
             frames_in_base(&d.frames, &base_from_camera)
         }
     };
-    let error = perception_error(task, &truth, &frames);
+    let errors = frame_errors(task, &truth, &frames);
+    let error = perception_error(&errors);
+    // Each truth frame's own error, by affordance (null: not detected).
+    let per_frame: Vec<serde_json::Value> = errors
+        .iter()
+        .map(|(a, d)| serde_json::json!({"affordance": a.name(), "error_m": d.is_finite().then_some(*d)}))
+        .collect();
     // What perception found, by name, in the order of `frames`.
     let found: Vec<&str> = frames.iter().map(|f| f.affordance.name()).collect();
     let fail = |planned: bool, reason: String| Record {
         line: serde_json::json!({
             "task": task.name(), "trial": index, "seed": seed, "planned": planned,
             "success": false, "reason": reason, "perception_error_m": error,
-            "frames": frames.len(), "affordances": found,
+            "frames": frames.len(), "affordances": found, "frame_errors": per_frame,
         }),
         success: false,
         planned,
@@ -281,6 +295,7 @@ fn one_trial(
             "task": task.name(), "trial": index, "seed": seed, "planned": true,
             "success": outcome.success, "reason": outcome.reason,
             "perception_error_m": error, "frames": frames.len(), "affordances": found,
+            "frame_errors": per_frame,
             "metrics": outcome.metrics, "sim_time_s": outcome.sim_time_s,
         }),
         success: outcome.success,
@@ -317,7 +332,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let (mut ok, mut planned) = (0usize, 0usize);
     for i in 0..args.trials {
-        let r = match one_trial(&args, i, net.as_ref(), &robot, i == 0) {
+        let r = match one_trial(&args, i, net.as_ref(), &robot, i == args.picture) {
             Ok(r) => r,
             // A scene or simulation error is this trial's failure, said in
             // its line; the run goes on.

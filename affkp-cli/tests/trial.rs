@@ -40,6 +40,10 @@ fn ground_truth_trials_write_their_lines_summary_and_picture() {
         let names = l["affordances"].as_array().unwrap();
         assert_eq!(Some(names.len() as u64), l["frames"].as_u64(), "{l}");
         assert!(names.iter().any(|n| n == "wrap-grasp"), "{l}");
+        let errors = l["frame_errors"].as_array().unwrap();
+        assert_eq!(errors.len(), 1, "{l}");
+        assert_eq!(errors[0]["affordance"], "wrap-grasp");
+        assert_eq!(errors[0]["error_m"].as_f64(), Some(0.0), "{l}");
         successes += usize::from(ok);
     }
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();

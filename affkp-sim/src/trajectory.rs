@@ -59,7 +59,11 @@ pub struct MotionConfig {
     /// holds a force; in the simulation the fingers stop
     /// [`crate::PhysicsConfig::grip_squeeze_m`] past the width at which
     /// both pads meet the object ([`crate::SimWorld::step`]), so this
-    /// margin only says how much too wide a width may be.
+    /// margin only says how much too wide a width may be and still grip.
+    /// Default 2 cm: a perceived width runs up to about 1.5 cm wide (the
+    /// shipped model's tomato frames were 0.9 to 1.1 cm too wide in most
+    /// of the trials a 6 mm margin dropped); exact widths grip as before,
+    /// since the pads stop at the object either way.
     pub squeeze_m: f64,
     /// Clearance of a transfer (a `Motion::Joint` waypoint) above the
     /// higher of its two ends: the hand rises, moves level and descends,
@@ -74,7 +78,7 @@ impl Default for MotionConfig {
             turn_rad_s: 1.0,
             min_move_s: 0.3,
             gripper_s: 0.5,
-            squeeze_m: 0.006,
+            squeeze_m: 0.02,
             transfer_clearance_m: 0.0,
         }
     }
@@ -91,7 +95,7 @@ impl MotionConfig {
             ("turn_rad_s", self.turn_rad_s, 1e-3, 20.0),
             ("min_move_s", self.min_move_s, 0.0, 10.0),
             ("gripper_s", self.gripper_s, 0.0, 10.0),
-            ("squeeze_m", self.squeeze_m, 0.0, 0.02),
+            ("squeeze_m", self.squeeze_m, 0.0, 0.05),
             ("transfer_clearance_m", self.transfer_clearance_m, 0.0, 1.0),
         ])
     }

@@ -362,3 +362,30 @@ fn a_grasp_commanded_too_narrow_stops_at_the_cup_and_holds_it() {
     );
     assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
+
+#[test]
+fn a_tomato_whose_width_is_seen_1_5_cm_too_wide_is_still_held() {
+    // Perception's widths run wide: the shipped model's tomato frames
+    // came out 0.9 to 1.1 cm too wide in most of the trials it dropped.
+    // The grasp closes `squeeze_m` (2 cm) inside the width it is given
+    // and stops at the tomato, so a width 1.5 cm too wide still grips;
+    // with a 6 mm margin the fingers stop short of it and the trial fails.
+    let scene = scene(Task::Tomato);
+    let mut frames = ground_truth_frames(&scene).unwrap();
+    for f in &mut frames {
+        if f.affordance == affkp_core::Affordance::WrapGrasp {
+            f.width_m = f.width_m.map(|w| w + 0.015);
+        }
+    }
+    let run_with = |squeeze_m: f64| {
+        let mut cfg = PlanConfig::default();
+        cfg.motion.squeeze_m = squeeze_m;
+        let path = hand_trajectory(Task::Tomato, &frames, &scene.camera_position(), &cfg).unwrap();
+        run_trial(Task::Tomato, &scene, &path, &TrialConfig::default()).unwrap()
+    };
+    assert!((PlanConfig::default().motion.squeeze_m - 0.02).abs() < 1e-12);
+    let o = run_with(0.02);
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+    let loose = run_with(0.006);
+    assert!(!loose.success, "{:?}", loose.metrics);
+}
