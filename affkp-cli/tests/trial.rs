@@ -53,6 +53,17 @@ fn ground_truth_trials_write_their_lines_summary_and_picture() {
     assert!(stdout.contains("| Task | Perception | Planned | Success | Rate |"));
     let png = std::fs::read(out.join("trial-0.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+    // `--picture K` draws trial K instead of the first.
+    let other = dir.path().join("wrap-1");
+    let o = affkp()
+        .args(["trial", "--task", "wrap", "--trials", "2", "--seed", "3"])
+        .args(["--network", "ground-truth", "--picture", "1", "--out"])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(other.join("trial-1.png").is_file());
+    assert!(!other.join("trial-0.png").exists());
 }
 
 #[test]

@@ -167,7 +167,7 @@ pub use report::{PlanReport, PlanSummary, SampleReport, WaypointReport};
 pub use task::{
     FRANKA_HAND_MAX_WIDTH_M, GRIPPER_OPEN_MARGIN_M, Gripper, HandTurn, MAX_CONTACT_DISTANCE_M,
     MAX_DWELL_S, MAX_TASK_DISTANCE_M, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
-    task_waypoints_with_hand,
+    task_waypoints_with_hand, tool_and_grasp,
 };
 pub use task_frame::{TaskFrame, parse_frames};
 pub use trajectory::{

@@ -16,8 +16,9 @@
 //! | `wrap` | `wrap-grasp` (the cup) | `width_m` (required) |
 //!
 //! With several frames of one affordance, `tomato` and `wrap` take the first;
-//! `cut` and `scoop` take the `grasp` frame nearest the tool frame (the same
-//! tool's handle).
+//! `cut` and `scoop` take the tool frame (`cut`, `scoop`) and the `grasp`
+//! frame nearest each other, the blade or bowl and the handle of one tool
+//! ([`tool_and_grasp`]); the others take the first.
 
 use std::fmt;
 use std::str::FromStr;
@@ -219,16 +220,31 @@ fn find(
         })
 }
 
-fn nearest_grasp<'a>(
+/// The `tool` frame (`cut` or `scoop`) and the `grasp` frame of one tool:
+/// of all such pairs in `frames`, the two nearest each other (a knife's
+/// blade and its handle, a spoon's bowl and its handle). Spurious extra
+/// frames, such as a second `scoop` region voted inside the bowl the
+/// spoon is to scoop from, lie far from any handle and are passed over.
+///
+/// # Errors
+/// [`FrankaError::TaskInput`] when `frames` has no `tool` or no `grasp`
+/// frame.
+pub fn tool_and_grasp(
     task: Task,
-    frames: &'a [AffordanceFrame],
-    tool: &AffordanceFrame,
-) -> Result<&'a AffordanceFrame> {
-    let first = find(task, frames, Affordance::Grasp)?;
-    let d = |f: &AffordanceFrame| (f.pose.translation.vector - tool.pose.translation.vector).norm();
-    Ok(frames
-        .iter()
-        .filter(|f| f.affordance == Affordance::Grasp)
+    frames: &[AffordanceFrame],
+    tool: Affordance,
+) -> Result<(&AffordanceFrame, &AffordanceFrame)> {
+    let first = (
+        find(task, frames, tool)?,
+        find(task, frames, Affordance::Grasp)?,
+    );
+    let of = |a: Affordance| frames.iter().filter(move |f| f.affordance == a);
+    let d = |(t, g): &(&AffordanceFrame, &AffordanceFrame)| {
+        (t.pose.translation.vector - g.pose.translation.vector).norm()
+    };
+    Ok(of(tool)
+        .flat_map(|t| of(Affordance::Grasp).map(move |g| (t, g)))
+        .filter(|p| d(p).is_finite())
         .min_by(|a, b| d(a).total_cmp(&d(b)))
         .unwrap_or(first))
 }
@@ -568,12 +584,11 @@ fn tomato(
     Ok(out)
 }
 
-/// Cut: pick the knife by its nearest `grasp` frame, move the blade's
+/// Cut: pick the knife by the `grasp` frame nearest its blade, move the blade's
 /// contact point along the cutting direction.
 fn cut(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
     let task = Task::Cut;
-    let c = find(task, frames, Affordance::Cut)?;
-    let g = nearest_grasp(task, frames, c)?;
+    let (c, g) = tool_and_grasp(task, frames, Affordance::Cut)?;
     let contact = c.contact.ok_or_else(|| FrankaError::TaskInput {
         task: task.name(),
         reason: "the cut frame has no contact point".to_string(),
@@ -684,13 +699,12 @@ fn turn_across(
 /// 0.855 m reach at table height with the hand pointing down.
 const CUT_REACH_M: f64 = 0.62;
 
-/// Scoop: pick the spoon by its nearest `grasp` frame, align the scoop's y
+/// Scoop: pick the spoon by the `grasp` frame nearest its bowl, align the scoop's y
 /// with the contain's y, enter the bowl, sweep and leave.
 fn scoop(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
     let task = Task::Scoop;
-    let s = find(task, frames, Affordance::Scoop)?;
+    let (s, g) = tool_and_grasp(task, frames, Affordance::Scoop)?;
     let c = find(task, frames, Affordance::Contain)?;
-    let g = nearest_grasp(task, frames, s)?;
     let grasp = hand.apply(top_grasp(task, g)?);
     let w = width(task, g, cfg, false)?;
     let mut out = pick(&grasp, w, cfg);

@@ -1,11 +1,12 @@
 //! The four tasks on hand-built scenes in front of the robot.
 
+use affkp_core::Affordance;
 use affkp_franka::nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
 };
 use affkp_franka::{
     EndFrame, FrankaError, Gripper, PlanConfig, Q_READY, Robot, Task, TaskConfig, TaskFrame,
-    parse_frames, plan_task, task_waypoints,
+    parse_frames, plan_task, task_waypoints, tool_and_grasp,
 };
 
 fn frame(affordance: &str, origin: [f64; 3], x: [f64; 3], y: [f64; 3]) -> TaskFrame {
@@ -417,4 +418,56 @@ fn bad_cut_axis_and_crossing_are_named() {
             other => panic!("{name}: {other:?}"),
         }
     }
+}
+
+#[test]
+fn scoop_and_cut_pair_the_tool_frame_with_the_handle_nearest_it() {
+    // The spoon of the scoop scene (handle at y 0.15, bowl at y 0.27), a
+    // spurious scoop region listed first inside the bowl (y -0.15) and a
+    // spurious grasp listed first by the far edge (y 0.45, 18 cm from the
+    // spoon's bowl; the handle is 12 cm from it).
+    let (_, clean) = &scenes()[2];
+    let inside = frame(
+        "scoop",
+        [0.5, -0.15, 0.03],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    let mut far = frame(
+        "grasp",
+        [0.45, 0.45, 0.03],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    far.width_m = Some(0.015);
+    let noisy = vec![
+        far.clone(),
+        inside.clone(),
+        clean[0].clone(),
+        clean[1].clone(),
+        clean[2].clone(),
+    ];
+    let (s, g) = tool_and_grasp(Task::Scoop, &noisy, Affordance::Scoop).unwrap();
+    assert_eq!(s.pose, clean[1].pose);
+    assert_eq!(g.pose, clean[0].pose);
+    let cfg = TaskConfig::default();
+    let want = task_waypoints(Task::Scoop, clean, &cfg).unwrap();
+    let got = task_waypoints(Task::Scoop, &noisy, &cfg).unwrap();
+    assert_eq!(want.len(), got.len());
+    for (w, g) in want.iter().zip(&got) {
+        assert_eq!((w.name, w.pose), (g.name, g.pose));
+    }
+    // The knife: a far grasp listed first is not the knife's handle.
+    let knife = knife();
+    let mut far = frame("grasp", [0.5, 0.4, 0.03], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]);
+    far.width_m = Some(0.02);
+    let noisy: Vec<TaskFrame> = std::iter::once(far).chain(knife.iter().cloned()).collect();
+    let want = task_waypoints(Task::Cut, &knife, &cfg).unwrap();
+    let got = task_waypoints(Task::Cut, &noisy, &cfg).unwrap();
+    for (w, g) in want.iter().zip(&got) {
+        assert_eq!((w.name, w.pose), (g.name, g.pose));
+    }
+    // No handle at all: named.
+    let e = tool_and_grasp(Task::Scoop, &clean[1..2], Affordance::Scoop).unwrap_err();
+    assert!(e.to_string().contains("\"grasp\""), "{e}");
 }

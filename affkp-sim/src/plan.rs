@@ -31,6 +31,15 @@
 //!   and up toward the rim (the contain frame's opening centre) where the
 //!   tilted hand's palm would otherwise hit the rim of a tall, wide cup
 //!   ([`PALM_RIM_CLEARANCE_M`]).
+//! - **A flat tool's axis from two origins.** For `cut` and `scoop` the
+//!   handle's frame is turned about the vertical so its x runs along the
+//!   level line from the handle region's origin to the blade's or spoon
+//!   bowl's, z up; the `scoop` frame gets z along that line and x up
+//!   (as perceived, up or down), and the bowl's `contain` frame is made
+//!   level. Region origins are perceived far better than region
+//!   orientations; a true flat tool's frames already have this form.
+//!   Of several `scoop` and `grasp` frames, the pair nearest each other is
+//!   the spoon (affkp-franka's [`tool_and_grasp`]).
 //! - **scoop**: the spoon is pitched by [`PlanConfig::scoop_tilt_rad`]
 //!   about its bowl's centre while it is over and in the bowl, handle up,
 //!   so that the handle clears the bowl's rim (a level spoon whose bowl is
@@ -38,7 +47,9 @@
 
 use affkp_core::Affordance;
 use affkp_frames::AffordanceFrame;
-use affkp_franka::{FRANKA_HAND_MAX_WIDTH_M, Q_READY, Robot, Task, TaskConfig, task_waypoints};
+use affkp_franka::{
+    FRANKA_HAND_MAX_WIDTH_M, Q_READY, Robot, Task, TaskConfig, task_waypoints, tool_and_grasp,
+};
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -192,6 +203,74 @@ fn toward_blade(g: &AffordanceFrame, blade: &Point3<f64>) -> AffordanceFrame {
     g
 }
 
+/// Least level distance between a handle's origin and its tool region's
+/// origin (blade, spoon bowl) for the line between them to give the
+/// handle's axis, metres.
+pub const MIN_HANDLE_SPAN_M: f64 = 0.02;
+
+/// The rotation whose x and z axes are the given orthonormal pair.
+fn from_x_z(x: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, z.cross(&x), z]))
+}
+
+/// Up or down, whichever `v` leans to (up when level).
+fn vertical_like(v: &Vector3<f64>) -> Vector3<f64> {
+    if v.z < 0.0 {
+        -Vector3::z()
+    } else {
+        Vector3::z()
+    }
+}
+
+/// The level unit vector along a tool from its handle's origin toward its
+/// tool region's origin, when they lie [`MIN_HANDLE_SPAN_M`] apart.
+fn handle_to_tool(handle: &AffordanceFrame, tool: &AffordanceFrame) -> Option<Vector3<f64>> {
+    let d = tool.origin() - handle.origin();
+    let level = Vector3::new(d.x, d.y, 0.0);
+    (level.norm() >= MIN_HANDLE_SPAN_M && level.norm().is_finite()).then(|| level.normalize())
+}
+
+/// A tool lying on the table, its frames made level from the two region
+/// origins. A region's origin (the mean of its four keypoints) is far
+/// better perceived than its orientation (the keypoints' differences): on
+/// the shipped model a spoon handle's frame came out 50 degrees off in yaw
+/// where the line from its bowl's origin to its handle's was 6 degrees
+/// off. The handle's frame (`grasp`) gets x along that line toward the
+/// tool region and z up, so the fingers close level across the handle; a
+/// `scoop` frame gets z along the line away from the handle and x (the
+/// bowl's opening) up or down as perceived. Frames of a true flat tool
+/// already have this form (affkp's keypoint conventions), so the ground
+/// truth is unchanged.
+fn level_tool(
+    handle: &AffordanceFrame,
+    tool: &AffordanceFrame,
+) -> (AffordanceFrame, AffordanceFrame) {
+    let (mut g, mut t) = (handle.clone(), tool.clone());
+    if let Some(a) = handle_to_tool(handle, tool) {
+        g.pose.rotation = from_x_z(a, Vector3::z());
+        if t.affordance == Affordance::Scoop {
+            let up = vertical_like(&t.x_axis());
+            t.pose.rotation = from_x_z(up, a);
+        }
+    }
+    (g, t)
+}
+
+/// A bowl's `contain` frame made level: x (the opening's normal) straight
+/// up or down as perceived, y its perceived y made level (where y is
+/// near vertical, the level part of z turned a quarter about x).
+fn level_contain(c: &AffordanceFrame) -> AffordanceFrame {
+    let mut c = c.clone();
+    let x = vertical_like(&c.x_axis());
+    let [_, y, z] = c.axes();
+    let level = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0).try_normalize(0.1);
+    let y = level(y).or_else(|| level(z).map(|z| x.cross(&z)));
+    if let Some(y) = y {
+        c.pose.rotation = from_x_z(x, x.cross(&y));
+    }
+    c
+}
+
 /// Clearance kept between the palm's face and a cup's rim, metres.
 pub const PALM_RIM_CLEARANCE_M: f64 = 0.005;
 
@@ -256,20 +335,18 @@ fn task_inputs(
                 frames
                     .iter()
                     .filter(|f| f.affordance == Affordance::Grasp)
-                    .map(|g| toward_blade(&on_handle_axis(g), &cut.origin())),
+                    .map(|g| toward_blade(&on_handle_axis(&level_tool(g, cut).0), &cut.origin())),
             );
             v
         }
-        Task::Scoop => frames
-            .iter()
-            .filter(|f| {
-                matches!(
-                    f.affordance,
-                    Affordance::Grasp | Affordance::Scoop | Affordance::Contain
-                )
-            })
-            .cloned()
-            .collect(),
+        Task::Scoop => {
+            // One spoon: its bowl and the handle nearest it (a second scoop
+            // region, voted inside the bowl, is passed over), and the bowl.
+            let (s, g) = tool_and_grasp(task, frames, Affordance::Scoop)?;
+            let c = find(task, frames, Affordance::Contain)?;
+            let (g, s) = level_tool(g, s);
+            vec![g, s, level_contain(c)]
+        }
         Task::Wrap => {
             let w = find(task, frames, Affordance::WrapGrasp)?;
             let mut center = body_center(task, w, eye, 1.0)?;
@@ -360,5 +437,88 @@ fn tilt_scoop(frames: &[AffordanceFrame], waypoints: &mut [affkp_franka::TcpWayp
         let p = scoop.translation.vector;
         let about = Translation3::from(p) * turn * Translation3::from(-p);
         w.pose = about * w.pose;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(a: Affordance, o: [f64; 3], x: Vector3<f64>, z: Vector3<f64>) -> AffordanceFrame {
+        let (x, z) = (x.normalize(), z.normalize());
+        AffordanceFrame::new(
+            a,
+            Isometry3::from_parts(Translation3::new(o[0], o[1], o[2]), from_x_z(x, z)),
+        )
+    }
+
+    fn close(a: &Vector3<f64>, b: &Vector3<f64>) -> bool {
+        (a - b).norm() < 1e-9
+    }
+
+    #[test]
+    fn a_flat_tool_takes_its_axis_from_the_two_region_origins() {
+        // A spoon along (2, 1) from its handle to its bowl, its frames
+        // perceived tilted and turned; the bowl's opening seen facing up.
+        let z_of = |x: Vector3<f64>, w: Vector3<f64>| x.cross(&w);
+        let gx = Vector3::new(0.3, 0.8, -0.5);
+        let g = frame(
+            Affordance::Grasp,
+            [0.5, 0.1, 0.015],
+            gx,
+            z_of(gx, Vector3::new(0.2, 0.3, 0.9)),
+        );
+        let sx = Vector3::new(0.6, 0.2, 0.75);
+        let s = frame(
+            Affordance::Scoop,
+            [0.6, 0.15, 0.012],
+            sx,
+            z_of(sx, Vector3::new(0.1, -1.0, 0.2)),
+        );
+        let (lg, ls) = level_tool(&g, &s);
+        let a = Vector3::new(2.0, 1.0, 0.0).normalize();
+        assert!(close(&lg.x_axis(), &a), "{}", lg.x_axis().into_inner());
+        assert!(close(&lg.z_axis(), &Vector3::z()));
+        assert!(close(&ls.x_axis(), &Vector3::z()));
+        assert!(close(&ls.z_axis(), &a));
+        // Right-handed, and the origins stay.
+        assert!(close(&lg.y_axis(), &Vector3::z().cross(&a)));
+        assert_eq!(lg.origin(), g.origin());
+        assert_eq!(ls.origin(), s.origin());
+        // Frames already of that form come back as they were.
+        let (again_g, again_s) = level_tool(&lg, &ls);
+        assert!(again_g.pose.rotation.angle_to(&lg.pose.rotation) < 1e-9);
+        assert!(again_s.pose.rotation.angle_to(&ls.pose.rotation) < 1e-9);
+        // A bowl seen facing down keeps facing down.
+        let down = frame(
+            Affordance::Scoop,
+            [0.6, 0.15, 0.012],
+            -sx,
+            z_of(-sx, Vector3::y()),
+        );
+        assert!(close(&level_tool(&g, &down).1.x_axis(), &-Vector3::z()));
+        // Origins under 2 cm apart give no axis: the frames are kept.
+        let near = frame(
+            Affordance::Scoop,
+            [0.51, 0.11, 0.0],
+            sx,
+            z_of(sx, Vector3::y()),
+        );
+        let (kg, ks) = level_tool(&g, &near);
+        assert_eq!((kg.pose, ks.pose), (g.pose, near.pose));
+    }
+
+    #[test]
+    fn a_bowl_frame_is_made_level() {
+        let x = Vector3::new(0.3, 0.0, 0.95);
+        let y = Vector3::new(0.95, 0.1, -0.3);
+        let c = frame(Affordance::Contain, [0.4, -0.1, 0.05], x, x.cross(&y));
+        let l = level_contain(&c);
+        assert!(close(&l.x_axis(), &Vector3::z()));
+        let want = Vector3::new(0.95, 0.1, 0.0).normalize();
+        assert!(close(&l.y_axis(), &want), "{}", l.y_axis().into_inner());
+        assert_eq!(l.origin(), c.origin());
+        let again = level_contain(&l);
+        assert!(again.pose.rotation.angle_to(&l.pose.rotation) < 1e-9);
     }
 }
