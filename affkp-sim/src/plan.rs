@@ -238,7 +238,9 @@ fn handle_to_tool(handle: &AffordanceFrame, tool: &AffordanceFrame) -> Option<Ve
 /// off. The handle's frame (`grasp`) gets x along that line toward the
 /// tool region and z up, so the fingers close level across the handle; a
 /// `scoop` frame gets z along the line away from the handle and x (the
-/// bowl's opening) up or down as perceived. Frames of a true flat tool
+/// bowl's opening) up or down as perceived; a `cut` frame gets x along the
+/// line and y (its cutting `direction`, toward the edge) level across it,
+/// on the side perceived. Frames of a true flat tool
 /// already have this form (affkp's keypoint conventions), so the ground
 /// truth is unchanged.
 fn level_tool(
@@ -248,9 +250,24 @@ fn level_tool(
     let (mut g, mut t) = (handle.clone(), tool.clone());
     if let Some(a) = handle_to_tool(handle, tool) {
         g.pose.rotation = from_x_z(a, Vector3::z());
-        if t.affordance == Affordance::Scoop {
-            let up = vertical_like(&t.x_axis());
-            t.pose.rotation = from_x_z(up, a);
+        match t.affordance {
+            Affordance::Scoop => {
+                let up = vertical_like(&t.x_axis());
+                t.pose.rotation = from_x_z(up, a);
+            }
+            Affordance::Cut => {
+                // The edge's side of the blade, as perceived.
+                let side = Vector3::z().cross(&a);
+                let seen = t
+                    .direction
+                    .map_or_else(|| t.y_axis().into_inner(), |d| d.into_inner());
+                let y = if seen.dot(&side) < 0.0 { -side } else { side };
+                t.pose.rotation = from_x_z(a, a.cross(&y));
+                if t.direction.is_some() {
+                    t.direction = Some(Unit::new_normalize(y));
+                }
+            }
+            _ => {}
         }
     }
     (g, t)
@@ -329,15 +346,10 @@ fn task_inputs(
             tc.cut_target = Some([center.x, center.y, center.z]);
             let a = s.x_axis().into_inner();
             tc.cut_across = Some([a.x, a.y, a.z]);
-            let cut = find(task, frames, Affordance::Cut)?;
-            let mut v = vec![cut.clone()];
-            v.extend(
-                frames
-                    .iter()
-                    .filter(|f| f.affordance == Affordance::Grasp)
-                    .map(|g| toward_blade(&on_handle_axis(&level_tool(g, cut).0), &cut.origin())),
-            );
-            v
+            let (cut, handle) = tool_and_grasp(task, frames, Affordance::Cut)?;
+            let (handle, cut) = level_tool(handle, cut);
+            let grasp = toward_blade(&on_handle_axis(&handle), &cut.origin());
+            vec![cut, grasp]
         }
         Task::Scoop => {
             // One spoon: its bowl and the handle nearest it (a second scoop
@@ -506,6 +518,35 @@ mod tests {
         );
         let (kg, ks) = level_tool(&g, &near);
         assert_eq!((kg.pose, ks.pose), (g.pose, near.pose));
+    }
+
+    #[test]
+    fn a_flat_knife_cuts_level_across_its_blade_on_the_side_seen() {
+        // Handle at the origin side, blade toward (-2, 1); the cut frame
+        // perceived tilted, its direction leaning to one side or the other.
+        let g = frame(
+            Affordance::Grasp,
+            [0.5, 0.0, 0.012],
+            Vector3::x(),
+            Vector3::z(),
+        );
+        let a = Vector3::new(-2.0, 1.0, 0.0).normalize();
+        let side = Vector3::z().cross(&a);
+        for (seen, want) in [(side, side), (-side, -side)] {
+            let dir = (seen + Vector3::new(0.1, 0.2, 0.4)).normalize();
+            let x = Vector3::new(-0.3, -0.5, -0.8);
+            let mut c = frame(Affordance::Cut, [0.42, 0.04, 0.003], x, x.cross(&dir));
+            c.direction = Some(Unit::new_normalize(dir));
+            c.contact = Some(Point3::new(0.41, 0.03, 0.004));
+            let (lg, lc) = level_tool(&g, &c);
+            assert!(close(&lg.x_axis(), &a));
+            assert!(close(&lc.x_axis(), &a), "{}", lc.x_axis().into_inner());
+            assert!(close(&lc.y_axis(), &want), "{}", lc.y_axis().into_inner());
+            assert!(close(&lc.direction.unwrap(), &want));
+            assert!(close(&lc.z_axis(), &a.cross(&want)));
+            // The contact point and the origin are the perceived ones.
+            assert_eq!((lc.contact, lc.origin()), (c.contact, c.origin()));
+        }
     }
 
     #[test]
