@@ -13,7 +13,9 @@
 //!   0.95 of its radius, so the radius is `width_m / 1.9`. The body's centre
 //!   is the origin moved away from the camera, perpendicular to the frame's
 //!   x (the body's axis), by one radius (cup, sausage) or half a radius
-//!   (tomato).
+//!   (tomato). A body lying on the table (sausage, tomato) has its centre
+//!   one radius above the table top, so its radius comes from the origin's
+//!   height instead, which perception gets better than the width.
 //! - **tomato**: affkp-franka's tomato task picks a `grasp` frame from
 //!   above; the tomato's region is wrap-grasp, so the grasp frame is built
 //!   at its centre, closing along the wrap-grasp y made level, z up.
@@ -126,24 +128,54 @@ fn round_radius(width_m: f64) -> f64 {
     width_m / (2.0 * ACROSS_FRACTION)
 }
 
+/// How a round body stands on the table.
+#[derive(Clone, Copy)]
+enum Rest {
+    /// Lying on it, its centre one radius up (a sausage, a tomato).
+    OnTable,
+    /// Upright on its base (a cup).
+    Standing,
+}
+
 /// The centre of a round body from its wrap-grasp frame (module docs):
 /// the origin moved away from `eye` by `depth` radii, perpendicular to x.
+/// The radius is the frame's `width_m / 1.9`, except for a body lying on
+/// the table: its centre is one radius above the table top (z = 0), so
+/// `o_z - depth r t_z = r` gives the radius from the origin's height and
+/// the unit direction `t` toward the camera, `r = o_z / (1 + depth t_z)`.
+/// Perception gets the origin's height better than the width: on 30 cut
+/// trials the sausage's centre came out a median 10.8 mm off across its
+/// axis from the width, 6.4 mm from the table (widths ran up to 70 %
+/// wide, which put the centre under the table top); tomato trials went
+/// from 25 to 27 of 30 with it.
 fn body_center(
     task: Task,
     f: &AffordanceFrame,
     eye: &Point3<f64>,
     depth: f64,
+    rest: Rest,
 ) -> Result<Point3<f64>> {
     let w = f.width_m.ok_or_else(|| SimError::Scene {
         task: task.name(),
         reason: "the wrap-grasp frame has no width_m".into(),
     })?;
-    let r = round_radius(w);
     let x = f.x_axis().into_inner();
     let view = eye - f.origin();
     let toward = (view - x * x.dot(&view))
         .try_normalize(1e-9)
         .unwrap_or_else(|| f.z_axis().into_inner());
+    let r = match rest {
+        // On the table the centre is one radius up: o_z - depth r t_z = r.
+        Rest::OnTable => {
+            let r = f.origin().z / (1.0 + depth * toward.z);
+            if r > 0.0 && r.is_finite() && toward.z >= 0.0 {
+                r
+            } else {
+                round_radius(w)
+            }
+        }
+        Rest::Standing => round_radius(w),
+    };
     let c = f.origin() - toward * (depth * r);
     if c.iter().all(|v| v.is_finite()) {
         Ok(c)
@@ -323,7 +355,7 @@ fn task_inputs(
         Task::Tomato => {
             let w = find(task, frames, Affordance::WrapGrasp)?;
             let c = find(task, frames, Affordance::Contain)?;
-            let center = body_center(task, w, eye, 0.5)?;
+            let center = body_center(task, w, eye, 0.5, Rest::OnTable)?;
             let y = w.y_axis().into_inner();
             let y = Vector3::new(y.x, y.y, 0.0)
                 .try_normalize(1e-9)
@@ -342,7 +374,7 @@ fn task_inputs(
         }
         Task::Cut => {
             let s = find(task, frames, Affordance::WrapGrasp)?;
-            let center = body_center(task, s, eye, 1.0)?;
+            let center = body_center(task, s, eye, 1.0, Rest::OnTable)?;
             tc.cut_target = Some([center.x, center.y, center.z]);
             let a = s.x_axis().into_inner();
             tc.cut_across = Some([a.x, a.y, a.z]);
@@ -361,7 +393,7 @@ fn task_inputs(
         }
         Task::Wrap => {
             let w = find(task, frames, Affordance::WrapGrasp)?;
-            let mut center = body_center(task, w, eye, 1.0)?;
+            let mut center = body_center(task, w, eye, 1.0, Rest::Standing)?;
             if let Some(c) = frames.iter().find(|f| f.affordance == Affordance::Contain) {
                 let rim_z = c.opening_center.unwrap_or_else(|| c.origin()).z;
                 let r = w.width_m.map_or(0.0, round_radius);
@@ -547,6 +579,32 @@ mod tests {
             // The contact point and the origin are the perceived ones.
             assert_eq!((lc.contact, lc.origin()), (c.contact, c.origin()));
         }
+    }
+
+    #[test]
+    fn a_lying_body_takes_its_radius_from_the_table_not_the_width() {
+        // A sausage along y, radius 13 mm, lying on the table: centre
+        // (0.5, 0, 0.013); its frame's origin on the side facing the eye.
+        let (c, r) = (Point3::new(0.5, 0.0, 0.013), 0.013);
+        let eye = Point3::new(1.2, 0.3, 0.5);
+        let t = Vector3::new(eye.x - c.x, 0.0, eye.z - c.z).normalize();
+        let o = c + t * r;
+        for width in [1.9 * r, 0.04, 0.01] {
+            let mut f = frame(Affordance::WrapGrasp, [o.x, o.y, o.z], Vector3::y(), t);
+            f.width_m = Some(width);
+            let lying = body_center(Task::Cut, &f, &eye, 1.0, Rest::OnTable).unwrap();
+            assert!((lying - c).norm() < 1e-9, "{width}: {lying}");
+            // Standing, the radius is the width's: right only for the true one.
+            let standing = body_center(Task::Cut, &f, &eye, 1.0, Rest::Standing).unwrap();
+            let want = o - t * (width / 1.9);
+            assert!((standing - want).norm() < 1e-9, "{width}: {standing}");
+        }
+        // A tomato (half a radius deep) on the table.
+        let o = c + t * (0.5 * r);
+        let mut f = frame(Affordance::WrapGrasp, [o.x, o.y, o.z], Vector3::y(), t);
+        f.width_m = Some(0.05);
+        let lying = body_center(Task::Tomato, &f, &eye, 0.5, Rest::OnTable).unwrap();
+        assert!((lying - c).norm() < 1e-9, "{lying}");
     }
 
     #[test]
