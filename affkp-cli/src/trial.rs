@@ -27,9 +27,9 @@
 //! (how many frames perception gave), `affordances` (their names),
 //! `frame_errors` (for each true frame the task uses, its `affordance` and
 //! `error_m`, the distance to the nearest found frame of that affordance,
-//! null when none was found), the rule's `metrics`), `OUT/summary.md` (Table III's form, also printed) and
-//! `OUT/trial-0.png` (snapshots of the first trial; `--picture K` draws
-//! trial K instead, to look at a failure).
+//! null when none was found), the rule's `metrics`), `OUT/summary.md`
+//! (Table III's form, also printed) and `OUT/trial-0.png` (snapshots of the
+//! first trial; `--picture K` draws trial K instead, to look at a failure).
 
 use std::io::Write;
 use std::path::PathBuf;

@@ -272,9 +272,8 @@ fn handle_to_tool(handle: &AffordanceFrame, tool: &AffordanceFrame) -> Option<Ve
 /// `scoop` frame gets z along the line away from the handle and x (the
 /// bowl's opening) up or down as perceived; a `cut` frame gets x along the
 /// line and y (its cutting `direction`, toward the edge) level across it,
-/// on the side perceived. Frames of a true flat tool
-/// already have this form (affkp's keypoint conventions), so the ground
-/// truth is unchanged.
+/// on the side perceived. Frames of a true flat tool already have this
+/// form (affkp's keypoint conventions), so the ground truth is unchanged.
 fn level_tool(
     handle: &AffordanceFrame,
     tool: &AffordanceFrame,
@@ -361,13 +360,9 @@ fn task_inputs(
                 .try_normalize(1e-9)
                 .unwrap_or(Vector3::y());
             let z = Vector3::z();
-            let r = Rotation3::from_basis_unchecked(&[y.cross(&z), y, z]);
             let mut g = AffordanceFrame::new(
                 Affordance::Grasp,
-                Isometry3::from_parts(
-                    Translation3::from(center.coords),
-                    UnitQuaternion::from_rotation_matrix(&r),
-                ),
+                Isometry3::from_parts(Translation3::from(center.coords), from_x_z(y.cross(&z), z)),
             );
             g.width_m = w.width_m;
             vec![g, c.clone()]
