@@ -10,6 +10,14 @@
 //! convergence). Joint limits are enforced by clamping every iterate into the
 //! open limit box; a run that stalls restarts from a seeded random
 //! configuration (as TRAC-IK and the robotics toolbox do).
+//!
+//! Limitation: at the outer edge of the workspace (the elbow at the stretch
+//! singularity, q4 near -0.467 rad for the Panda, where the shoulder-wrist
+//! distance peaks; manipulability below about 1e-3) a pose can be reachable
+//! only for q7 inside a window of a few milliradians. Damped steps reach
+//! such a pose to about 0.1 mm and stall; the solver then returns
+//! [`FrankaError::NotConverged`] with that residual rather than a looser
+//! answer. Starting from a configuration near the answer still converges.
 
 use nalgebra::{Isometry3, Matrix6, Vector6};
 use rand::rngs::Xoshiro256PlusPlus;
