@@ -44,7 +44,7 @@ use std::time::Instant;
 use affkp::data::{GtRegion, Sample, Scene, SceneConfig, ToolCategory, draw_sample};
 use affkp::frames::{AffordanceFrame, isometry_from_rows};
 use affkp::franka::{
-    PlanConfig, Q_READY, Robot, Scene as CollisionScene, Task, plan_task_in_scene,
+    Perceived, PlanConfig, Q_READY, Robot, Scene as CollisionScene, Task, plan_task_in_scene,
 };
 use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
 use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
@@ -360,9 +360,19 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let robot = Robot::panda();
     let mut plans = Vec::new();
     // The stage-2 cloud in the base is the scene the motions must avoid;
-    // the grasped objects (5 cm around grasp frames) and the table at the
-    // grasp are allowed contacts.
-    let config = PlanConfig::default();
+    // the grasped objects (affkp_franka::grasped_object_radius_m around
+    // grasp frames) and the table at the
+    // grasp are allowed contacts. The frames are perceived ones: the plan
+    // rebuilds what each task needs from their origins, the camera's
+    // position and the table (affkp_franka::perceived).
+    let config = PlanConfig {
+        perceived: Some(Perceived {
+            eye: camera_in_base,
+            table_z_m: frame.table_z,
+            ..Perceived::default()
+        }),
+        ..PlanConfig::default()
+    };
     let points: Vec<Point3<f64>> = d
         .cloud
         .points()
@@ -377,7 +387,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
     {
-        obstacles = obstacles.with_object(&f.origin(), 0.05)?;
+        obstacles = obstacles.with_grasped(f)?;
     }
     for (task, frames) in tasks(&frames) {
         let t = Instant::now();

@@ -14,12 +14,21 @@
 //! collision-checked (`affkp_franka::plan_task_in_scene`): a transfer that
 //! would collide detours (its waypoint gains a `via` list in the JSON), and
 //! a collision that cannot be avoided is an error naming the waypoint.
+//!
+//! With `--eye X,Y,Z` (the camera's position in the base frame) the frames
+//! are taken as perceived ones and go through `affkp_franka::perceived`
+//! first (a round body's centre from the side it was seen from, a flat
+//! tool's frames levelled from its two region origins, the tomato's top
+//! grasp from its `wrap-grasp` frame, the cut target from a sausage's
+//! `wrap-grasp` frame, the spoon pitched over the bowl); `--table-z` is
+//! then also the table those bodies lie on.
 
 use std::path::PathBuf;
 
 use affkp_core::PointCloud;
 use affkp_franka::{
-    Affordance, AffordanceFrame, PlanConfig, Q_READY, Scene, Task, plan_task, plan_task_in_scene,
+    Affordance, AffordanceFrame, Perceived, PlanConfig, Q_READY, Scene, Task, plan_task,
+    plan_task_in_scene,
 };
 use anyhow::{Context, Result};
 
@@ -54,9 +63,14 @@ pub struct Args {
     #[arg(long, value_name = "CLOUD.ply")]
     scene: Option<PathBuf>,
     /// With --scene: a table at this base height (m); its points leave the
-    /// obstacles and the fingertips may touch it at the grasp.
-    #[arg(long, value_name = "Z", allow_hyphen_values = true, requires = "scene")]
+    /// obstacles and the fingertips may touch it at the grasp. With --eye:
+    /// the table the perceived bodies lie on.
+    #[arg(long, value_name = "Z", allow_hyphen_values = true)]
     table_z: Option<f64>,
+    /// The frames are perceived, by a camera at X,Y,Z (metres, base frame):
+    /// plan through affkp_franka::perceived (module docs).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    eye: Option<String>,
     /// With --scene: points within this distance (m) of a grasp or
     /// wrap-grasp frame's origin are the object, which the fingers may touch.
     #[arg(long, value_name = "R", default_value_t = 0.05, requires = "scene")]
@@ -74,6 +88,20 @@ enum TaskArg {
     Scoop,
     /// Wrap-grasp and lift a cup.
     Wrap,
+}
+
+/// Three finite numbers `X,Y,Z` (metres) for the flag `flag`.
+fn parse_xyz(flag: &str, t: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = t
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .with_context(|| format!("{flag} {t:?}: expected X,Y,Z in metres"))?;
+    anyhow::ensure!(
+        v.len() == 3 && v.iter().all(|x| x.is_finite()),
+        "{flag} {t:?}: expected 3 finite numbers X,Y,Z"
+    );
+    Ok([v[0], v[1], v[2]])
 }
 
 /// Runs `affkp plan`.
@@ -100,16 +128,21 @@ pub fn run(args: Args) -> Result<()> {
         None => PlanConfig::default(),
     };
     if let Some(t) = &args.cut_target {
-        let v: Vec<f64> = t
-            .split(',')
-            .map(|x| x.trim().parse::<f64>())
-            .collect::<std::result::Result<_, _>>()
-            .with_context(|| format!("--cut-target {t:?}: expected X,Y,Z in metres"))?;
-        anyhow::ensure!(
-            v.len() == 3 && v.iter().all(|x| x.is_finite()),
-            "--cut-target {t:?}: expected 3 finite numbers X,Y,Z"
-        );
-        config.task.cut_target = Some([v[0], v[1], v[2]]);
+        config.task.cut_target = Some(parse_xyz("--cut-target", t)?);
+    }
+    anyhow::ensure!(
+        args.table_z.is_none() || args.scene.is_some() || args.eye.is_some(),
+        "--table-z needs --scene or --eye"
+    );
+    if let Some(e) = &args.eye {
+        let eye = parse_xyz("--eye", e)?;
+        let p = Perceived {
+            eye: eye.into(),
+            table_z_m: args.table_z,
+            ..config.perceived.unwrap_or_default()
+        };
+        p.validate().context("--eye / --table-z")?;
+        config.perceived = Some(p);
     }
     let frames: Vec<AffordanceFrame> = crate::output::read_json(&args.frames, "frames")?;
     let plan = match &args.scene {

@@ -161,21 +161,6 @@ fn perception_error(errors: &[(Affordance, f64)]) -> Option<f64> {
     (!errors.is_empty() && sum.is_finite()).then(|| sum / errors.len() as f64)
 }
 
-/// The radius around a grasp or wrap-grasp frame's origin whose cloud
-/// points belong to the object the hand takes (allowed finger and palm
-/// contacts): half the gripper width plus 4 cm (a cup's rim above its
-/// mid-height), at least 8 cm.
-fn object_radius_m(f: &AffordanceFrame) -> f64 {
-    let r = f.width_m.map_or(0.08, |w| (0.5 * w + 0.04).max(0.08));
-    // A wrap-grasp frame sits on the body's side facing the camera, at
-    // mid-height: a trial's cup reaches its far rim from there.
-    if f.affordance == Affordance::WrapGrasp {
-        r.max(affkp_sim::MAX_CUP_HEIGHT_M + 0.01)
-    } else {
-        r
-    }
-}
-
 /// One trial's line of `trials.jsonl`, and its outcome's snapshots.
 struct Record {
     line: serde_json::Value,
@@ -267,7 +252,7 @@ fn one_trial(
             .iter()
             .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
         {
-            obstacles = obstacles.with_object(&f.origin(), object_radius_m(f))?;
+            obstacles = obstacles.with_grasped(f)?;
         }
         plan_waypoints_in_scene(robot, task, &waypoints, &Q_READY, &franka, &obstacles)
     } else {

@@ -231,3 +231,64 @@ fn plan_with_a_scene_is_todays_plan_in_free_space_and_refuses_a_start_in_collisi
     assert!(!missing.status.success());
     assert!(String::from_utf8_lossy(&missing.stderr).contains("missing.ply"));
 }
+
+/// `--eye` plans from perceived frames: a cup's wrap-grasp origin, seen
+/// on its near side from a camera at +x, moves one radius onto its axis;
+/// a bad eye or a --table-z with neither --scene nor --eye is refused.
+#[test]
+fn plan_with_an_eye_moves_the_wrap_grasp_onto_the_cups_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = 0.035;
+    let frames = json!([
+        {"affordance": "wrap-grasp", "origin": [0.55 + r, 0.0, 0.08], "rotation": [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
+         "width_m": 1.9 * r}
+    ]);
+    std::fs::write(dir.path().join("frames.json"), frames.to_string()).unwrap();
+    let grasp_at = |extra: &[&str]| {
+        let out = affkp()
+            .current_dir(dir.path())
+            .args(["plan", "--task", "wrap", "--frames", "frames.json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let w = v["waypoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|w| w["name"] == "grasp")
+            .unwrap()
+            .clone();
+        [0, 1, 2].map(|i| w["tcp"][i][3].as_f64().unwrap())
+    };
+    let raw = grasp_at(&[]);
+    let seen = grasp_at(&["--eye", "1.2,0,0.5", "--table-z", "0"]);
+    let d = [seen[0] - raw[0], seen[1] - raw[1], seen[2] - raw[2]];
+    assert!(
+        (d[0] + r).abs() < 1e-6 && d[1].abs() < 1e-6 && d[2].abs() < 1e-6,
+        "{d:?}"
+    );
+    for bad in [
+        vec!["--eye", "1,2"],
+        vec!["--eye", "nan,0,1"],
+        vec!["--table-z", "0"],
+    ] {
+        let out = affkp()
+            .current_dir(dir.path())
+            .args(["plan", "--task", "wrap", "--frames", "frames.json"])
+            .args(&bad)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{bad:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--eye") || err.contains("--table-z"),
+            "{bad:?}: {err}"
+        );
+    }
+}

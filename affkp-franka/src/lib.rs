@@ -125,6 +125,7 @@ mod error;
 mod ik_analytic;
 mod ik_numeric;
 mod limits;
+pub mod perceived;
 mod plan;
 pub mod plan_scene;
 mod pose;
@@ -144,6 +145,11 @@ pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
 pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
+pub use perceived::{
+    ACROSS_FRACTION, FINGER_CENTER_Z, FINGER_HALF, FINGERTIP_TABLE_CLEARANCE_M,
+    KNIFE_GRASP_SHIFT_M, MIN_HANDLE_SPAN_M, PALM_CENTER_Z, PALM_HALF, PALM_RIM_CLEARANCE_M,
+    Perceived, perceived_task_frames, perceived_task_waypoints,
+};
 pub use plan_scene::{CollisionConfig, plan_task_in_scene, plan_waypoints_in_scene};
 pub use pose::{
     RIGID_TOLERANCE, from_libfranka, from_row_major, isometry_from_matrix, pose_distance,
@@ -156,12 +162,12 @@ pub use robot::{
 pub use rrt::{MAX_RRT_ITERATIONS, RrtConfig, rrt_connect};
 pub use scene::{
     Contact, HandState, MAX_PATH_CHECKS, MAX_SCENE_POINTS, Obstacle, PathContact, Scene,
-    SceneConfig, check_path, collides,
+    SceneConfig, WRAP_OBJECT_RADIUS_M, check_path, collides, grasped_object_radius_m,
 };
 
 pub use plan::{
-    Continuity, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint, ik_candidates,
-    plan_task, plan_waypoints, solve_near,
+    Continuity, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint, WRAP_TURNS_RAD,
+    ik_candidates, plan_task, plan_waypoints, solve_near,
 };
 pub use report::{PlanReport, PlanSummary, SampleReport, WaypointReport};
 pub use task::{

@@ -1,7 +1,8 @@
 //! From TCP waypoints to joint waypoints (IK with continuity) to a timed
 //! joint trajectory.
 
-use nalgebra::Isometry3;
+use affkp_core::Affordance;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FrankaError, Result};
@@ -10,8 +11,7 @@ use crate::ik_numeric::NumericIk;
 use crate::limits::Joints;
 use crate::robot::{EndFrame, Robot};
 use crate::task::{
-    Gripper, HandTurn, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints,
-    task_waypoints_with_hand,
+    Gripper, HandTurn, Motion, Task, TaskConfig, TcpWaypoint, task_waypoints_with_hand,
 };
 use crate::trajectory::{JointWaypoint, Trajectory, TrajectoryConfig};
 use affkp_frames::AffordanceFrame;
@@ -33,6 +33,11 @@ pub struct PlanConfig {
     /// Collision checking and the collision-free path search
     /// ([`crate::plan_task_in_scene`]; unused by [`plan_task`]).
     pub collision: crate::plan_scene::CollisionConfig,
+    /// Frames from perception: where the camera was and the table is.
+    /// When set, [`plan_task`] and [`crate::plan_task_in_scene`] first
+    /// apply the adjustments of [`crate::perceived`] (none by default:
+    /// the frames are taken as they are).
+    pub perceived: Option<crate::Perceived>,
 }
 
 /// How linear moves are tracked so that the arm stays on one IK branch.
@@ -85,6 +90,9 @@ impl PlanConfig {
     pub fn validate(&self) -> Result<()> {
         crate::task::check_config(&self.task)?;
         self.trajectory.validate()?;
+        if let Some(p) = &self.perceived {
+            p.validate()?;
+        }
         let bad = |name: &'static str, value: f64, reason: &'static str| {
             Err(FrankaError::InvalidParameter {
                 name,
@@ -462,14 +470,79 @@ pub fn plan_task(
     cfg: &PlanConfig,
 ) -> Result<Plan> {
     cfg.validate()?;
-    let waypoints = task_waypoints(task, frames, &cfg.task)?;
-    match plan_waypoints(robot, task, &waypoints, start, cfg) {
-        Ok(plan) => Ok(plan),
-        Err(first) => {
-            // The same grasps with the hand turned by a half turn: another
-            // arm posture, the same grasp for a parallel gripper.
-            let flipped = task_waypoints_with_hand(task, frames, &cfg.task, HandTurn::HalfTurn)?;
-            plan_waypoints(robot, task, &flipped, start, cfg).map_err(|_| first)
+    plan_alternatives(task, frames, cfg, |w| {
+        plan_waypoints(robot, task, w, start, cfg)
+    })
+}
+
+/// Turns of a wrap-grasp frame about its body's axis (its x) that the
+/// planners try, in order, when neither the natural hand nor its half
+/// turn can be planned (radians): a round body can be gripped from any
+/// side, and in clutter the side the rule picks may be blocked.
+pub const WRAP_TURNS_RAD: [f64; 6] = [
+    std::f64::consts::FRAC_PI_6,
+    -std::f64::consts::FRAC_PI_6,
+    std::f64::consts::FRAC_PI_3,
+    -std::f64::consts::FRAC_PI_3,
+    std::f64::consts::FRAC_PI_2,
+    -std::f64::consts::FRAC_PI_2,
+];
+
+/// Plans the task's waypoints with `plan`: as the task's rule gives them,
+/// then with the hand turned by a half turn (another arm posture, the same
+/// grasp for a parallel gripper), then, for the wrap task, with the
+/// wrap-grasp frames turned about the body's axis by each of
+/// [`WRAP_TURNS_RAD`]. The first plan found wins; when none is, the first
+/// attempt's error is returned.
+pub(crate) fn plan_alternatives(
+    task: Task,
+    frames: &[AffordanceFrame],
+    cfg: &PlanConfig,
+    mut plan: impl FnMut(&[TcpWaypoint]) -> Result<Plan>,
+) -> Result<Plan> {
+    let waypoints = config_waypoints(task, frames, cfg, HandTurn::Natural)?;
+    let first = match plan(&waypoints) {
+        Ok(p) => return Ok(p),
+        Err(e) => e,
+    };
+    let flipped = config_waypoints(task, frames, cfg, HandTurn::HalfTurn)?;
+    if let Ok(p) = plan(&flipped) {
+        return Ok(p);
+    }
+    if task == Task::Wrap {
+        for turn in WRAP_TURNS_RAD {
+            let turned: Vec<AffordanceFrame> = frames
+                .iter()
+                .map(|f| {
+                    let mut f = f.clone();
+                    if f.affordance == Affordance::WrapGrasp {
+                        f.pose.rotation *=
+                            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), turn);
+                    }
+                    f
+                })
+                .collect();
+            let Ok(w) = config_waypoints(task, &turned, cfg, HandTurn::Natural) else {
+                continue;
+            };
+            if let Ok(p) = plan(&w) {
+                return Ok(p);
+            }
         }
+    }
+    Err(first)
+}
+
+/// The task's waypoints from `frames`, through [`crate::perceived`] when
+/// `cfg.perceived` is set.
+pub(crate) fn config_waypoints(
+    task: Task,
+    frames: &[AffordanceFrame],
+    cfg: &PlanConfig,
+    hand: HandTurn,
+) -> Result<Vec<TcpWaypoint>> {
+    match &cfg.perceived {
+        Some(p) => crate::perceived::perceived_task_waypoints(task, frames, p, &cfg.task, hand),
+        None => task_waypoints_with_hand(task, frames, &cfg.task, hand),
     }
 }

@@ -30,10 +30,7 @@ use crate::plan::{Plan, PlanConfig, plan_waypoints_preferring};
 use crate::robot::Robot;
 use crate::rrt::{RrtConfig, rrt_connect};
 use crate::scene::{HandState, Scene, SceneConfig, check_path, collides};
-use crate::task::{
-    FRANKA_HAND_MAX_WIDTH_M, Gripper, HandTurn, Motion, Task, TcpWaypoint, task_waypoints,
-    task_waypoints_with_hand,
-};
+use crate::task::{FRANKA_HAND_MAX_WIDTH_M, Gripper, Motion, Task, TcpWaypoint};
 use crate::trajectory::{JointWaypoint, Trajectory};
 use affkp_frames::AffordanceFrame;
 
@@ -106,15 +103,9 @@ pub fn plan_task_in_scene(
     scene: &Scene,
 ) -> Result<Plan> {
     cfg.validate()?;
-    let waypoints = task_waypoints(task, frames, &cfg.task)?;
-    match plan_waypoints_in_scene(robot, task, &waypoints, start, cfg, scene) {
-        Ok(plan) => Ok(plan),
-        Err(first) => {
-            // As plan_task: the same grasps with the hand turned by a half turn.
-            let flipped = task_waypoints_with_hand(task, frames, &cfg.task, HandTurn::HalfTurn)?;
-            plan_waypoints_in_scene(robot, task, &flipped, start, cfg, scene).map_err(|_| first)
-        }
-    }
+    crate::plan::plan_alternatives(task, frames, cfg, |w| {
+        plan_waypoints_in_scene(robot, task, w, start, cfg, scene)
+    })
 }
 
 /// As [`plan_waypoints`](crate::plan_waypoints), collision-free in `scene` (see the

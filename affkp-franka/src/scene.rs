@@ -266,6 +266,29 @@ impl HandState {
     }
 }
 
+/// Least radius of the object around a wrap-grasp frame's origin
+/// ([`grasped_object_radius_m`]), metres: the frame sits on the body's
+/// side facing the camera, at mid-height, and a cup up to 10 cm tall
+/// reaches its far rim from there.
+pub const WRAP_OBJECT_RADIUS_M: f64 = 0.11;
+
+/// The radius around a grasp or wrap-grasp frame's origin whose cloud
+/// points belong to the object the hand takes (allowed finger and palm
+/// contacts): half the frame's width plus 4 cm (a cup's rim above its
+/// mid-height), at least 8 cm (8 cm without a width), and at least
+/// [`WRAP_OBJECT_RADIUS_M`] for a wrap-grasp frame.
+pub fn grasped_object_radius_m(f: &affkp_frames::AffordanceFrame) -> f64 {
+    let r = f
+        .width_m
+        .filter(|w| w.is_finite())
+        .map_or(0.08, |w| (0.5 * w + 0.04).clamp(0.08, 1.0));
+    if f.affordance == affkp_core::Affordance::WrapGrasp {
+        r.max(WRAP_OBJECT_RADIUS_M)
+    } else {
+        r
+    }
+}
+
 /// Most points a scene may hold (affkp-core's cloud limit).
 pub const MAX_SCENE_POINTS: usize = affkp_core::MAX_CLOUD_POINTS;
 
@@ -320,6 +343,15 @@ impl Scene {
             object: PointSet::default(),
             table_m: None,
         }
+    }
+
+    /// Declares the object that `frame` (a grasp or wrap-grasp frame)
+    /// takes: the points within [`grasped_object_radius_m`] of its origin.
+    ///
+    /// # Errors
+    /// As [`Scene::with_object`].
+    pub fn with_grasped(self, frame: &affkp_frames::AffordanceFrame) -> Result<Self> {
+        self.with_object(&frame.origin(), grasped_object_radius_m(frame))
     }
 
     /// Declares the object to be grasped: the obstacle points within

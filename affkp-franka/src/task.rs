@@ -15,6 +15,12 @@
 //! | `scoop` | `grasp` (spoon handle), `scoop` (spoon bowl), `contain` (the bowl) | grasp `width_m`; contain `opening_center` |
 //! | `wrap` | `wrap-grasp` (the cup) | `width_m` (required) |
 //!
+//! The wrap grasp comes from the robot's side, tilted down by
+//! [`TaskConfig::wrap_tilt_rad`], for a body standing up (its frame's x,
+//! the body's axis, within 45 degrees of vertical); a body lying on its
+//! side (a mug knocked over, a bottle) is gripped from straight above,
+//! closing level across its axis.
+//!
 //! With several frames of one affordance, `tomato` and `wrap` take the first;
 //! `cut` and `scoop` take the tool frame (`cut`, `scoop`) and the `grasp`
 //! frame nearest each other, the blade or bowl and the handle of one tool
@@ -198,7 +204,7 @@ pub struct TcpWaypoint {
     pub at_table: bool,
 }
 
-fn find(
+pub(crate) fn find(
     task: Task,
     frames: &[AffordanceFrame],
     affordance: Affordance,
@@ -750,14 +756,30 @@ fn scoop(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result
     Ok(out)
 }
 
+/// Whether a wrap-grasp frame's body lies on its side: its axis (the
+/// frame's x) nearer horizontal than vertical.
+pub(crate) fn lies_on_its_side(f: &AffordanceFrame) -> bool {
+    f.x_axis().z.abs() < std::f64::consts::FRAC_1_SQRT_2
+}
+
 /// Wrap-grasp a cup from the robot's side, tilted down, close to the width
-/// kp1-kp2, lift and hold.
+/// kp1-kp2, lift and hold; a body lying on its side from above, closing
+/// level across its axis.
 fn wrap(frames: &[AffordanceFrame], cfg: &TaskConfig, hand: HandTurn) -> Result<Vec<TcpWaypoint>> {
     let task = Task::Wrap;
     let f = find(task, frames, Affordance::WrapGrasp)?;
     let w = width(task, f, cfg, true)?;
-    let [_, y, z] = f.axes();
+    let [x, y, z] = f.axes();
     let o = f.pose.translation.vector;
+    if lies_on_its_side(f) {
+        let across = UP.cross(&x);
+        let grasp = hand.apply(hand_pose(task, &o, &across, &-UP, &radial(&o))?);
+        let mut out = pick(&grasp, w, cfg);
+        if let Some(lift) = out.last_mut() {
+            lift.dwell_s = cfg.hold_s;
+        }
+        return Ok(out);
+    }
     // Approach from the robot's side: TCP z along the frame's z turned
     // away from the base (tilted down, below); the hand's x up (the
     // wrist pitched from its q_ready posture).

@@ -679,3 +679,22 @@ fn an_ik_posture_in_collision_gives_way_to_a_free_one() {
             .is_none()
     );
 }
+
+/// The object around a grasp frame: half its width plus 4 cm, at least
+/// 8 cm; around a wrap-grasp frame at least 11 cm; a width that is not
+/// finite counts as none.
+#[test]
+fn the_grasped_object_radius_follows_the_width() {
+    use affkp_franka::{Affordance, AffordanceFrame, grasped_object_radius_m};
+    let at = |a: Affordance, w: Option<f64>| {
+        let mut f = AffordanceFrame::new(a, affkp_franka::nalgebra::Isometry3::identity());
+        f.width_m = w;
+        grasped_object_radius_m(&f)
+    };
+    assert_eq!(at(Affordance::Grasp, Some(0.02)), 0.08);
+    assert!((at(Affordance::Grasp, Some(0.1)) - 0.09).abs() < 1e-12);
+    assert_eq!(at(Affordance::Grasp, None), 0.08);
+    assert_eq!(at(Affordance::Grasp, Some(f64::NAN)), 0.08);
+    assert_eq!(at(Affordance::WrapGrasp, Some(0.07)), 0.11);
+    assert!((at(Affordance::WrapGrasp, Some(0.16)) - 0.12).abs() < 1e-12);
+}

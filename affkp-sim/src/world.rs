@@ -21,18 +21,7 @@ use crate::scene::TrialScene;
 /// -0.15 m to 1.05 m) and 1.4 m in y.
 pub const TABLE_THICKNESS_M: f64 = 0.05;
 
-/// The Franka Hand's geometry in the TCP frame (metres): each finger pad is
-/// a box `2 * FINGER_HALF` centred `FINGER_CENTER_Z` along the TCP z, its
-/// inner face at `y = +-width / 2`; the palm a box `2 * PALM_HALF` centred
-/// at `PALM_CENTER_Z`. From `franka_description`'s hand: fingers 54 mm long
-/// ending 9 mm past the TCP, pads about 21 mm wide.
-pub const FINGER_HALF: [f64; 3] = [0.0105, 0.006, 0.027];
-/// Centre of a finger pad along the TCP z axis.
-pub const FINGER_CENTER_Z: f64 = -0.018;
-/// Half extents of the palm (hand housing).
-pub const PALM_HALF: [f64; 3] = [0.025, 0.1, 0.025];
-/// Centre of the palm along the TCP z axis.
-pub const PALM_CENTER_Z: f64 = -0.07;
+pub use affkp_franka::{FINGER_CENTER_Z, FINGER_HALF, PALM_CENTER_Z, PALM_HALF};
 
 /// Physical parameters of a trial.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

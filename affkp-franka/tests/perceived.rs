@@ -1,0 +1,280 @@
+//! Planning from perceived frames (`PlanConfig::perceived`): the frames a
+//! task reads are rebuilt from region origins, the camera and the table.
+
+use affkp_franka::nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use affkp_franka::{
+    FrankaError, HandState, HandTurn, Perceived, PlanConfig, Q_READY, Robot, Scene, SceneConfig,
+    Task, TaskConfig, TaskFrame, WRAP_TURNS_RAD, collides, perceived_task_frames,
+    perceived_task_waypoints, plan_task, plan_task_in_scene, plan_waypoints_in_scene,
+    task_waypoints,
+};
+
+fn frame(affordance: &str, origin: [f64; 3], x: [f64; 3], y: [f64; 3]) -> TaskFrame {
+    let (x, y) = (Vector3::from(x).normalize(), Vector3::from(y).normalize());
+    let r = Rotation3::from_basis_unchecked(&[x, y, x.cross(&y)]);
+    TaskFrame::new(
+        affordance.parse().unwrap(),
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(origin)),
+            UnitQuaternion::from_rotation_matrix(&r),
+        ),
+    )
+}
+
+fn pose_of(plan: &affkp_franka::Plan, name: &str) -> Isometry3<f64> {
+    plan.waypoints
+        .iter()
+        .find(|w| w.waypoint.name == name)
+        .unwrap_or_else(|| panic!("no {name} waypoint"))
+        .waypoint
+        .pose
+}
+
+/// A cup of radius 3.5 cm standing at (0.55, 0, 0.08), seen from +x: its
+/// wrap-grasp origin lies on the side facing the camera, one radius out.
+/// With the camera given, the grasp moves onto the cup's axis.
+#[test]
+fn a_wrap_grasp_moves_onto_the_axis_away_from_the_camera() {
+    let r = 0.035;
+    let mut cup = frame(
+        "wrap-grasp",
+        [0.55 + r, 0.0, 0.08],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    cup.width_m = Some(1.9 * r);
+    let robot = Robot::panda();
+    let raw = plan_task(
+        &robot,
+        Task::Wrap,
+        &[cup.clone()],
+        &Q_READY,
+        &PlanConfig::default(),
+    )
+    .unwrap();
+    let cfg = PlanConfig {
+        perceived: Some(Perceived {
+            eye: Point3::new(1.2, 0.0, 0.5),
+            table_z_m: Some(0.0),
+            ..Perceived::default()
+        }),
+        ..PlanConfig::default()
+    };
+    let moved = plan_task(&robot, Task::Wrap, &[cup], &Q_READY, &cfg).unwrap();
+    let (a, b) = (pose_of(&raw, "grasp"), pose_of(&moved, "grasp"));
+    let shift = b.translation.vector - a.translation.vector;
+    assert!(
+        (shift - Vector3::new(-r, 0.0, 0.0)).norm() < 1e-9,
+        "{shift}"
+    );
+    assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+}
+
+/// A sausage of radius 1.3 cm lying along x on the table: the cut target
+/// is its centre, from its origin's height over the table, whatever width
+/// was perceived; a target given in the config is kept.
+#[test]
+fn the_cut_target_is_the_sausages_centre_unless_given() {
+    let (c, r) = (Point3::new(0.5, 0.25, 0.013), 0.013);
+    let eye = Point3::new(0.5, 0.9, 0.6);
+    let t = Vector3::new(0.0, eye.y - c.y, eye.z - c.z).normalize();
+    let o = c + t * r;
+    let mut sausage = frame("wrap-grasp", [o.x, o.y, o.z], [1.0, 0.0, 0.0], t.into());
+    sausage.width_m = Some(0.04);
+    let mut handle = frame(
+        "grasp",
+        [0.4, 0.0, 0.012],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    handle.width_m = Some(0.02);
+    let mut blade = frame("cut", [0.4, 0.12, 0.01], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
+    blade.contact = Some(Point3::new(0.41, 0.12, 0.005));
+    let frames = [sausage, handle, blade];
+    let p = Perceived {
+        eye,
+        ..Perceived::default()
+    };
+    let (_, tc) = perceived_task_frames(Task::Cut, &frames, &p, &TaskConfig::default()).unwrap();
+    let got = Point3::from(tc.cut_target.unwrap());
+    assert!((got - c).norm() < 1e-9, "{got}");
+    assert_eq!(tc.cut_across, Some([1.0, 0.0, 0.0]));
+    let given = TaskConfig {
+        cut_target: Some([0.45, 0.2, 0.02]),
+        ..TaskConfig::default()
+    };
+    let (_, tc) = perceived_task_frames(Task::Cut, &frames, &p, &given).unwrap();
+    assert_eq!(tc.cut_target, given.cut_target);
+}
+
+/// The spoon is pitched by the configured tilt over and in the bowl, and
+/// not elsewhere.
+#[test]
+fn the_spoon_is_pitched_over_the_bowl() {
+    let mut spoon = frame(
+        "grasp",
+        [0.45, 0.15, 0.012],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    spoon.width_m = Some(0.015);
+    let scoop = frame(
+        "scoop",
+        [0.45, 0.27, 0.012],
+        [0.0, 0.0, 1.0],
+        [-1.0, 0.0, 0.0],
+    );
+    let mut bowl = frame(
+        "contain",
+        [0.5, -0.15, 0.05],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    bowl.opening_center = Some(Point3::new(0.5, -0.15, 0.08));
+    bowl.opening_size_m = Some([0.16, 0.16]);
+    let frames = [spoon, scoop, bowl];
+    let cfg = TaskConfig::default();
+    let at = |tilt: f64| {
+        let p = Perceived {
+            eye: Point3::new(1.0, 0.0, 0.8),
+            scoop_tilt_rad: tilt,
+            ..Perceived::default()
+        };
+        perceived_task_waypoints(Task::Scoop, &frames, &p, &cfg, HandTurn::Natural).unwrap()
+    };
+    let (level, tilted) = (at(0.0), at(0.5));
+    assert_eq!(level.len(), tilted.len());
+    for (a, b) in level.iter().zip(&tilted) {
+        let angle = a.pose.rotation.angle_to(&b.pose.rotation);
+        if matches!(a.name, "above-contain" | "enter" | "sweep" | "leave") {
+            assert!((angle - 0.5).abs() < 1e-9, "{}: {angle}", a.name);
+        } else {
+            assert!(
+                angle < 1e-12 && a.pose.translation == b.pose.translation,
+                "{}",
+                a.name
+            );
+        }
+    }
+}
+
+#[test]
+fn a_bad_viewpoint_is_named() {
+    let mut cup = frame(
+        "wrap-grasp",
+        [0.55, 0.0, 0.08],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    cup.width_m = Some(0.07);
+    let robot = Robot::panda();
+    for (p, name) in [
+        (
+            Perceived {
+                eye: Point3::new(f64::NAN, 0.0, 1.0),
+                ..Perceived::default()
+            },
+            "eye",
+        ),
+        (
+            Perceived {
+                table_z_m: Some(f64::INFINITY),
+                ..Perceived::default()
+            },
+            "table_z_m",
+        ),
+        (
+            Perceived {
+                scoop_tilt_rad: 2.0,
+                ..Perceived::default()
+            },
+            "scoop_tilt_rad",
+        ),
+    ] {
+        let cfg = PlanConfig {
+            perceived: Some(p),
+            ..PlanConfig::default()
+        };
+        match plan_task(&robot, Task::Wrap, &[cup.clone()], &Q_READY, &cfg) {
+            Err(FrankaError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
+
+/// A body lying on its side (axis level) is wrap-grasped from straight
+/// above, closing level across its axis; a standing one from the side.
+#[test]
+fn a_lying_body_is_wrap_grasped_from_above() {
+    let axis = Vector3::new(1.0, 1.0, 0.0).normalize();
+    let mut mug = frame("wrap-grasp", [0.5, 0.1, 0.04], axis.into(), [0.0, 0.0, 1.0]);
+    mug.width_m = Some(0.07);
+    let w = task_waypoints(Task::Wrap, &[mug], &TaskConfig::default()).unwrap();
+    let grasp = w.iter().find(|w| w.name == "grasp").unwrap();
+    let approach = grasp.pose.rotation * Vector3::z();
+    let closing = grasp.pose.rotation * Vector3::y();
+    assert!((approach + Vector3::z()).norm() < 1e-9, "{approach}");
+    assert!(
+        closing.z.abs() < 1e-9 && closing.dot(&axis).abs() < 1e-9,
+        "{closing}"
+    );
+    assert_eq!(grasp.pose.translation.vector, Vector3::new(0.5, 0.1, 0.04));
+    let pre = w.iter().find(|w| w.name == "pre-grasp").unwrap();
+    assert!(pre.pose.translation.z > grasp.pose.translation.z + 0.05);
+    // Standing: the approach comes from the side, tilted down by 45 degrees.
+    let mut cup = frame(
+        "wrap-grasp",
+        [0.5, 0.1, 0.04],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    cup.width_m = Some(0.07);
+    let w = task_waypoints(Task::Wrap, &[cup], &TaskConfig::default()).unwrap();
+    let approach = w[1].pose.rotation * Vector3::z();
+    assert!(
+        (approach.z + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-9,
+        "{approach}"
+    );
+}
+
+/// A point where the rule's wrap approach puts the palm at the pre-grasp
+/// blocks it and its
+/// half turn; the planner then grips the cup from another side, one of
+/// `WRAP_TURNS_RAD` about its axis, and that plan is free of the point.
+#[test]
+fn a_blocked_wrap_grasp_turns_about_the_cups_axis() {
+    let mut cup = frame(
+        "wrap-grasp",
+        [0.55, 0.0, 0.06],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    cup.width_m = Some(0.07);
+    let robot = Robot::panda();
+    let cfg = PlanConfig::default();
+    let natural = task_waypoints(Task::Wrap, &[cup.clone()], &cfg.task).unwrap();
+    let palm = natural[0].pose * Point3::new(0.0, 0.0, affkp_franka::PALM_CENTER_Z);
+    let points = [palm];
+    let scene = Scene::new(&points, SceneConfig::default()).unwrap();
+    let blocked = plan_waypoints_in_scene(&robot, Task::Wrap, &natural, &Q_READY, &cfg, &scene);
+    assert!(blocked.is_err());
+    let plan =
+        plan_task_in_scene(&robot, Task::Wrap, &[cup.clone()], &Q_READY, &cfg, &scene).unwrap();
+    let closing = |r: &UnitQuaternion<f64>| r * Vector3::y();
+    let turned = closing(&plan.waypoints[1].waypoint.pose.rotation);
+    let angle = closing(&natural[1].pose.rotation).angle(&turned);
+    assert!(
+        WRAP_TURNS_RAD.iter().any(|t| (t.abs() - angle).abs() < 1e-6
+            || (std::f64::consts::PI - t.abs() - angle).abs() < 1e-6),
+        "{angle}"
+    );
+    // Checked here again, on its own: every planned configuration is free.
+    for w in &plan.waypoints {
+        let hand = HandState::open(0.07);
+        assert!(
+            matches!(collides(&robot, &w.q, &hand, &scene), Ok(None)),
+            "{}",
+            w.waypoint.name
+        );
+    }
+}
