@@ -9,6 +9,7 @@
 //! [`HandTrajectory::from_waypoints`]. The trial's table top is the base
 //! frame's z = 0 plane.
 
+use affkp_core::Affordance;
 use affkp_frames::AffordanceFrame;
 use affkp_franka::{
     FRANKA_HAND_MAX_WIDTH_M, HandTurn, Perceived, Q_READY, Robot, Task, TaskConfig,
@@ -80,9 +81,10 @@ impl Default for PlanConfig {
 /// [`HandTrajectory::from_waypoints`] from `cfg.start`, open.
 ///
 /// # Errors
-/// [`SimError::Task`] from affkp-franka (a missing or unusable frame, an
-/// eye that is not finite); [`SimError::InvalidParameter`] for a bad
-/// config.
+/// [`SimError::Scene`] for a cut without the sausage's wrap-grasp frame
+/// (and no `cut_target`); [`SimError::Task`] from affkp-franka (a missing
+/// or unusable frame, an eye that is not finite);
+/// [`SimError::InvalidParameter`] for a bad config.
 pub fn hand_trajectory(
     task: Task,
     frames: &[AffordanceFrame],
@@ -114,6 +116,20 @@ pub fn hand_waypoints(
             expected: "within [0, 1.2] rad",
         });
     }
+    // A trial's cut is of the sausage: without its frame there is no
+    // target (affkp-franka would cut where the knife is after the lift).
+    if task == Task::Cut
+        && cfg.task.cut_target.is_none()
+        && !frames.iter().any(|f| f.affordance == Affordance::WrapGrasp)
+    {
+        return Err(SimError::Scene {
+            task: task.name(),
+            reason: format!(
+                "no wrap-grasp frame (the sausage) among the {} given",
+                frames.len()
+            ),
+        });
+    }
     let p = Perceived {
         eye: *eye,
         table_z_m: Some(0.0),
@@ -126,4 +142,42 @@ pub fn hand_waypoints(
         &cfg.task,
         HandTurn::Natural,
     )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    /// A trial's cut needs the sausage: a knife alone is refused (it plans
+    /// once a target is given).
+    #[test]
+    fn a_cut_without_the_sausage_is_refused() {
+        let at = |a: Affordance, x: f64, y: f64| {
+            let mut f = AffordanceFrame::new(
+                a,
+                Isometry3::from_parts(Translation3::new(x, y, 0.012), UnitQuaternion::identity()),
+            );
+            f.width_m = Some(0.02);
+            f
+        };
+        let mut blade = at(Affordance::Cut, 0.5, 0.12);
+        blade.contact = Some(Point3::new(0.5, 0.12, 0.002));
+        blade.direction = Some(nalgebra::Unit::new_normalize(Vector3::new(1.0, 0.0, 0.0)));
+        let knife = [at(Affordance::Grasp, 0.5, 0.0), blade];
+        let eye = Point3::new(1.2, 0.0, 0.6);
+        let cfg = PlanConfig::default();
+        match hand_waypoints(Task::Cut, &knife, &eye, &cfg) {
+            Err(SimError::Scene { reason, .. }) => assert!(reason.contains("sausage"), "{reason}"),
+            other => panic!("{other:?}"),
+        }
+        let given = PlanConfig {
+            task: TaskConfig {
+                cut_target: Some([0.45, 0.3, 0.02]),
+                ..cfg.task
+            },
+            ..cfg
+        };
+        assert!(hand_waypoints(Task::Cut, &knife, &eye, &given).is_ok());
+    }
 }
