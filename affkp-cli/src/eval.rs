@@ -53,7 +53,7 @@ pub struct Args {
 /// Runs `affkp eval`.
 pub fn run(args: Args) -> Result<()> {
     if let Some(n) = args.points {
-        crate::output::check_count("--points", n, 1 << 22, "points per image")?;
+        crate::output::check_points(n)?;
     }
     let sources = Sources::open(&args.data, args.split)?;
     let mut items = sources.items.clone();

@@ -118,6 +118,18 @@ pub fn bad_flag(flag: &str, value: impl Display, allowed: impl Display) -> anyho
     anyhow::anyhow!("invalid {flag} {value}: {allowed}")
 }
 
+/// Checks a network's `--points` per image: 1 to 2^22.
+///
+/// # Errors
+/// [`bad_flag`] naming `--points` and the allowed range.
+pub fn check_points(value: usize) -> anyhow::Result<()> {
+    check_count("--points", value, 1 << 22, "points per image")?;
+    if value == 0 {
+        return Err(bad_flag("--points", 0, "at least 1"));
+    }
+    Ok(())
+}
+
 /// Checks a count flag against its upper bound.
 ///
 /// # Errors

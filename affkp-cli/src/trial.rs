@@ -296,10 +296,7 @@ pub fn run(args: Args) -> Result<()> {
         MAX_TRIALS,
         "a run of trials stays bounded",
     )?;
-    crate::output::check_count("--points", args.points, 1 << 22, "points per image")?;
-    if args.points == 0 {
-        return Err(crate::output::bad_flag("--points", 0, "at least 1"));
-    }
+    crate::output::check_points(args.points)?;
     let net = match args.network {
         NetworkArg::GroundTruth => None,
         NetworkArg::Fakp => Some(crate::detect::load(args.model.as_deref())?),

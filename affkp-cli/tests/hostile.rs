@@ -343,6 +343,33 @@ fn counts_and_sizes_from_flags_have_clear_bounds() {
         args[i] = n;
         fails(&affkp(d, &args), &["--points", n, "at most 4194304"]);
     }
+    // A network's sample per image: at least one point, in eval as in trial.
+    for cmd in [
+        &[
+            "eval",
+            "--data",
+            "nowhere",
+            "--network",
+            "ground-truth",
+            "--points",
+            "0",
+        ][..],
+        &[
+            "trial",
+            "--task",
+            "wrap",
+            "--trials",
+            "1",
+            "--network",
+            "ground-truth",
+            "--out",
+            "t",
+            "--points",
+            "0",
+        ][..],
+    ] {
+        fails(&affkp(d, cmd), &["--points", "at least 1"]);
+    }
     fails(
         &affkp(
             d,
