@@ -19,6 +19,10 @@
 //!   table contact at the grasp allowed explicitly ([`HandState`]).
 //! - [`plan_task_in_scene`]: [`plan_task`] made collision-free, with
 //!   seeded [`rrt_connect`] detours where a transfer motion collides.
+//! - [`perceived`]: frames from a network turned into what each task
+//!   needs (round bodies' axes from the side they were seen from, flat
+//!   tools levelled from their region origins), on when
+//!   [`PlanConfig::perceived`] is set.
 //!
 //! Every answer is strictly within the joint limits; an unreachable pose is
 //! an error, never NaN.

@@ -48,7 +48,7 @@
 //!   On the shipped model a spoon handle's frame came out 50 degrees off in
 //!   yaw where the line between the two origins was 6 degrees off. Of
 //!   several tool and `grasp` frames, the pair nearest each other is the
-//!   tool ([`tool_and_grasp`](crate::tool_and_grasp)).
+//!   tool ([`tool_and_grasp`]).
 //! - **scoop**: the spoon is pitched by [`Perceived::scoop_tilt_rad`]
 //!   about its bowl's centre while it is over and in the bowl, handle up,
 //!   so that the handle clears the bowl's rim (a level spoon whose bowl is
