@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use affkp_metrics::{PckRule, write_pck_curves_png};
-use affkp_model::{AffordanceNetwork, GroundTruthNetwork};
+use affkp_model::{AffordanceNetwork, Borrowed, GroundTruthNetwork, MixedNetwork};
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -19,6 +19,15 @@ pub enum NetworkArg {
     Fakp,
     /// The ground truth (one-hot labels, exact offsets): checks the evaluation itself.
     GroundTruth,
+}
+
+/// Which output of the model the ground truth replaces (`--oracle`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OracleArg {
+    /// The true labels with the model's offsets: scores the keypoint head alone.
+    Labels,
+    /// The model's labels with the true offsets: scores segmentation and clustering alone.
+    Offsets,
 }
 
 /// Arguments of `affkp eval`.
@@ -42,6 +51,10 @@ pub struct Args {
     /// denser points find small regions a sparse sample misses.
     #[arg(long)]
     points: Option<usize>,
+    /// An oracle ablation: the ground truth's labels or offsets in place of
+    /// the model's (affkp_model::MixedNetwork).
+    #[arg(long, value_enum, conflicts_with = "network")]
+    oracle: Option<OracleArg>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
@@ -85,13 +98,19 @@ pub fn run(args: Args) -> Result<()> {
         let sample = sources
             .read(item)
             .with_context(|| format!("reading {name}"))?;
-        let truth;
-        let net: &dyn AffordanceNetwork = match &model {
-            Some(m) => m,
-            None => {
-                truth = GroundTruthNetwork::new(sample.clone());
-                &truth
+        let truth = GroundTruthNetwork::new(sample.clone());
+        let mixed;
+        let net: &dyn AffordanceNetwork = match (&model, args.oracle) {
+            (Some(m), None) => m,
+            (Some(m), Some(o)) => {
+                let borrowed = match o {
+                    OracleArg::Labels => Borrowed::Labels,
+                    OracleArg::Offsets => Borrowed::Offsets,
+                };
+                mixed = MixedNetwork::new(m, &truth, borrowed);
+                &mixed
             }
+            (None, _) => &truth,
         };
         eval.add(&name, &sample, net, points, &vote)?;
         bar.inc(1);
@@ -111,8 +130,12 @@ pub fn run(args: Args) -> Result<()> {
         "{} samples scored ({} skipped) with {}\n\n{markdown}",
         eval.gt.len(),
         eval.skipped.len(),
-        model
-            .as_ref()
-            .map_or("the ground truth".to_string(), |m| m.config().name.clone())
+        match (&model, args.oracle) {
+            (None, _) => "the ground truth".to_string(),
+            (Some(m), None) => m.config().name.clone(),
+            (Some(m), Some(OracleArg::Labels)) => format!("{} on the true labels", m.config().name),
+            (Some(m), Some(OracleArg::Offsets)) =>
+                format!("{} with the true offsets", m.config().name),
+        }
     ))
 }

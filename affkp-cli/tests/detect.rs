@@ -220,3 +220,48 @@ fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--points"));
 }
+
+/// `--oracle`: the true labels with the model's offsets score the true
+/// labels' wFb; the model's labels with the true offsets keep the model's
+/// wFb; with `--network ground-truth` it is refused.
+#[test]
+fn eval_oracle_swaps_one_output_for_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = test_set(dir.path(), 1, 79);
+    let report = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let o = affkp()
+            .args(["eval", "--data"])
+            .arg(&data)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
+                .unwrap();
+        (
+            r["wfb"]["mean"].as_f64().unwrap(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
+    };
+    let (model, _) = report(&[], "model");
+    let (truth, _) = report(&["--network", "ground-truth", "--points", "4096"], "truth");
+    let (labels, text) = report(&["--oracle", "labels"], "labels");
+    assert!(text.contains("on the true labels"), "{text}");
+    assert!((labels - truth).abs() < 1e-9, "{labels} vs {truth}");
+    let (offsets, text) = report(&["--oracle", "offsets"], "offsets");
+    assert!(text.contains("with the true offsets"), "{text}");
+    assert!((offsets - model).abs() < 1e-9, "{offsets} vs {model}");
+    assert!(model < truth, "{model} vs {truth}");
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(&data)
+        .args(["--network", "ground-truth", "--oracle", "labels"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--oracle"));
+}

@@ -171,3 +171,65 @@ impl AffordanceNetwork for GroundTruthNetwork {
         "ground-truth".into()
     }
 }
+
+/// Which output a [`MixedNetwork`] takes from its second network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Borrowed {
+    /// The class probabilities (segmentation).
+    Labels,
+    /// The keypoint offsets.
+    Offsets,
+}
+
+/// A network answering with one output of `base` and the other of `other`.
+///
+/// With a trained model as `base` and a [`GroundTruthNetwork`] as `other`
+/// it is an oracle ablation: `Borrowed::Labels` scores the model's offsets
+/// on perfect segmentation (how good the keypoint head is), and
+/// `Borrowed::Offsets` its segmentation with perfect offsets (how much
+/// the regions found, and their clustering, cost).
+pub struct MixedNetwork<'a> {
+    base: &'a dyn AffordanceNetwork,
+    other: &'a dyn AffordanceNetwork,
+    borrowed: Borrowed,
+}
+
+impl<'a> MixedNetwork<'a> {
+    /// `base`'s answers with the `borrowed` output replaced by `other`'s.
+    pub fn new(
+        base: &'a dyn AffordanceNetwork,
+        other: &'a dyn AffordanceNetwork,
+        borrowed: Borrowed,
+    ) -> Self {
+        MixedNetwork {
+            base,
+            other,
+            borrowed,
+        }
+    }
+}
+
+impl AffordanceNetwork for MixedNetwork<'_> {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+        let mut p = self.base.predict(input)?;
+        let o = self.other.predict(input)?;
+        o.validate(input.points.nrows())?;
+        match self.borrowed {
+            Borrowed::Labels => p.probabilities = o.probabilities,
+            Borrowed::Offsets => p.offsets = o.offsets,
+        }
+        Ok(p)
+    }
+
+    fn name(&self) -> String {
+        let what = match self.borrowed {
+            Borrowed::Labels => "labels",
+            Borrowed::Offsets => "offsets",
+        };
+        format!(
+            "{} with the {what} of {}",
+            self.base.name(),
+            self.other.name()
+        )
+    }
+}

@@ -551,3 +551,31 @@ fn best_ordering_makes_the_keypoint_loss_blind_to_the_stored_order_of_symmetric_
     assert!(best.keypoints <= fixed.keypoints.min(fixed_other.keypoints) + 1e-7);
     assert_eq!(best.semantic, fixed.semantic);
 }
+
+/// A mixed network takes one output from each of its two networks: the
+/// labels of one and the offsets of the other, and the reverse.
+#[test]
+fn a_mixed_network_borrows_one_output() {
+    use affkp_model::{Borrowed, MixedNetwork};
+    let ex = example(14, 160, 120, 512);
+    let input = NetworkInput::from_example(&ex);
+    let exact = GroundTruthNetwork::new(ex.sample.clone());
+    let noisy = GroundTruthNetwork::new(ex.sample.clone())
+        .with_offset_noise(0.01, 2)
+        .with_label_flips(0.3, 2);
+    let (e, n) = (
+        exact.predict(&input).unwrap(),
+        noisy.predict(&input).unwrap(),
+    );
+    assert!(e.probabilities != n.probabilities && e.offsets != n.offsets);
+    let labels = MixedNetwork::new(&noisy, &exact, Borrowed::Labels)
+        .predict(&input)
+        .unwrap();
+    assert_eq!(labels.probabilities, e.probabilities);
+    assert_eq!(labels.offsets, n.offsets);
+    let offsets = MixedNetwork::new(&noisy, &exact, Borrowed::Offsets);
+    let p = offsets.predict(&input).unwrap();
+    assert_eq!(p.probabilities, n.probabilities);
+    assert_eq!(p.offsets, e.offsets);
+    assert!(offsets.name().contains("offsets"), "{}", offsets.name());
+}
