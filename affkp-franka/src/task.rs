@@ -312,6 +312,15 @@ fn width(task: Task, f: &AffordanceFrame, cfg: &TaskConfig, required: bool) -> R
         }
         None => cfg.default_width_m,
     };
+    if !(w.is_finite() && w >= 0.0) {
+        return Err(FrankaError::TaskInput {
+            task: task.name(),
+            reason: format!(
+                "the {:?} frame's width_m {w} is not a width (finite, >= 0)",
+                f.affordance.name()
+            ),
+        });
+    }
     if w > cfg.max_gripper_width_m {
         return Err(FrankaError::TaskInput {
             task: task.name(),

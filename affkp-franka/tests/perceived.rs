@@ -278,3 +278,48 @@ fn a_blocked_wrap_grasp_turns_about_the_cups_axis() {
         );
     }
 }
+
+/// A width that is not one (NaN, negative) is refused by name, whether
+/// the frames are taken as they are or as perceived.
+#[test]
+fn a_frame_width_that_is_not_a_width_is_refused() {
+    let robot = Robot::panda();
+    let perceived = PlanConfig {
+        perceived: Some(Perceived::default()),
+        ..PlanConfig::default()
+    };
+    for w in [f64::NAN, -0.01, f64::INFINITY] {
+        let mut h = frame(
+            "grasp",
+            [0.4, 0.0, 0.012],
+            [0.0, 1.0, 0.0],
+            [-1.0, 0.0, 0.0],
+        );
+        h.width_m = Some(w);
+        let mut b = frame("cut", [0.4, 0.12, 0.01], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
+        b.contact = Some(Point3::new(0.41, 0.12, 0.005));
+        let mut cup = frame(
+            "wrap-grasp",
+            [0.55, 0.0, 0.08],
+            [0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0],
+        );
+        cup.width_m = Some(w);
+        for cfg in [PlanConfig::default(), perceived] {
+            for (task, frames) in [
+                (Task::Cut, vec![h.clone(), b.clone()]),
+                (Task::Wrap, vec![cup.clone()]),
+            ] {
+                match plan_task(&robot, task, &frames, &Q_READY, &cfg) {
+                    Err(FrankaError::TaskInput { reason, .. }) => {
+                        assert!(
+                            reason.contains("width") || reason.contains("finite"),
+                            "{reason}"
+                        )
+                    }
+                    other => panic!("{task:?} width {w}: {other:?}"),
+                }
+            }
+        }
+    }
+}
