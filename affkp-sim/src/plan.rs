@@ -44,8 +44,8 @@ pub const CUT_CROSSING_RAD: f64 = 20.0 * std::f64::consts::PI / 180.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlanConfig {
-    /// affkp-franka's task distances and times (`cut_target` is set from
-    /// the sausage's frame and ignored here).
+    /// affkp-franka's task distances and times (`cut_target`, left at
+    /// `None`, is set from the sausage's frame).
     pub task: TaskConfig,
     /// Timing of the moves and the grasp squeeze.
     pub motion: MotionConfig,
