@@ -361,10 +361,10 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut plans = Vec::new();
     // The stage-2 cloud in the base is the scene the motions must avoid;
     // the grasped objects (affkp_franka::grasped_object_radius_m around
-    // grasp frames) and the table at the
-    // grasp are allowed contacts. The frames are perceived ones: the plan
-    // rebuilds what each task needs from their origins, the camera's
-    // position and the table (affkp_franka::perceived).
+    // grasp frames) and the table at the grasp are allowed contacts. The
+    // frames are perceived ones: the plan rebuilds what each task needs
+    // from their origins, the camera's position and the table
+    // (affkp_franka::perceived).
     let config = PlanConfig {
         perceived: Some(Perceived {
             eye: camera_in_base,

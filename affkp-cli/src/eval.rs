@@ -98,8 +98,8 @@ pub fn run(args: Args) -> Result<()> {
         let sample = sources
             .read(item)
             .with_context(|| format!("reading {name}"))?;
-        let truth = GroundTruthNetwork::new(sample.clone());
-        let mixed;
+        // The truth (a copy of the sample) only where it answers.
+        let (truth, mixed);
         let net: &dyn AffordanceNetwork = match (&model, args.oracle) {
             (Some(m), None) => m,
             (Some(m), Some(o)) => {
@@ -107,10 +107,14 @@ pub fn run(args: Args) -> Result<()> {
                     OracleArg::Labels => Borrowed::Labels,
                     OracleArg::Offsets => Borrowed::Offsets,
                 };
+                truth = GroundTruthNetwork::new(sample.clone());
                 mixed = MixedNetwork::new(m, &truth, borrowed);
                 &mixed
             }
-            (None, _) => &truth,
+            (None, _) => {
+                truth = GroundTruthNetwork::new(sample.clone());
+                &truth
+            }
         };
         eval.add(&name, &sample, net, points, &vote)?;
         bar.inc(1);
