@@ -22,7 +22,7 @@ use std::time::Instant;
 use affkp_core::CloudConfig;
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
 use affkp_model::{
-    FakpConfig, FakpModel, LossConfig, LrSchedule, NUM_CLASSES, OffsetNormalisation,
+    FakpConfig, FakpModel, FakpNet, LossConfig, LrSchedule, NUM_CLASSES, OffsetNormalisation,
     OffsetSymmetry, Trainer, default_device, parse_config, prior_correction, save_model,
 };
 use affkp_vote::VoteConfig;
@@ -95,7 +95,10 @@ pub struct Args {
     #[arg(long)]
     imagenet: Option<PathBuf>,
     /// Start from the weights of this model folder (its config.json must be
-    /// the --config; the optimiser starts fresh): fine-tuning.
+    /// the --config; the optimiser starts fresh): fine-tuning. The one
+    /// difference allowed: --config may turn `fp_rel_xyz` on for a model
+    /// trained without it; the new inputs start at zero weight, so the run
+    /// starts from the same predictions.
     #[arg(long)]
     init: Option<PathBuf>,
     /// lambda, the weight of the semantic term in L = L_kp + lambda L_sem (paper: 100).
@@ -388,18 +391,32 @@ pub fn run(args: Args) -> Result<()> {
                 format!("--init {}: cannot read {}", dir.display(), cpath.display())
             })?;
             let init_config = parse_config(&text, &cpath)?;
-            if init_config != config {
+            let weights = dir.join(affkp_model::WEIGHTS_FILE);
+            if init_config == config {
+                trainer
+                    .load_weights(&weights)
+                    .with_context(|| format!("--init {}", dir.display()))?;
+            } else if grafts_fp_rel_xyz(&init_config, &config) {
+                // The --config differs only by fp_rel_xyz turned on: widen
+                // the trained network (zero weights for the new inputs).
+                let mut net = FakpNet::new(&init_config, trainer.device())?;
+                affkp_model::load_weights(&mut net, &weights)
+                    .with_context(|| format!("--init {}", dir.display()))?;
+                let (net, _) = net.graft_fp_rel_xyz(&init_config)?;
+                *trainer.net_mut() = net;
+                eprintln!(
+                    "--init {}: fp_rel_xyz turned on (its 9 new inputs per feature-propagation layer start at zero weight)",
+                    dir.display()
+                );
+            } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {}",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on)",
                     dir.display(),
                     init_config.name,
                     config.name,
                     args.config
                 );
             }
-            trainer
-                .load_weights(&dir.join(affkp_model::WEIGHTS_FILE))
-                .with_context(|| format!("--init {}", dir.display()))?;
             eprintln!("starting from the weights of {}", dir.display());
         }
         if let Some(p) = &args.imagenet {
@@ -650,4 +667,15 @@ pub fn run(args: Args) -> Result<()> {
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Whether `to` is `from` with [`FakpConfig::fp_rel_xyz`] turned on (and
+/// nothing else changed), so that `--init` can widen `from`'s weights.
+fn grafts_fp_rel_xyz(from: &FakpConfig, to: &FakpConfig) -> bool {
+    if from.fp_rel_xyz.unwrap_or(false) || !to.fp_rel_xyz.unwrap_or(false) {
+        return false;
+    }
+    let mut widened = from.clone();
+    widened.fp_rel_xyz = to.fp_rel_xyz;
+    widened == *to
 }

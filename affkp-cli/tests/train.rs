@@ -334,3 +334,48 @@ fn a_corrupt_sample_is_skipped_and_named() {
     assert_eq!(m[0]["skipped"], 1);
     assert_eq!(m[0]["train_samples"], 11);
 }
+
+#[test]
+fn init_widens_a_model_trained_without_fp_rel_xyz() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, wide_config) = setup(dir.path());
+    let mut c = affkp_model::read_config(&wide_config).unwrap();
+    assert_eq!(c.fp_rel_xyz, Some(true));
+    c.fp_rel_xyz = None;
+    let narrow_config = dir.path().join("narrow.json");
+    std::fs::write(&narrow_config, serde_json::to_string(&c).unwrap()).unwrap();
+    let narrow = dir.path().join("narrow");
+    let o = train(&data, &narrow_config, &narrow, 1, &[])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The narrow model's weights into the config that turns the option on.
+    let wide = dir.path().join("wide");
+    let o = train(&data, &wide_config, &wide, 1, &["--init"])
+        .arg(narrow.join("best"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("fp_rel_xyz turned on"), "{err}");
+    let best = affkp_model::read_config(&wide.join("best/config.json")).unwrap();
+    assert_eq!(best.fp_rel_xyz, Some(true));
+    assert!(affkp_model::load_model(wide.join("best")).is_ok());
+    // The other way round is no graft: refused, naming --init.
+    let o = train(
+        &data,
+        &narrow_config,
+        &dir.path().join("back"),
+        1,
+        &["--init"],
+    )
+    .arg(wide.join("best"))
+    .output()
+    .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--init") && err.contains("fp_rel_xyz"),
+        "{err}"
+    );
+}

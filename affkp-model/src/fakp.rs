@@ -2,7 +2,7 @@
 //! heads, as one burn module; [`Batch`]: inputs turned into tensors and
 //! index plans.
 
-use burn::module::Module;
+use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
 use burn::tensor::activation::{relu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -12,7 +12,9 @@ use rayon::prelude::*;
 use crate::config::FakpConfig;
 use crate::error::{ModelError, Result};
 use crate::input::{NUM_CLASSES, NetworkInput, Prediction};
-use crate::pointnet::{GeometryPlan, POINT_FEATURES, PointNet2, SharedMlp, int_tensor};
+use crate::pointnet::{
+    FP_REL_FEATURES, GeometryPlan, POINT_FEATURES, PointNet2, SharedMlp, int_tensor,
+};
 use crate::rgb::RgbBranch;
 
 /// ImageNet channel means (torchvision), applied when
@@ -151,6 +153,47 @@ impl FakpNet {
             kp: Head::new(width, &config.kp_head, 12, device),
             offset_scale_m: config.offset_scale_m,
         })
+    }
+
+    /// Turns on [`FakpConfig::fp_rel_xyz`] in a network trained without
+    /// it, keeping what it computes: each feature-propagation MLP's first
+    /// linear layer gains the 9 input rows of the relative offsets, all
+    /// zero, so the widened network gives exactly the outputs it gave
+    /// before, and fine-tuning can then learn to use the offsets (the
+    /// gradient of a zero weight is not zero). `config` is the network's
+    /// present config; returns the network and its config with the option
+    /// on.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] when `config` already has the option
+    /// on, or has no geometry branch.
+    pub fn graft_fp_rel_xyz(mut self, config: &FakpConfig) -> Result<(Self, FakpConfig)> {
+        if config.fp_rel_xyz.unwrap_or(false) {
+            return Err(ModelError::InvalidConfig(
+                "fp_rel_xyz is on already: nothing to graft".into(),
+            ));
+        }
+        let Some(geo) = self.geometry.as_mut() else {
+            return Err(ModelError::InvalidConfig(
+                "fp_rel_xyz needs the geometry branch (geometry: true)".into(),
+            ));
+        };
+        for mlp in &mut geo.fp {
+            let Some(first) = mlp.layers.first_mut() else {
+                return Err(ModelError::InvalidConfig(
+                    "a feature-propagation MLP without layers".into(),
+                ));
+            };
+            let w = first.linear.weight.val();
+            let [_, out] = w.dims();
+            let zeros = Tensor::<2>::zeros([FP_REL_FEATURES, out], &w.device());
+            // Detached: a parameter must be a leaf of the autodiff graph.
+            first.linear.weight = Param::from_tensor(Tensor::cat(vec![w, zeros], 0).detach());
+        }
+        let mut widened = config.clone();
+        widened.fp_rel_xyz = Some(true);
+        widened.validate()?;
+        Ok((self, widened))
     }
 
     /// Runs the network on a prepared batch.

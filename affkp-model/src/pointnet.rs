@@ -167,7 +167,7 @@ impl PointNet2 {
 
 /// The width [`FakpConfig::fp_rel_xyz`] adds to each FP MLP's input: a
 /// fine point's 3-d offsets from its three coarse neighbours.
-const FP_REL_FEATURES: usize = 9;
+pub(crate) const FP_REL_FEATURES: usize = 9;
 
 /// The unit of an FP step's relative offsets ([`FakpConfig::fp_rel_xyz`]):
 /// the largest ball radius of the SA level whose centres are the coarse

@@ -579,3 +579,97 @@ fn a_mixed_network_borrows_one_output() {
     assert_eq!(p.offsets, e.offsets);
     assert!(offsets.name().contains("offsets"), "{}", offsets.name());
 }
+
+#[test]
+fn grafting_fp_rel_xyz_keeps_the_outputs_and_the_new_inputs_learn() {
+    let mut c = tiny(256);
+    c.fp_rel_xyz = None;
+    let ex = example(12, 160, 120, 256);
+    let input = NetworkInput::from_example(&ex);
+    // A trained-looking network: one step away from its initial weights.
+    let mut tr = Trainer::new(&c, 3).unwrap();
+    tr.step(&[&ex], 1e-3).unwrap();
+    let net = tr.net().valid();
+    let before = FakpModel::new(c.clone(), &net, default_device())
+        .predict(&input)
+        .unwrap();
+    let (grafted, wide) = net.clone().graft_fp_rel_xyz(&c).unwrap();
+    assert_eq!(wide.fp_rel_xyz, Some(true));
+    let mut expect = c.clone();
+    expect.fp_rel_xyz = Some(true);
+    assert_eq!(wide, expect);
+    // Each FP layer's first weight gained 9 zero rows at the end; the rows
+    // before them are the old ones.
+    let (old_geo, new_geo) = (
+        net.geometry.as_ref().unwrap(),
+        grafted.geometry.as_ref().unwrap(),
+    );
+    for (o, n) in old_geo.fp.iter().zip(&new_geo.fp) {
+        let (ow, nw) = (
+            o.layers[0].linear.weight.val(),
+            n.layers[0].linear.weight.val(),
+        );
+        let ([oi, oo], [ni, no]) = (ow.dims(), nw.dims());
+        assert_eq!((ni, no), (oi + 9, oo));
+        let (ow, nw) = (data(ow), data(nw));
+        assert_eq!(&nw[..oi * oo], &ow[..]);
+        assert!(nw[oi * oo..].iter().all(|&v| v == 0.0));
+    }
+    // The widened network, run with the offsets as inputs, predicts what
+    // the old one did (zero weights times the offsets add exact zeros).
+    let after = FakpModel::new(wide.clone(), &grafted, default_device())
+        .predict(&input)
+        .unwrap();
+    let close = |a: &ndarray::ArrayViewD<f32>, b: &ndarray::ArrayViewD<f32>| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    };
+    assert!(
+        close(
+            &after.probabilities.view().into_dyn(),
+            &before.probabilities.view().into_dyn()
+        ) < 1e-6
+    );
+    assert!(
+        close(
+            &after.offsets.view().into_dyn(),
+            &before.offsets.view().into_dyn()
+        ) < 1e-6
+    );
+    // The new rows learn: one training step makes them non-zero.
+    let device = default_device().autodiff();
+    let (g, wide) = FakpNet::new(&c, &device)
+        .unwrap()
+        .graft_fp_rel_xyz(&c)
+        .unwrap();
+    let mut tr = Trainer::from_net(wide, g, device, affkp_model::DEFAULT_CLIP_NORM);
+    tr.step(&[&ex], 1e-3).unwrap();
+    let geo = tr.net().geometry.as_ref().unwrap();
+    for fp in &geo.fp {
+        let w = fp.layers[0].linear.weight.val();
+        let [i, o] = w.dims();
+        let w = data(w);
+        let moved = w[(i - 9) * o..].iter().filter(|&&v| v != 0.0).count();
+        assert!(
+            moved > 9 * o / 2,
+            "only {moved} of {} new weights moved",
+            9 * o
+        );
+    }
+    // Grafting twice, or a network without the geometry branch, is refused.
+    let mut expect_wide = c.clone();
+    expect_wide.fp_rel_xyz = Some(true);
+    assert!(matches!(
+        grafted.graft_fp_rel_xyz(&expect_wide),
+        Err(ModelError::InvalidConfig(_))
+    ));
+    let mut rgb_only = c.clone();
+    rgb_only.geometry = false;
+    let n = FakpNet::new(&rgb_only, &default_device()).unwrap();
+    assert!(matches!(
+        n.graft_fp_rel_xyz(&rgb_only),
+        Err(ModelError::InvalidConfig(_))
+    ));
+}
