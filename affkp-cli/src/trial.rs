@@ -27,7 +27,9 @@
 //! (how many frames perception gave), `affordances` (their names),
 //! `frame_errors` (for each true frame the task uses, its `affordance` and
 //! `error_m`, the distance to the nearest found frame of that affordance,
-//! null when none was found), the rule's `metrics`), `OUT/summary.md`
+//! null when none was found; `width_m` and `true_width_m`, the gripper
+//! widths of that found frame and of the true one, null where a frame has
+//! none), the rule's `metrics`), `OUT/summary.md`
 //! (Table III's form, also printed) and `OUT/trial-0.png` (snapshots of the
 //! first trial; `--picture K` draws trial K instead, to look at a failure).
 
@@ -139,25 +141,41 @@ fn frame_errors(
     task: Task,
     truth: &[AffordanceFrame],
     found: &[AffordanceFrame],
-) -> Vec<(Affordance, f64)> {
+) -> Vec<FrameError> {
     truth
         .iter()
         .filter(|t| task_affordances(task).contains(&t.affordance))
         .map(|t| {
-            let d = found
+            let nearest = found
                 .iter()
                 .filter(|f| f.affordance == t.affordance)
-                .map(|f| (f.origin() - t.origin()).norm())
-                .fold(f64::INFINITY, f64::min);
-            (t.affordance, d)
+                .map(|f| ((f.origin() - t.origin()).norm(), f))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            FrameError {
+                affordance: t.affordance,
+                error_m: nearest.map_or(f64::INFINITY, |n| n.0),
+                width_m: nearest.and_then(|n| n.1.width_m),
+                true_width_m: t.width_m,
+            }
         })
         .collect()
 }
 
+/// One truth frame against the nearest perceived frame of its affordance.
+struct FrameError {
+    affordance: Affordance,
+    /// Origin distance, metres (infinite: none of that affordance found).
+    error_m: f64,
+    /// The nearest perceived frame's gripper width, if it has one.
+    width_m: Option<f64>,
+    /// The truth frame's gripper width, if it has one.
+    true_width_m: Option<f64>,
+}
+
 /// Mean of [`frame_errors`] (metres); `None` when an affordance was not
 /// detected at all or the task has no such frame.
-fn perception_error(errors: &[(Affordance, f64)]) -> Option<f64> {
-    let sum: f64 = errors.iter().map(|e| e.1).sum();
+fn perception_error(errors: &[FrameError]) -> Option<f64> {
+    let sum: f64 = errors.iter().map(|e| e.error_m).sum();
     (!errors.is_empty() && sum.is_finite()).then(|| sum / errors.len() as f64)
 }
 
@@ -205,10 +223,18 @@ fn one_trial(
     };
     let errors = frame_errors(task, &truth, &frames);
     let error = perception_error(&errors);
-    // Each truth frame's own error, by affordance (null: not detected).
+    // Each truth frame's own error, by affordance (null: not detected),
+    // and the gripper widths of it and of the frame perceived nearest it.
     let per_frame: Vec<serde_json::Value> = errors
         .iter()
-        .map(|(a, d)| serde_json::json!({"affordance": a.name(), "error_m": d.is_finite().then_some(*d)}))
+        .map(|e| {
+            serde_json::json!({
+                "affordance": e.affordance.name(),
+                "error_m": e.error_m.is_finite().then_some(e.error_m),
+                "width_m": e.width_m,
+                "true_width_m": e.true_width_m,
+            })
+        })
         .collect();
     // What perception found, by name, in the order of `frames`.
     let found: Vec<&str> = frames.iter().map(|f| f.affordance.name()).collect();
