@@ -383,12 +383,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(z) = frame.table_z {
         obstacles = obstacles.with_table(z)?;
     }
-    for f in frames
-        .iter()
-        .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
-    {
-        obstacles = obstacles.with_grasped(f)?;
-    }
+    obstacles = obstacles.with_grasped_frames(&frames)?;
     for (task, frames) in tasks(&frames) {
         let t = Instant::now();
         match plan_task_in_scene(&robot, task, &frames, &Q_READY, &config, &obstacles) {

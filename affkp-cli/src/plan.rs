@@ -72,9 +72,11 @@ pub struct Args {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     eye: Option<String>,
     /// With --scene: points within this distance (m) of a grasp or
-    /// wrap-grasp frame's origin are the object, which the fingers may touch.
-    #[arg(long, value_name = "R", default_value_t = 0.05, requires = "scene")]
-    object_radius_m: f64,
+    /// wrap-grasp frame's origin are the object, which the fingers may
+    /// touch (default: affkp_franka::grasped_object_radius_m of each frame,
+    /// half its width + 4 cm, at least 8 cm, 11 cm for a wrap-grasp).
+    #[arg(long, value_name = "R", requires = "scene")]
+    object_radius_m: Option<f64>,
 }
 
 /// The `--task` choices.
@@ -154,13 +156,17 @@ pub fn run(args: Args) -> Result<()> {
             if let Some(z) = args.table_z {
                 scene = scene.with_table(z).context("--table-z")?;
             }
-            for f in frames
-                .iter()
-                .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
-            {
-                scene = scene
-                    .with_object(&f.origin(), args.object_radius_m)
-                    .context("--object-radius-m")?;
+            match args.object_radius_m {
+                None => scene = scene.with_grasped_frames(&frames)?,
+                Some(r) => {
+                    for f in frames.iter().filter(|f| {
+                        matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp)
+                    }) {
+                        scene = scene
+                            .with_object(&f.origin(), r)
+                            .context("--object-radius-m")?;
+                    }
+                }
             }
             plan_task_in_scene(&robot, task, &frames, &start, &config, &scene)?
         }

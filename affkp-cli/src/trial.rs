@@ -273,13 +273,9 @@ fn one_trial(
             .iter()
             .map(|p| base_from_camera * p)
             .collect();
-        let mut obstacles = Scene::new(&points, franka.collision.scene)?.with_table(0.0)?;
-        for f in frames
-            .iter()
-            .filter(|f| matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp))
-        {
-            obstacles = obstacles.with_grasped(f)?;
-        }
+        let obstacles = Scene::new(&points, franka.collision.scene)?
+            .with_table(0.0)?
+            .with_grasped_frames(&frames)?;
         plan_waypoints_in_scene(robot, task, &waypoints, &Q_READY, &franka, &obstacles)
     } else {
         plan_waypoints(robot, task, &waypoints, &Q_READY, &franka)

@@ -354,6 +354,25 @@ impl Scene {
         self.with_object(&frame.origin(), grasped_object_radius_m(frame))
     }
 
+    /// Declares the objects of every grasp and wrap-grasp frame in
+    /// `frames` ([`Scene::with_grasped`] each; other frames are left
+    /// alone): the scene a task's plan is checked against, whichever of
+    /// the perceived objects it takes.
+    ///
+    /// # Errors
+    /// As [`Scene::with_object`].
+    pub fn with_grasped_frames(mut self, frames: &[affkp_frames::AffordanceFrame]) -> Result<Self> {
+        for f in frames.iter().filter(|f| {
+            matches!(
+                f.affordance,
+                affkp_core::Affordance::Grasp | affkp_core::Affordance::WrapGrasp
+            )
+        }) {
+            self = self.with_grasped(f)?;
+        }
+        Ok(self)
+    }
+
     /// Declares the object to be grasped: the obstacle points within
     /// `radius_m` of `center` move to the object points, which the fingers
     /// may touch. Can be called once per object.

@@ -698,3 +698,41 @@ fn the_grasped_object_radius_follows_the_width() {
     assert_eq!(at(Affordance::WrapGrasp, Some(0.07)), 0.11);
     assert!((at(Affordance::WrapGrasp, Some(0.16)) - 0.12).abs() < 1e-12);
 }
+
+/// `with_grasped_frames` declares the object of each grasp and wrap-grasp
+/// frame, each with its own radius, and leaves the points near other
+/// frames obstacles.
+#[test]
+fn grasped_frames_take_their_own_points_and_no_others() {
+    use affkp_franka::{Affordance, AffordanceFrame, Scene, SceneConfig};
+    let at = |a: Affordance, x: f64, w: Option<f64>| {
+        let mut f = AffordanceFrame::new(a, Isometry3::translation(x, 0.0, 0.3));
+        f.width_m = w;
+        f
+    };
+    // Points 7 cm and 10 cm beside each of three frames.
+    let frames = [
+        at(Affordance::Grasp, 0.3, Some(0.02)),     // 8 cm
+        at(Affordance::WrapGrasp, 0.6, Some(0.07)), // 11 cm
+        at(Affordance::Contain, 0.9, Some(0.1)),    // not an object
+    ];
+    let points: Vec<Point3<f64>> = frames
+        .iter()
+        .flat_map(|f| [0.07, 0.10].map(|d| f.origin() + Vector3::new(0.0, d, 0.0)))
+        .collect();
+    let scene = Scene::new(&points, SceneConfig::default())
+        .unwrap()
+        .with_grasped_frames(&frames)
+        .unwrap();
+    let object: Vec<(f64, f64)> = scene.object_points().iter().map(|p| (p.x, p.y)).collect();
+    assert_eq!(object.len(), 3, "{object:?}");
+    for (x, y) in [(0.3, 0.07), (0.6, 0.07), (0.6, 0.10)] {
+        assert!(
+            object
+                .iter()
+                .any(|&(a, b)| (a - x).abs() < 1e-9 && (b - y).abs() < 1e-9),
+            "({x}, {y}) not in {object:?}"
+        );
+    }
+    assert_eq!(scene.obstacle_points().len(), 3);
+}
