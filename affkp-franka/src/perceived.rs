@@ -27,8 +27,15 @@
 //!   from the height).
 //! - **tomato**: the tomato task picks a `grasp` frame from above; a
 //!   tomato's region is wrap-grasp, so (when a wrap-grasp frame is given)
-//!   the grasp frame is built at its centre, closing along the wrap-grasp
-//!   y made level, z up.
+//!   the grasp frame is built at its centre, z up, closing along the level
+//!   line of sight from the camera (the wrap-grasp y made level when the
+//!   camera is straight above). The centre is least certain along that
+//!   line (it is the seen surface pushed back half a radius); closing
+//!   along it, the fingers push the tomato onto their middle, where an
+//!   error across the fingers' 2 cm pads rolls it out of the grasp. With
+//!   the fingers closing across the line of sight a model whose tomato
+//!   centres were 3-4 mm worse put 25 of 30 tomatoes into the bowl on two
+//!   seeds; closing along it, 29 and 30 (ground truth 30 of 30 either way).
 //! - **cut**: unless [`TaskConfig::cut_target`] is set, the target is the
 //!   centre of the first wrap-grasp frame (the sausage), and the stroke
 //!   crosses its axis ([`TaskConfig::cut_across`]). The knife is grasped
@@ -379,10 +386,16 @@ pub fn perceived_task_frames(
             match of(Affordance::WrapGrasp) {
                 Some(w) => {
                     let center = body_center(task, w, p, 0.5, Rest::OnTable)?;
+                    // Close along the level line of sight (module docs);
+                    // seen from straight above, across the body as seen.
                     let y = w.y_axis().into_inner();
-                    let y = Vector3::new(y.x, y.y, 0.0)
+                    let across = Vector3::new(y.x, y.y, 0.0)
                         .try_normalize(1e-9)
                         .unwrap_or(Vector3::y());
+                    let d = center - p.eye;
+                    let y = Vector3::new(d.x, d.y, 0.0)
+                        .try_normalize(1e-6)
+                        .unwrap_or(across);
                     let z = Vector3::z();
                     let mut g = AffordanceFrame::new(
                         Affordance::Grasp,

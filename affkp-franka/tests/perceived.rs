@@ -323,3 +323,54 @@ fn a_frame_width_that_is_not_a_width_is_refused() {
         }
     }
 }
+
+/// A tomato of radius 2.5 cm on the table at (0.5, 0.1), seen from a
+/// camera at (1.1, 0.5, 0.6): the grasp frame is at its centre, z up,
+/// closing (y) along the level line of sight, whatever the wrap-grasp
+/// frame's own y says; a camera straight above keeps the seen y made level.
+#[test]
+fn a_tomato_is_gripped_closing_along_the_line_of_sight() {
+    let (c, r) = (Point3::new(0.5, 0.1, 0.025), 0.025);
+    let eye = Point3::new(1.1, 0.5, 0.6);
+    // The origin, (kp3 + kp4) / 2 of keypoints 60 degrees above and below
+    // the equator on the side facing the camera, is half a radius in front
+    // of the centre, level; the seen body's x is vertical, its y across the
+    // view, level.
+    let t = Vector3::new(eye.x - c.x, eye.y - c.y, 0.0).normalize();
+    let o = c + t * (0.5 * r);
+    let across = Vector3::z().cross(&t).normalize();
+    let mut tomato = frame("wrap-grasp", o.into(), [0.0, 0.0, 1.0], across.into());
+    tomato.width_m = Some(1.9 * r);
+    let bowl = frame(
+        "contain",
+        [0.3, -0.2, 0.06],
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+    );
+    let frames = [tomato.clone(), bowl.clone()];
+    let p = Perceived {
+        eye,
+        ..Perceived::default()
+    };
+    let (out, _) =
+        perceived_task_frames(Task::Tomato, &frames, &p, &TaskConfig::default()).unwrap();
+    let g = &out[0];
+    assert_eq!(g.affordance.name(), "grasp");
+    assert!((g.origin() - c).norm() < 1e-9, "{}", g.origin());
+    assert!((g.z_axis().into_inner() - Vector3::z()).norm() < 1e-9);
+    let sight = Vector3::new(c.x - eye.x, c.y - eye.y, 0.0).normalize();
+    let y = g.y_axis().into_inner();
+    assert!(y.dot(&sight).abs() > 1.0 - 1e-9, "{y} vs {sight}");
+    assert_eq!(g.width_m, tomato.width_m);
+    // From straight above the line of sight has no level part.
+    let above = Perceived {
+        eye: Point3::new(c.x, c.y, 0.8),
+        ..Perceived::default()
+    };
+    let mut seen = frame("wrap-grasp", c.into(), [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+    seen.width_m = Some(1.9 * r);
+    let (out, _) =
+        perceived_task_frames(Task::Tomato, &[seen, bowl], &above, &TaskConfig::default()).unwrap();
+    let y = out[0].y_axis().into_inner();
+    assert!((y - Vector3::y()).norm() < 1e-9, "{y}");
+}
