@@ -1,25 +1,15 @@
 //! Planning from perceived frames (`PlanConfig::perceived`): the frames a
 //! task reads are rebuilt from region origins, the camera and the table.
 
-use affkp_franka::nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+mod common;
+
+use affkp_franka::nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use affkp_franka::{
     FrankaError, HandState, HandTurn, Perceived, PlanConfig, Q_READY, Robot, Scene, SceneConfig,
-    Task, TaskConfig, TaskFrame, WRAP_TURNS_RAD, collides, perceived_task_frames,
-    perceived_task_waypoints, plan_task, plan_task_in_scene, plan_waypoints_in_scene,
-    task_waypoints,
+    Task, TaskConfig, WRAP_TURNS_RAD, collides, perceived_task_frames, perceived_task_waypoints,
+    plan_task, plan_task_in_scene, plan_waypoints_in_scene, task_waypoints,
 };
-
-fn frame(affordance: &str, origin: [f64; 3], x: [f64; 3], y: [f64; 3]) -> TaskFrame {
-    let (x, y) = (Vector3::from(x).normalize(), Vector3::from(y).normalize());
-    let r = Rotation3::from_basis_unchecked(&[x, y, x.cross(&y)]);
-    TaskFrame::new(
-        affordance.parse().unwrap(),
-        Isometry3::from_parts(
-            Translation3::from(Vector3::from(origin)),
-            UnitQuaternion::from_rotation_matrix(&r),
-        ),
-    )
-}
+use common::frame;
 
 fn pose_of(plan: &affkp_franka::Plan, name: &str) -> Isometry3<f64> {
     plan.waypoints

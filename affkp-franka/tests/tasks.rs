@@ -1,25 +1,14 @@
 //! The four tasks on hand-built scenes in front of the robot.
 
+mod common;
+
 use affkp_core::Affordance;
-use affkp_franka::nalgebra::{
-    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
-};
+use affkp_franka::nalgebra::{Matrix3, Point3, Unit, Vector3};
 use affkp_franka::{
     EndFrame, FrankaError, Gripper, PlanConfig, Q_READY, Robot, Task, TaskConfig, TaskFrame,
     parse_frames, plan_task, task_waypoints, tool_and_grasp,
 };
-
-fn frame(affordance: &str, origin: [f64; 3], x: [f64; 3], y: [f64; 3]) -> TaskFrame {
-    let (x, y) = (Vector3::from(x), Vector3::from(y));
-    let r = Rotation3::from_basis_unchecked(&[x, y, x.cross(&y)]);
-    TaskFrame::new(
-        affordance.parse().unwrap(),
-        Isometry3::from_parts(
-            Translation3::from(Vector3::from(origin)),
-            UnitQuaternion::from_rotation_matrix(&r),
-        ),
-    )
-}
+use common::frame;
 
 /// A knife lying along base y: handle at y = 0, blade toward +y, edge down.
 fn knife() -> Vec<TaskFrame> {
