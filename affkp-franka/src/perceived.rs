@@ -70,7 +70,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{FrankaError, Result};
 use crate::task::{
-    HandTurn, Task, TaskConfig, TcpWaypoint, find, task_waypoints_with_hand, tool_and_grasp,
+    HandTurn, Task, TaskConfig, TcpWaypoint, find, level_unit, task_waypoints_with_hand,
+    tool_and_grasp,
 };
 
 /// kp1/kp2 of a wrap-grasp region (and kp3/kp4 of a handle) lie this
@@ -289,9 +290,7 @@ fn vertical_like(v: &Vector3<f64>) -> Vector3<f64> {
 /// The level unit vector along a tool from its handle's origin toward its
 /// tool region's origin, when they lie [`MIN_HANDLE_SPAN_M`] apart.
 fn handle_to_tool(handle: &AffordanceFrame, tool: &AffordanceFrame) -> Option<Vector3<f64>> {
-    let d = tool.origin() - handle.origin();
-    let level = Vector3::new(d.x, d.y, 0.0);
-    (level.norm() >= MIN_HANDLE_SPAN_M && level.norm().is_finite()).then(|| level.normalize())
+    level_unit(&(tool.origin() - handle.origin()), MIN_HANDLE_SPAN_M)
 }
 
 /// A tool lying on the table, its frames made level from the two region
@@ -339,8 +338,7 @@ fn level_contain(c: &AffordanceFrame) -> AffordanceFrame {
     let mut c = c.clone();
     let x = vertical_like(&c.x_axis());
     let [_, y, z] = c.axes();
-    let level = |v: Vector3<f64>| Vector3::new(v.x, v.y, 0.0).try_normalize(0.1);
-    let y = level(y).or_else(|| level(z).map(|z| x.cross(&z)));
+    let y = level_unit(&y, 0.1).or_else(|| level_unit(&z, 0.1).map(|z| x.cross(&z)));
     if let Some(y) = y {
         c.pose.rotation = from_x_z(x, x.cross(&y));
     }
@@ -388,14 +386,8 @@ pub fn perceived_task_frames(
                     let center = body_center(task, w, p, 0.5, Rest::OnTable)?;
                     // Close along the level line of sight (module docs);
                     // seen from straight above, across the body as seen.
-                    let y = w.y_axis().into_inner();
-                    let across = Vector3::new(y.x, y.y, 0.0)
-                        .try_normalize(1e-9)
-                        .unwrap_or(Vector3::y());
-                    let d = center - p.eye;
-                    let y = Vector3::new(d.x, d.y, 0.0)
-                        .try_normalize(1e-6)
-                        .unwrap_or(across);
+                    let across = level_unit(&w.y_axis(), 1e-9).unwrap_or(Vector3::y());
+                    let y = level_unit(&(center - p.eye), 1e-6).unwrap_or(across);
                     let z = Vector3::z();
                     let mut g = AffordanceFrame::new(
                         Affordance::Grasp,

@@ -255,14 +255,17 @@ pub fn tool_and_grasp(
         .unwrap_or(first))
 }
 
+/// The level (base x-y) part of `v` as a unit vector, when that part is
+/// at least `min_norm` long (and finite).
+pub(crate) fn level_unit(v: &Vector3<f64>, min_norm: f64) -> Option<Vector3<f64>> {
+    let h = Vector3::new(v.x, v.y, 0.0);
+    let n = h.norm();
+    (n.is_finite() && n > 0.0 && n >= min_norm).then(|| h / n)
+}
+
 /// Horizontal direction from the base to `p` (x when `p` is above the base).
 fn radial(p: &Vector3<f64>) -> Vector3<f64> {
-    let h = Vector3::new(p.x, p.y, 0.0);
-    if h.norm() < 1e-6 {
-        Vector3::x()
-    } else {
-        h.normalize()
-    }
+    level_unit(p, 1e-6).unwrap_or(Vector3::x())
 }
 
 /// A Franka Hand TCP pose by affkp-frames' rule ([`affkp_frames::hand_pose`]:
@@ -293,9 +296,8 @@ fn hand_pose(
 fn top_grasp(task: Task, f: &AffordanceFrame) -> Result<Isometry3<f64>> {
     let [_, y, z] = f.axes();
     let o = f.pose.translation.vector;
-    let level = Vector3::new(y.x, y.y, 0.0);
-    if level.norm() >= 30f64.to_radians().sin() {
-        return hand_pose(task, &o, &level.normalize(), &-UP, &radial(&o));
+    if let Some(level) = level_unit(&y, 30f64.to_radians().sin()) {
+        return hand_pose(task, &o, &level, &-UP, &radial(&o));
     }
     let approach = if z.z <= 0.0 { z } else { -z };
     hand_pose(task, &o, &y, &approach, &radial(&o))
@@ -675,8 +677,7 @@ fn turn_across(
     axis: &Vector3<f64>,
     crossing: f64,
 ) -> (Isometry3<f64>, Vector3<f64>) {
-    let level = |v: &Vector3<f64>| Vector3::new(v.x, v.y, 0.0).try_normalize(1e-6);
-    let (Some(dh), Some(ah)) = (level(d), level(axis)) else {
+    let (Some(dh), Some(ah)) = (level_unit(d, 1e-6), level_unit(axis, 1e-6)) else {
         return (*hand, *d);
     };
     let turned = |want: Vector3<f64>| {
