@@ -150,9 +150,9 @@ pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
 pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
 pub use perceived::{
-    ACROSS_FRACTION, FINGER_CENTER_Z, FINGER_HALF, FINGERTIP_TABLE_CLEARANCE_M,
-    KNIFE_GRASP_SHIFT_M, MIN_HANDLE_SPAN_M, PALM_CENTER_Z, PALM_HALF, PALM_RIM_CLEARANCE_M,
-    Perceived, perceived_task_frames, perceived_task_waypoints,
+    ACROSS_FRACTION, BLADE_ON_TABLE_M, BLADE_TOP_M, FINGER_CENTER_Z, FINGER_HALF,
+    FINGERTIP_TABLE_CLEARANCE_M, KNIFE_GRASP_SHIFT_M, MIN_HANDLE_SPAN_M, PALM_CENTER_Z, PALM_HALF,
+    PALM_RIM_CLEARANCE_M, Perceived, perceived_task_frames, perceived_task_waypoints,
 };
 pub use plan_scene::{CollisionConfig, plan_task_in_scene, plan_waypoints_in_scene};
 pub use pose::{

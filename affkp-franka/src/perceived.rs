@@ -38,7 +38,15 @@
 //!   seeds; closing along it, 29 and 30 (ground truth 30 of 30 either way).
 //! - **cut**: unless [`TaskConfig::cut_target`] is set, the target is the
 //!   centre of the first wrap-grasp frame (the sausage), and the stroke
-//!   crosses its axis ([`TaskConfig::cut_across`]). The knife is grasped
+//!   crosses its axis ([`TaskConfig::cut_across`]). A blade lying flat on
+//!   a known table (its contact point perceived within
+//!   [`BLADE_ON_TABLE_M`] of it) has its contact point, on the blade's top
+//!   face, at [`BLADE_TOP_M`] over the table: the level stroke slices at
+//!   the sausage's mid-height only if the edge's height in the hand is
+//!   right to a few millimetres, and perception's is not (with the shipped
+//!   model's frames 3 of 30 cuts succeeded with the perceived height, 6
+//!   with the table's; a later model's 4 and 9; ground truth 30 either
+//!   way). The knife is grasped
 //!   on its handle's axis rather than at the grasp frame's origin half a
 //!   radius above it, and [`KNIFE_GRASP_SHIFT_M`] toward the blade: both
 //!   keep a heavy blade from pitching in the fingers.
@@ -73,6 +81,14 @@ use crate::task::{
     HandTurn, Task, TaskConfig, TcpWaypoint, find, level_unit, task_waypoints_with_hand,
     tool_and_grasp,
 };
+
+/// The height of a blade's top face over the table it lies flat on,
+/// metres: a table knife's blade is 2-3 mm thick.
+pub const BLADE_TOP_M: f64 = 0.0025;
+
+/// A `cut` frame's contact point perceived within this height of the
+/// table (metres) belongs to a blade lying flat on it.
+pub const BLADE_ON_TABLE_M: f64 = 0.03;
 
 /// kp1/kp2 of a wrap-grasp region (and kp3/kp4 of a handle) lie this
 /// fraction of the radius from the axis (affkp-data's keypoint rule).
@@ -412,7 +428,12 @@ pub fn perceived_task_frames(
                 tc.cut_across = Some([a.x, a.y, a.z]);
             }
             let (cut, handle) = tool_and_grasp(task, frames, Affordance::Cut)?;
-            let (handle, cut) = level_tool(handle, cut);
+            let (handle, mut cut) = level_tool(handle, cut);
+            if let (Some(table), Some(contact)) = (p.table_z_m, cut.contact.as_mut())
+                && (contact.z - table).abs() <= BLADE_ON_TABLE_M
+            {
+                contact.z = table + BLADE_TOP_M;
+            }
             let grasp = toward_blade(&on_handle_axis(&handle, p.table_z_m), &cut.origin());
             vec![cut, grasp]
         }

@@ -5,9 +5,10 @@ mod common;
 
 use affkp_franka::nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use affkp_franka::{
-    FrankaError, HandState, HandTurn, Perceived, PlanConfig, Q_READY, Robot, Scene, SceneConfig,
-    Task, TaskConfig, WRAP_TURNS_RAD, collides, perceived_task_frames, perceived_task_waypoints,
-    plan_task, plan_task_in_scene, plan_waypoints_in_scene, task_waypoints,
+    BLADE_ON_TABLE_M, BLADE_TOP_M, FrankaError, HandState, HandTurn, Perceived, PlanConfig,
+    Q_READY, Robot, Scene, SceneConfig, Task, TaskConfig, TaskFrame, WRAP_TURNS_RAD, collides,
+    perceived_task_frames, perceived_task_waypoints, plan_task, plan_task_in_scene,
+    plan_waypoints_in_scene, task_waypoints,
 };
 use common::frame;
 
@@ -95,6 +96,59 @@ fn the_cut_target_is_the_sausages_centre_unless_given() {
     };
     let (_, tc) = perceived_task_frames(Task::Cut, &frames, &p, &given).unwrap();
     assert_eq!(tc.cut_target, given.cut_target);
+}
+
+/// A blade perceived lying on the table has its contact point at the
+/// blade's top face over the table, wherever perception put its height;
+/// one perceived higher than BLADE_ON_TABLE_M is kept; with no table, too.
+#[test]
+fn a_blade_on_the_table_takes_its_contacts_height_from_the_table() {
+    let mut handle = frame(
+        "grasp",
+        [0.4, 0.0, 0.012],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    handle.width_m = Some(0.02);
+    let blade_at = |z: f64| {
+        let mut b = frame("cut", [0.4, 0.12, z], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
+        b.contact = Some(Point3::new(0.41, 0.12, z - 0.001));
+        b
+    };
+    let contact = |blade: TaskFrame, p: &Perceived| {
+        let (out, _) = perceived_task_frames(
+            Task::Cut,
+            &[handle.clone(), blade],
+            p,
+            &TaskConfig::default(),
+        )
+        .unwrap();
+        let cut = out.iter().find(|f| f.affordance.name() == "cut").unwrap();
+        cut.contact.unwrap()
+    };
+    let table = 0.02;
+    let p = Perceived {
+        eye: Point3::new(0.9, 0.3, 0.7),
+        table_z_m: Some(table),
+        ..Perceived::default()
+    };
+    // 9 mm too high, and 6 mm too low: both onto the table's blade height.
+    for z in [table + 0.01, table - 0.005] {
+        let c = contact(blade_at(z), &p);
+        assert!((c.z - (table + BLADE_TOP_M)).abs() < 1e-12, "{c}");
+        assert!(
+            (c.x - 0.41).abs() < 1e-12 && (c.y - 0.12).abs() < 1e-12,
+            "{c}"
+        );
+    }
+    // A blade held up 5 cm over the table is not lying on it.
+    let high = table + BLADE_ON_TABLE_M + 0.021;
+    assert!((contact(blade_at(high), &p).z - (high - 0.001)).abs() < 1e-12);
+    let no_table = Perceived {
+        table_z_m: None,
+        ..p
+    };
+    assert!((contact(blade_at(table + 0.01), &no_table).z - (table + 0.009)).abs() < 1e-12);
 }
 
 /// The spoon is pitched by the configured tilt over and in the bowl, and
