@@ -9,7 +9,11 @@
 //! RUN_DIR/best/             a model folder (load_model) of the best validation PCK
 //! RUN_DIR/metrics.jsonl     one JSON line per finished epoch
 //! RUN_DIR/curve.png         loss and validation PCK / wFb per epoch
+//! RUN_DIR/val-samples.txt   the held-out samples it validates on, a name a line
 //! ```
+//!
+//! The hold-out split is a shuffle seeded by `--split-seed` (default
+//! `--seed`): fine-tunes of one data set should share it.
 //!
 //! Crash safety: a checkpoint folder is complete before `state.json` (written
 //! to a temporary file, then renamed) names it, so a run killed at any
@@ -76,6 +80,11 @@ pub struct Args {
     /// Share of the samples held out for validation.
     #[arg(long, default_value_t = 0.1)]
     val_share: f64,
+    /// Seed of the hold-out split (default: --seed). Fine-tunes of one
+    /// data set should share it, so that no run trains on the samples an
+    /// earlier run validated on.
+    #[arg(long)]
+    split_seed: Option<u64>,
     /// Validate on at most this many held-out samples (0 = all).
     #[arg(long, default_value_t = 0)]
     max_val: usize,
@@ -194,6 +203,10 @@ struct State {
     /// `--foreground-share` (runs before this field existed sampled uniformly).
     #[serde(default)]
     foreground_share: Option<f64>,
+    /// The hold-out split's seed (`--split-seed`; runs before this field
+    /// existed split with their `seed`).
+    #[serde(default)]
+    split_seed: Option<u64>,
 }
 
 /// Class counts of one epoch for the prior correction of
@@ -233,6 +246,9 @@ fn load_config(spec: &str) -> Result<FakpConfig> {
         }
     }
 }
+
+/// The run folder's list of validation samples.
+const VAL_SAMPLES_FILE: &str = "val-samples.txt";
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("tmp");
@@ -279,8 +295,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     // Hold-out split: a seeded shuffle, the first share is validation.
     let mut order: Vec<usize> = (0..sources.items.len()).collect();
+    let split_seed = args.split_seed.unwrap_or(args.seed);
     order.shuffle(&mut rand::rngs::StdRng::seed_from_u64(mix(
-        args.seed, 0x5a11,
+        split_seed, 0x5a11,
     )));
     let n_val = (args.val_share * order.len() as f64).round() as usize;
     let (val_idx, train_idx) = order.split_at(n_val.min(order.len().saturating_sub(1)));
@@ -336,6 +353,16 @@ pub fn run(args: Args) -> Result<()> {
                 args.out.display(),
                 st.loss,
                 args.loss()
+            );
+        }
+        if st.seed != args.seed || st.split_seed.unwrap_or(st.seed) != split_seed {
+            bail!(
+                "--resume: {} ran with --seed {} and --split-seed {}, not {} and {} (repeat the run's values)",
+                args.out.display(),
+                st.seed,
+                st.split_seed.unwrap_or(st.seed),
+                args.seed,
+                split_seed
             );
         }
         if st.foreground_share != args.foreground_share {
@@ -445,6 +472,7 @@ pub fn run(args: Args) -> Result<()> {
             loss: args.loss(),
             init: args.init.clone(),
             foreground_share: args.foreground_share,
+            split_seed: Some(split_seed),
         }
     };
     let schedule = state.schedule;
@@ -457,6 +485,13 @@ pub fn run(args: Args) -> Result<()> {
         foreground_share: state.foreground_share,
     };
 
+    // The held-out samples, by name, one a line: which samples this run
+    // validates on and never trains on.
+    let val_names: String = val_idx
+        .iter()
+        .map(|&i| format!("{}\n", sources.name(&sources.items[i])))
+        .collect();
+    write_atomic(&args.out.join(VAL_SAMPLES_FILE), val_names.as_bytes())?;
     eprintln!(
         "training {} on {} samples ({} held out), batch {}, {} steps per epoch, epochs {}..{}",
         config.name,

@@ -379,3 +379,67 @@ fn init_widens_a_model_trained_without_fp_rel_xyz() {
         "{err}"
     );
 }
+
+#[test]
+fn the_split_seed_fixes_the_held_out_samples_whatever_the_seed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, config) = setup(dir.path());
+    let held_out = |out: &Path| std::fs::read_to_string(out.join("val-samples.txt")).unwrap();
+    // One epoch of two samples, a quarter held out (3 of 12).
+    let run = |out: &Path, epochs: u32, seed: &str, extra: &[&str]| {
+        let mut cmd = affkp();
+        cmd.args(["train", "--data"])
+            .arg(&data)
+            .arg("--config")
+            .arg(&config)
+            .args([
+                "--epochs",
+                &epochs.to_string(),
+                "--batch",
+                "2",
+                "--threads",
+                "1",
+            ])
+            .args(["--seed", seed, "--val-share", "0.25", "--max-train", "2"])
+            .args(extra)
+            .arg("--out")
+            .arg(out);
+        cmd.output().unwrap()
+    };
+    let (a, b, c) = (
+        dir.path().join("a"),
+        dir.path().join("b"),
+        dir.path().join("c"),
+    );
+    for (out, seed, extra) in [
+        (&a, "3", &["--split-seed", "9"][..]),
+        (&b, "4", &["--split-seed", "9"][..]),
+        (&c, "3", &[][..]),
+    ] {
+        let o = run(out, 1, seed, extra);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (va, vb, vc) = (held_out(&a), held_out(&b), held_out(&c));
+    assert_eq!(va.lines().count(), 3, "{va}");
+    // Another --seed, the same split seed: the same held-out samples.
+    assert_eq!(va, vb);
+    // The default splits by --seed: another held-out set here.
+    assert_ne!(va, vc);
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("state.json")).unwrap()).unwrap();
+    assert_eq!(state["split_seed"], 9);
+    // A resume with another split seed, or another seed, is refused.
+    for (seed, split) in [("3", "8"), ("5", "9")] {
+        let o = run(&a, 2, seed, &["--resume", "--split-seed", split]);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("--split-seed") && err.contains("--seed"),
+            "{err}"
+        );
+    }
+    // The run's own values resume.
+    let o = run(&a, 2, "3", &["--resume", "--split-seed", "9"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(held_out(&a), va);
+}
