@@ -11,13 +11,18 @@
 //! open limit box; a run that stalls restarts from a seeded random
 //! configuration (as TRAC-IK and the robotics toolbox do).
 //!
-//! Limitation: at the outer edge of the workspace (the elbow at the stretch
+//! At the outer edge of the workspace (the elbow at the stretch
 //! singularity, q4 near -0.467 rad for the Panda, where the shoulder-wrist
 //! distance peaks; manipulability below about 1e-3) a pose can be reachable
-//! only for q7 inside a window of a few milliradians. Damped steps reach
-//! such a pose to about 0.1 mm and stall; the solver then returns
-//! [`FrankaError::NotConverged`] with that residual rather than a looser
-//! answer. Starting from a configuration near the answer still converges.
+//! only for q7 inside a narrow window. Damped steps reach such a pose to
+//! about 0.1 mm and stall, from the current joints and from every restart.
+//! When every attempt fails, the solver therefore sweeps q7 with the
+//! analytic solver ([`AnalyticIk::solve_sweep`], He & Liu's closed form,
+//! at [`FALLBACK_Q7_STEP_RAD`], outward from the current q7) and returns
+//! its solution nearest the current joints that lies inside the limit
+//! margin and meets the tolerances (refined by damped steps from there
+//! where it does not); only when that finds none either is the answer
+//! [`FrankaError::NotConverged`], with the damped steps' best residual.
 
 use nalgebra::{Isometry3, Matrix6, Vector6};
 use rand::rngs::Xoshiro256PlusPlus;
@@ -25,10 +30,17 @@ use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{FrankaError, Result};
-use crate::ik_analytic::{Branch, IkSolution};
+use crate::ik_analytic::{AnalyticIk, Branch, IkSolution};
 use crate::limits::Joints;
 use crate::pose::pose_error;
 use crate::robot::{EndFrame, Robot, Rt};
+
+/// The q7 step of the analytic fallback's sweep (module docs), rad: fine
+/// enough for the few-milliradian q7 windows at the stretch singularity
+/// (the default analytic sweep's 0.01 rad steps over them); a sweep over
+/// the whole q7 range costs a few milliseconds, and runs only after every
+/// damped attempt failed.
+pub const FALLBACK_Q7_STEP_RAD: f64 = 1e-3;
 
 /// Configuration of the numerical solver.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -178,6 +190,38 @@ impl NumericIk {
         Attempt::Failed(best.0, best.1)
     }
 
+    /// The analytic q7 sweep of the module docs: its solutions, nearest
+    /// `current` first, each taken when it lies inside `[lo, hi]` and
+    /// meets the tolerances, else refined by one damped attempt from it.
+    fn analytic_fallback(
+        &self,
+        robot: &Robot,
+        target: &Isometry3<f64>,
+        frame: EndFrame,
+        current: &Joints,
+        lo: &Joints,
+        hi: &Joints,
+    ) -> Option<IkSolution> {
+        let sweep = AnalyticIk {
+            sweep_step_rad: FALLBACK_Q7_STEP_RAD,
+            ..AnalyticIk::default()
+        };
+        let candidates = sweep.solve_sweep(robot, target, frame, current).ok()?;
+        let goal = Rt::from_isometry(target);
+        candidates.into_iter().find_map(|c| {
+            let seed: Joints = std::array::from_fn(|i| c.q[i].clamp(lo[i], hi[i]));
+            match self.attempt(robot, &goal, frame, seed, lo, hi) {
+                Attempt::Converged(q, pe, re) => Some(IkSolution {
+                    q,
+                    branch: Branch::of(&q),
+                    pos_err_m: pe,
+                    rot_err_rad: re,
+                }),
+                Attempt::Failed(..) => None,
+            }
+        })
+    }
+
     /// Solves for a pose of the flange or TCP (`frame`) in the base frame,
     /// starting at `current`, then from seeded random configurations. Returns
     /// the solution from `current` when that converges (the continuous
@@ -198,6 +242,7 @@ impl NumericIk {
         crate::pose::check_isometry(target)?;
         let current = crate::robot::joints_from_slice(current)?;
         self.validate()?;
+        let target_pose = *target;
         let target = Rt::from_isometry(target);
         let lim = robot.limits();
         let lo: Joints = std::array::from_fn(|i| lim.q_min[i] + self.limit_margin_rad);
@@ -249,6 +294,9 @@ impl NumericIk {
             }
         }
         if let Some((_, sol)) = found {
+            return Ok(sol);
+        }
+        if let Some(sol) = self.analytic_fallback(robot, &target_pose, frame, &current, &lo, &hi) {
             return Ok(sol);
         }
         Err(FrankaError::NotConverged {

@@ -147,7 +147,7 @@ pub use collision::{
 };
 pub use error::{FrankaError, Result};
 pub use ik_analytic::{AnalyticIk, Branch, IkSolution};
-pub use ik_numeric::{MAX_NUMERIC_ITERATIONS, NumericIk};
+pub use ik_numeric::{FALLBACK_Q7_STEP_RAD, MAX_NUMERIC_ITERATIONS, NumericIk};
 pub use limits::{JointLimits, Joints, PositionVelocityLimit};
 pub use perceived::{
     ACROSS_FRACTION, BLADE_ON_TABLE_M, BLADE_TOP_M, FINGER_CENTER_Z, FINGER_HALF,

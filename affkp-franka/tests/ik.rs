@@ -196,15 +196,12 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
-    /// Numerical IK from q_ready reaches random reachable TCP poses (of
-    /// manipulability above 1e-3) within 1e-6 m / 1e-6 rad, strictly inside
-    /// the limits.
+    /// Numerical IK from q_ready reaches random reachable TCP poses within
+    /// 1e-6 m / 1e-6 rad, strictly inside the limits (singular poses
+    /// included: the analytic fallback covers those damped steps miss).
     #[test]
     fn numeric_round_trip(q in joints_in(JointLimits::panda(), 1e-2), seed in 0u64..1000) {
         let robot = Robot::panda();
-        // Away from the stretch singularity (see
-        // `numeric_at_the_stretch_singularity_fails_cleanly`).
-        prop_assume!(robot.manipulability(&q, EndFrame::Tcp) > 1e-3);
         let target = robot.fk(&q, EndFrame::Tcp);
         let s = NumericIk { seed, ..NumericIk::default() }.solve(&robot, &target, EndFrame::Tcp, &Q_READY).unwrap();
         prop_assert!(robot.limits().contains(&s.q));
@@ -294,13 +291,14 @@ fn bad_solver_settings_are_errors_not_panics() {
 
 /// A pose on the edge of the outer workspace boundary (the elbow at the
 /// stretch singularity, q4 = -0.4687 against the reach maximum at -0.4673;
-/// manipulability 2e-4, reachable only for q7 within a few mrad of 0): the
-/// numerical solver from q_ready does not meet 1e-6 there, and says so with
-/// an error that carries its best residual, close to but above the
-/// tolerance, after a bounded number of attempts. Starting at the answer it
-/// returns it. (Found by a random draw of `numeric_round_trip`.)
+/// manipulability 2e-4, reachable only for q7 near 0): damped steps from
+/// q_ready and from every restart stall near 0.1 mm (found by a random draw
+/// of `numeric_round_trip`); the analytic q7 sweep that follows finds it,
+/// so the solver answers within its tolerances, strictly inside the
+/// limits. Starting at the answer it returns it. The sweep's default
+/// 0.01 rad step passes over this pose's q7 window.
 #[test]
-fn numeric_at_the_stretch_singularity_fails_cleanly() {
+fn numeric_at_the_stretch_singularity_falls_back_to_the_analytic_sweep() {
     let robot = Robot::panda();
     let q = [
         -2.1234144639414136,
@@ -313,21 +311,23 @@ fn numeric_at_the_stretch_singularity_fails_cleanly() {
     ];
     assert!(robot.manipulability(&q, EndFrame::Tcp) < 1e-3);
     let target = robot.fk(&q, EndFrame::Tcp);
+    assert!(
+        AnalyticIk::default()
+            .solve_sweep(&robot, &target, EndFrame::Tcp, &Q_READY)
+            .is_err()
+    );
     let ik = NumericIk::default();
-    match ik.solve(&robot, &target, EndFrame::Tcp, &Q_READY) {
-        Err(FrankaError::NotConverged {
-            attempts,
-            best_pos_err_m,
-            ..
-        }) => {
-            assert_eq!(attempts, ik.max_restarts + 1);
-            assert!(
-                best_pos_err_m > ik.tol_pos_m && best_pos_err_m < 1e-3,
-                "{best_pos_err_m}"
-            );
-        }
-        other => panic!("expected NotConverged, got {other:?}"),
-    }
+    let s = ik.solve(&robot, &target, EndFrame::Tcp, &Q_READY).unwrap();
+    assert!(robot.limits().contains(&s.q));
+    let (pe, re) = affkp_franka::pose_distance(&robot.fk(&s.q, EndFrame::Tcp), &target);
+    assert!(pe <= ik.tol_pos_m && re <= ik.tol_rot_rad, "{pe} {re}");
+    assert!((pe - s.pos_err_m).abs() < 1e-12);
     let at = ik.solve(&robot, &target, EndFrame::Tcp, &q).unwrap();
     assert!(max_abs_diff(&at.q, &q) < 1e-9);
+    // An unreachable pose (1 m beyond the reach) is still a clean error.
+    let far = affkp_franka::nalgebra::Translation3::new(1.0, 0.0, 0.0) * target;
+    assert!(matches!(
+        ik.solve(&robot, &far, EndFrame::Tcp, &Q_READY),
+        Err(FrankaError::NotConverged { .. })
+    ));
 }
