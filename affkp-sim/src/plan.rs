@@ -109,13 +109,7 @@ pub fn hand_waypoints(
     eye: &Point3<f64>,
     cfg: &PlanConfig,
 ) -> Result<Vec<affkp_franka::TcpWaypoint>> {
-    if !(cfg.scoop_tilt_rad.is_finite() && (0.0..=1.2).contains(&cfg.scoop_tilt_rad)) {
-        return Err(SimError::InvalidParameter {
-            name: "scoop_tilt_rad",
-            value: cfg.scoop_tilt_rad,
-            expected: "within [0, 1.2] rad",
-        });
-    }
+    // (`Perceived::validate` checks the scoop tilt.)
     // A trial's cut is of the sausage: without its frame there is no
     // target (affkp-franka would cut where the knife is after the lift).
     if task == Task::Cut
@@ -179,5 +173,20 @@ mod tests {
             ..cfg
         };
         assert!(hand_waypoints(Task::Cut, &knife, &eye, &given).is_ok());
+        // A scoop tilt outside [0, 1.2] rad is refused, by name.
+        for tilt in [-0.1, 1.3, f64::NAN] {
+            let bad = PlanConfig {
+                scoop_tilt_rad: tilt,
+                ..given
+            };
+            match hand_waypoints(Task::Cut, &knife, &eye, &bad) {
+                Err(SimError::Task(affkp_franka::FrankaError::InvalidParameter {
+                    name, ..
+                })) => {
+                    assert_eq!(name, "scoop_tilt_rad")
+                }
+                other => panic!("{tilt}: {other:?}"),
+            }
+        }
     }
 }
