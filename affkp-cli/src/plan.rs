@@ -27,8 +27,8 @@ use std::path::PathBuf;
 
 use affkp_core::PointCloud;
 use affkp_franka::{
-    Affordance, AffordanceFrame, Perceived, PlanConfig, Q_READY, Scene, Task, plan_task,
-    plan_task_in_scene,
+    AffordanceFrame, Perceived, PlanConfig, Q_READY, Scene, Task, plan_task, plan_task_in_scene,
+    takes_an_object,
 };
 use anyhow::{Context, Result};
 
@@ -159,9 +159,7 @@ pub fn run(args: Args) -> Result<()> {
             match args.object_radius_m {
                 None => scene = scene.with_grasped_frames(&frames)?,
                 Some(r) => {
-                    for f in frames.iter().filter(|f| {
-                        matches!(f.affordance, Affordance::Grasp | Affordance::WrapGrasp)
-                    }) {
+                    for f in frames.iter().filter(|f| takes_an_object(f.affordance)) {
                         scene = scene
                             .with_object(&f.origin(), r)
                             .context("--object-radius-m")?;

@@ -191,32 +191,27 @@ impl NumericIk {
     }
 
     /// The analytic q7 sweep of the module docs: its solutions, nearest
-    /// `current` first, each taken when it lies inside `[lo, hi]` and
-    /// meets the tolerances, else refined by one damped attempt from it.
+    /// `current` first, each taken when it lies inside the bounds
+    /// `[lo, hi]` and meets the tolerances, else refined by one damped
+    /// attempt from it. `goal` is `target` in the solver's form.
     fn analytic_fallback(
         &self,
         robot: &Robot,
         target: &Isometry3<f64>,
+        goal: &Rt,
         frame: EndFrame,
         current: &Joints,
-        lo: &Joints,
-        hi: &Joints,
+        [lo, hi]: [&Joints; 2],
     ) -> Option<IkSolution> {
         let sweep = AnalyticIk {
             sweep_step_rad: FALLBACK_Q7_STEP_RAD,
             ..AnalyticIk::default()
         };
         let candidates = sweep.solve_sweep(robot, target, frame, current).ok()?;
-        let goal = Rt::from_isometry(target);
         candidates.into_iter().find_map(|c| {
             let seed: Joints = std::array::from_fn(|i| c.q[i].clamp(lo[i], hi[i]));
-            match self.attempt(robot, &goal, frame, seed, lo, hi) {
-                Attempt::Converged(q, pe, re) => Some(IkSolution {
-                    q,
-                    branch: Branch::of(&q),
-                    pos_err_m: pe,
-                    rot_err_rad: re,
-                }),
+            match self.attempt(robot, goal, frame, seed, lo, hi) {
+                Attempt::Converged(q, pe, re) => Some(solution(q, pe, re)),
                 Attempt::Failed(..) => None,
             }
         })
@@ -242,7 +237,7 @@ impl NumericIk {
         crate::pose::check_isometry(target)?;
         let current = crate::robot::joints_from_slice(current)?;
         self.validate()?;
-        let target_pose = *target;
+        let target_pose = target;
         let target = Rt::from_isometry(target);
         let lim = robot.limits();
         let lo: Joints = std::array::from_fn(|i| lim.q_min[i] + self.limit_margin_rad);
@@ -267,12 +262,7 @@ impl NumericIk {
             }
             match self.attempt(robot, &target, frame, seed, &lo, &hi) {
                 Attempt::Converged(q, pe, re) => {
-                    let sol = IkSolution {
-                        q,
-                        branch: Branch::of(&q),
-                        pos_err_m: pe,
-                        rot_err_rad: re,
-                    };
+                    let sol = solution(q, pe, re);
                     // From the current joints: the local (continuous) answer.
                     if attempt == 0 {
                         return Ok(sol);
@@ -296,7 +286,9 @@ impl NumericIk {
         if let Some((_, sol)) = found {
             return Ok(sol);
         }
-        if let Some(sol) = self.analytic_fallback(robot, &target_pose, frame, &current, &lo, &hi) {
+        if let Some(sol) =
+            self.analytic_fallback(robot, target_pose, &target, frame, &current, [&lo, &hi])
+        {
             return Ok(sol);
         }
         Err(FrankaError::NotConverged {
@@ -304,5 +296,15 @@ impl NumericIk {
             best_pos_err_m: best.0,
             best_rot_err_rad: best.1,
         })
+    }
+}
+
+/// A converged attempt's answer.
+fn solution(q: Joints, pos_err_m: f64, rot_err_rad: f64) -> IkSolution {
+    IkSolution {
+        q,
+        branch: Branch::of(&q),
+        pos_err_m,
+        rot_err_rad,
     }
 }

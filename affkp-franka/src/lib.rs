@@ -167,6 +167,7 @@ pub use rrt::{MAX_RRT_ITERATIONS, RrtConfig, rrt_connect};
 pub use scene::{
     Contact, HandState, MAX_PATH_CHECKS, MAX_SCENE_POINTS, Obstacle, PathContact, Scene,
     SceneConfig, WRAP_OBJECT_RADIUS_M, check_path, collides, grasped_object_radius_m,
+    takes_an_object,
 };
 
 pub use plan::{

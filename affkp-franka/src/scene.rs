@@ -272,6 +272,15 @@ impl HandState {
 /// reaches its far rim from there.
 pub const WRAP_OBJECT_RADIUS_M: f64 = 0.11;
 
+/// Whether a frame of affordance `a` is one the hand takes an object by
+/// (grasp, wrap-grasp): its object's points are allowed contacts.
+pub fn takes_an_object(a: affkp_core::Affordance) -> bool {
+    matches!(
+        a,
+        affkp_core::Affordance::Grasp | affkp_core::Affordance::WrapGrasp
+    )
+}
+
 /// The radius around a grasp or wrap-grasp frame's origin whose cloud
 /// points belong to the object the hand takes (allowed finger and palm
 /// contacts): half the frame's width plus 4 cm (a cup's rim above its
@@ -362,12 +371,7 @@ impl Scene {
     /// # Errors
     /// As [`Scene::with_object`].
     pub fn with_grasped_frames(mut self, frames: &[affkp_frames::AffordanceFrame]) -> Result<Self> {
-        for f in frames.iter().filter(|f| {
-            matches!(
-                f.affordance,
-                affkp_core::Affordance::Grasp | affkp_core::Affordance::WrapGrasp
-            )
-        }) {
+        for f in frames.iter().filter(|f| takes_an_object(f.affordance)) {
             self = self.with_grasped(f)?;
         }
         Ok(self)

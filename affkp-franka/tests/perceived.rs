@@ -12,6 +12,19 @@ use affkp_franka::{
 };
 use common::frame;
 
+/// A 2 cm knife handle lying along base y at (0.4, 0, 0.012), its blade
+/// toward +y.
+fn knife_handle() -> TaskFrame {
+    let mut handle = frame(
+        "grasp",
+        [0.4, 0.0, 0.012],
+        [0.0, 1.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    );
+    handle.width_m = Some(0.02);
+    handle
+}
+
 fn pose_of(plan: &affkp_franka::Plan, name: &str) -> Isometry3<f64> {
     plan.waypoints
         .iter()
@@ -72,13 +85,7 @@ fn the_cut_target_is_the_sausages_centre_unless_given() {
     let o = c + t * r;
     let mut sausage = frame("wrap-grasp", [o.x, o.y, o.z], [1.0, 0.0, 0.0], t.into());
     sausage.width_m = Some(0.04);
-    let mut handle = frame(
-        "grasp",
-        [0.4, 0.0, 0.012],
-        [0.0, 1.0, 0.0],
-        [-1.0, 0.0, 0.0],
-    );
-    handle.width_m = Some(0.02);
+    let handle = knife_handle();
     let mut blade = frame("cut", [0.4, 0.12, 0.01], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
     blade.contact = Some(Point3::new(0.41, 0.12, 0.005));
     let frames = [sausage, handle, blade];
@@ -103,13 +110,7 @@ fn the_cut_target_is_the_sausages_centre_unless_given() {
 /// one perceived higher than BLADE_ON_TABLE_M is kept; with no table, too.
 #[test]
 fn a_blade_on_the_table_takes_its_contacts_height_from_the_table() {
-    let mut handle = frame(
-        "grasp",
-        [0.4, 0.0, 0.012],
-        [0.0, 1.0, 0.0],
-        [-1.0, 0.0, 0.0],
-    );
-    handle.width_m = Some(0.02);
+    let handle = knife_handle();
     let blade_at = |z: f64| {
         let mut b = frame("cut", [0.4, 0.12, z], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
         b.contact = Some(Point3::new(0.41, 0.12, z - 0.001));
