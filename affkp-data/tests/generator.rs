@@ -285,3 +285,140 @@ fn tools_occlude_each_other() {
         "tools hide each other: {occluded} of them partly hidden"
     );
 }
+
+/// Mean brightness and count of the pixels of region `r` nearer `a` than `b`
+/// (both keypoints, camera frame), from the noiseless depth.
+fn side_of(
+    s: &affkp_data::Sample,
+    r: &affkp_data::SampleRegion,
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+) -> (f64, usize) {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for v in 0..s.camera.height as usize {
+        for u in 0..s.camera.width as usize {
+            if s.instance.get(u, v) != Some(r.instance)
+                || s.label.get(u, v) != Some(r.affordance.id())
+            {
+                continue;
+            }
+            let Some(mm) = s.depth.get(u, v).filter(|&mm| mm > 0) else {
+                continue;
+            };
+            let p = s.camera.backproject(u as f64, v as f64, mm as f64 / 1000.0);
+            if (p - a).norm() < (p - b).norm() {
+                let [r8, g8, b8] = s.rgb.get(u, v).unwrap();
+                sum += (r8 as f64 + g8 as f64 + b8 as f64) / 3.0;
+                n += 1;
+            }
+        }
+    }
+    (if n > 0 { sum / n as f64 } else { 0.0 }, n)
+}
+
+#[test]
+fn the_image_shows_a_blades_edge_and_a_hammers_striking_face() {
+    // kp1 / kp2 of a blade (spine / edge) and of a hammer (back / striking
+    // face) have no symmetry flag, so the image must tell them apart: the
+    // edge's bevel is darker than the spine side, the claw (the back)
+    // narrower than the striking half.
+    use affkp_data::ToolCategory;
+    let mut c = config(320, 240);
+    c.noise = DepthNoise::none();
+    c.max_tools = 2;
+    c.categories = vec![ToolCategory::Knife, ToolCategory::Saw, ToolCategory::Hammer];
+    let (mut blades, mut dark_edges, mut hammers, mut narrow_backs) = (0, 0, 0, 0);
+    for seed in 0..40 {
+        let s = generate(&c, seed).unwrap();
+        for r in &s.regions {
+            let [k1, k2, ..] = r.keypoints.0;
+            let (spine_or_back, n1) = side_of(&s, r, &k1, &k2);
+            let (edge_or_face, n2) = side_of(&s, r, &k2, &k1);
+            if n1 < 20 || n2 < 20 {
+                continue;
+            }
+            match r.affordance {
+                Affordance::Cut => {
+                    blades += 1;
+                    dark_edges += usize::from(edge_or_face + 10.0 < spine_or_back);
+                }
+                Affordance::Pound => {
+                    hammers += 1;
+                    narrow_backs += usize::from((n1 as f64) < 0.8 * n2 as f64);
+                }
+                _ => {}
+            }
+        }
+    }
+    assert!(
+        blades >= 10 && hammers >= 10,
+        "{blades} blades, {hammers} hammers seen"
+    );
+    assert!(
+        dark_edges as f64 >= 0.9 * blades as f64,
+        "{dark_edges} of {blades} blades darker on the edge side"
+    );
+    assert!(
+        narrow_backs as f64 >= 0.8 * hammers as f64,
+        "{narrow_backs} of {hammers} hammer heads narrower at the back"
+    );
+}
+
+#[test]
+fn a_blades_bevel_and_a_hammers_claw_sit_on_their_keypoints_sides() {
+    use affkp_data::{Convex, Tool, ToolCategory};
+    use rand::SeedableRng;
+    let local = |rule: &affkp_data::KeypointRule| rule.resolve(&Isometry3::identity());
+    for seed in 0..50 {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        for category in [ToolCategory::Knife, ToolCategory::Saw, ToolCategory::Hammer] {
+            let tool = Tool::random(category, &mut rng);
+            let region = &tool.regions[1];
+            let [k1, k2] = [local(&region.keypoints[0]), local(&region.keypoints[1])];
+            let parts: Vec<_> = tool
+                .parts
+                .iter()
+                .filter(|p| p.label == region.affordance)
+                .collect();
+            assert_eq!(parts.len(), 2, "{category:?}: two parts");
+            let half = |p: &affkp_data::Part| match p.outer.shape {
+                Convex::Cuboid(h) => h,
+                other => panic!("{other:?}"),
+            };
+            let y = |p: &affkp_data::Part| p.outer.pose.translation.y;
+            if category == ToolCategory::Hammer {
+                // The claw: thinner along the handle, on kp1's (the back's) side.
+                let claw = parts
+                    .iter()
+                    .min_by(|a, b| half(a).x.total_cmp(&half(b).x))
+                    .unwrap();
+                assert!(half(claw).x < 0.7 * parts.iter().map(|p| half(p).x).fold(0.0, f64::max));
+                assert!(
+                    y(claw) * (k1.y - k2.y) > 0.0,
+                    "seed {seed}: claw on the back"
+                );
+            } else {
+                // The bevel: thinner, darker, on kp2's (the edge's) side.
+                let bevel = parts
+                    .iter()
+                    .min_by(|a, b| half(a).z.total_cmp(&half(b).z))
+                    .unwrap();
+                let other = parts
+                    .iter()
+                    .max_by(|a, b| half(a).z.total_cmp(&half(b).z))
+                    .unwrap();
+                assert!(bevel.color.iter().sum::<f32>() < other.color.iter().sum::<f32>());
+                assert!(
+                    y(bevel) * (k2.y - k1.y) > 0.0,
+                    "seed {seed}: bevel on the edge side"
+                );
+                // Together they cover the blade from spine to edge.
+                let span = 2.0 * (half(bevel).y + half(other).y);
+                assert!(
+                    (span - (k2.y - k1.y).abs() / 0.8).abs() < 1e-9,
+                    "seed {seed}"
+                );
+            }
+        }
+    }
+}

@@ -48,6 +48,15 @@ pub(crate) fn build(category: ToolCategory, rng: &mut impl Rng) -> (Vec<Part>, V
     (b.parts, b.regions)
 }
 
+/// The share of a blade's width that is its edge's bevel.
+const BEVEL_SHARE: f64 = 0.3;
+/// A blade's bevel's colour relative to its flat's (darker: the flat's
+/// shaded steel is near white, where a brighter bevel would saturate).
+const BEVEL_SHADE: f32 = 0.75;
+/// A hammer's claw (the back half of its head) is this share of the
+/// striking half's thickness along the handle.
+const CLAW_SHARE: f64 = 0.55;
+
 const WOOD: [f32; 3] = [0.55, 0.35, 0.18];
 const STEEL: [f32; 3] = [0.70, 0.72, 0.75];
 const HANDLE_COLOURS: [[f32; 3]; 6] = [
@@ -180,20 +189,33 @@ impl<R: Rng> Builder<'_, R> {
         };
         let hc = self.pick(&HANDLE_COLOURS);
         let steel = self.vary(STEEL);
+        // Which long side is the edge is random (a mirror), and the image
+        // shows it: the edge side is a ground bevel, a strip of the blade's
+        // width that is half as thick and darker than the flat of the
+        // blade. (A symmetric cuboid made the edge side invisible, and the
+        // cut keypoints kp1 / kp2 unlearnable.)
+        let edge: f64 = if self.rng.random_bool(0.5) { 1.0 } else { -1.0 };
         self.handle(hl, hr, hr, 0.0, hc);
-        let pose = at(bl / 2.0, 0.0, bt / 2.0);
+        let strip = BEVEL_SHARE * bw;
         self.solid(
             Solid::new(
-                Convex::Cuboid(Vector3::new(bl / 2.0, bw / 2.0, bt / 2.0)),
-                pose,
+                Convex::Cuboid(Vector3::new(bl / 2.0, (bw - strip) / 2.0, bt / 2.0)),
+                at(bl / 2.0, -edge * strip / 2.0, bt / 2.0),
             ),
             Affordance::Cut,
             steel,
         );
+        self.solid(
+            Solid::new(
+                Convex::Cuboid(Vector3::new(bl / 2.0, strip / 2.0, bt / 4.0)),
+                at(bl / 2.0, edge * (bw - strip) / 2.0, bt / 4.0),
+            ),
+            Affordance::Cut,
+            steel.map(|v| v * BEVEL_SHADE),
+        );
         // The design's cut keypoints: kp1 on the spine, kp2 on the edge opposite it (the
         // contact point), kp3 the blade's end at the handle, kp4 its tip; all
-        // on the top face. Which long side is the edge is random (a mirror).
-        let edge: f64 = if self.rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        // at the height of the blade's top face.
         let (inset, top) = (0.1 * bw, bt);
         self.regions.push(RegionSpec {
             affordance: Affordance::Cut,
@@ -379,20 +401,43 @@ impl<R: Rng> Builder<'_, R> {
         } else {
             self.vary(STEEL)
         };
-        let zc = half.z.max(hr);
-        self.handle(hl, hr, zc, 0.0, hc);
-        self.solid(
-            Solid::new(Convex::Cuboid(half), at(half.x, 0.0, zc)),
-            Affordance::Pound,
-            head,
-        );
-        // A hammer strikes with one face (random side: the claw is the
-        // back); a tenderizer with either.
+        // A hammer strikes with one face (random side) and the back half of
+        // its head is the claw, thinner along the handle, so the image shows
+        // which face strikes; a tenderizer strikes with either face of a
+        // plain block.
         let face = if self.rng.random_bool(0.5) {
             half.y
         } else {
             -half.y
         };
+        let zc = half.z.max(hr);
+        self.handle(hl, hr, zc, 0.0, hc);
+        if hammer {
+            let quarter = half.y / 2.0;
+            let side = face.signum();
+            self.solid(
+                Solid::new(
+                    Convex::Cuboid(Vector3::new(half.x, quarter, half.z)),
+                    at(half.x, side * quarter, zc),
+                ),
+                Affordance::Pound,
+                head,
+            );
+            self.solid(
+                Solid::new(
+                    Convex::Cuboid(Vector3::new(CLAW_SHARE * half.x, quarter, half.z)),
+                    at(half.x, -side * quarter, zc),
+                ),
+                Affordance::Pound,
+                head,
+            );
+        } else {
+            self.solid(
+                Solid::new(Convex::Cuboid(half), at(half.x, 0.0, zc)),
+                Affordance::Pound,
+                head,
+            );
+        }
         let sym = if hammer {
             Symmetry::None
         } else {
