@@ -11,6 +11,7 @@ use affkp_core::{
 };
 use affkp_frames::{
     AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
+    width_across_axis,
 };
 use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
 use affkp_vote::{PointClasses, VoteConfig, vote};
@@ -40,6 +41,10 @@ pub struct DetectConfig {
     pub seed: u64,
     /// Voting parameters.
     pub vote: VoteConfig,
+    /// A grasp frame's `width_m` measured from its region's points
+    /// ([`affkp_frames::width_across_axis`]) where they are elongated
+    /// enough, instead of `|kp3 - kp4|` (default true).
+    pub width_from_points: bool,
 }
 
 impl Default for DetectConfig {
@@ -49,6 +54,7 @@ impl Default for DetectConfig {
             num_points: 4096,
             seed: 0,
             vote: VoteConfig::default(),
+            width_from_points: true,
         }
     }
 }
@@ -93,7 +99,11 @@ fn ms(t: Instant) -> f64 {
 /// (PVN3D's sampling, with normals), runs `net`, votes regions on that same
 /// cloud from the predicted probabilities and offsets, and turns each
 /// region into a frame (symmetric keypoint pairs ordered so the approach
-/// faces the camera).
+/// faces the camera). A grasp frame's width is measured from its region's
+/// points ([`affkp_frames::width_across_axis`]) where they are elongated
+/// enough, unless [`DetectConfig::width_from_points`] is off: on thin
+/// handles `|kp3 - kp4|` of voted keypoints ran 2-4 times too wide (a
+/// spoon's 1 cm handle seen 3-5 cm wide by the shipped model).
 ///
 /// # Errors
 /// [`PipelineError`] from the cloud (sizes, too few valid pixels), the
@@ -137,7 +147,24 @@ pub fn detect(
             &Preference::default(),
             &FrameTolerance::default(),
         ) {
-            Ok(f) => frames.push(f),
+            Ok(mut f) => {
+                if config.width_from_points && r.affordance == Affordance::Grasp {
+                    let members: Vec<Point3<f64>> = r
+                        .members
+                        .iter()
+                        .filter_map(|&i| {
+                            let p = input.points.row(i);
+                            (p.len() == 3).then(|| {
+                                Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
+                            })
+                        })
+                        .collect();
+                    if let Some(w) = width_across_axis(&members) {
+                        f.width_m = Some(w);
+                    }
+                }
+                frames.push(f)
+            }
             Err(e) => frame_errors.push((r.affordance, e.to_string())),
         }
     }

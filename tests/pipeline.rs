@@ -194,3 +194,68 @@ fn voted_regions_become_frames_and_a_wrap_grasp_plan() {
     }
     assert!(planned >= 1, "no wrap-grasp could be planned in 4 scenes");
 }
+
+#[test]
+fn a_grasp_frames_width_is_measured_from_its_handles_points() {
+    use affkp::model::GroundTruthNetwork;
+    use affkp::pipeline::{DetectConfig, detect};
+    let config = SceneConfig {
+        categories: vec![
+            ToolCategory::Knife,
+            ToolCategory::Spoon,
+            ToolCategory::Hammer,
+        ],
+        min_tools: 2,
+        max_tools: 2,
+        ..SceneConfig::default()
+    };
+    let (mut errors, mut flat) = (Vec::new(), 0);
+    for seed in 0..8 {
+        let scene = Scene::random(&config, seed).unwrap();
+        let sample = scene.render(&config.noise, seed);
+        // The truth's widths: kp3 -> kp4 lies across the handle's diameter.
+        let truth: Vec<_> = sample
+            .regions
+            .iter()
+            .filter(|r| r.affordance == Affordance::Grasp)
+            .map(|r| (r.keypoints.center(), r.keypoints.0[2] - r.keypoints.0[3]))
+            .collect();
+        let net = GroundTruthNetwork::new(sample.clone());
+        let cfg = DetectConfig {
+            num_points: 12288,
+            ..DetectConfig::default()
+        };
+        let d = detect(&net, &sample.rgb, &sample.depth, &sample.camera, &cfg).unwrap();
+        let off = DetectConfig {
+            width_from_points: false,
+            ..cfg.clone()
+        };
+        let k = detect(&net, &sample.rgb, &sample.depth, &sample.camera, &off).unwrap();
+        for (f, g) in d.frames.iter().zip(&k.frames) {
+            if f.affordance != Affordance::Grasp {
+                continue;
+            }
+            let (_, across) = truth
+                .iter()
+                .min_by(|a, b| {
+                    (a.0 - f.origin())
+                        .norm()
+                        .total_cmp(&(b.0 - f.origin()).norm())
+                })
+                .unwrap();
+            let (w, kw) = (f.width_m.unwrap(), g.width_m.unwrap());
+            flat += usize::from(w != kw);
+            errors.push((w - across.norm()).abs());
+        }
+    }
+    assert!(
+        errors.len() >= 8 && flat >= errors.len() / 2,
+        "{flat} of {} measured",
+        errors.len()
+    );
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(
+        mean < 0.0015,
+        "measured widths off by {mean} m on average: {errors:?}"
+    );
+}

@@ -29,9 +29,10 @@ use crate::shape::{Convex, Solid};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ToolCategory {
-    /// Grasp + cut.
+    /// Grasp + cut. The blade's edge side (random) is a ground bevel, a
+    /// thinner and darker strip, so an image tells the edge from the spine.
     Knife,
-    /// Grasp + cut.
+    /// Grasp + cut (a bevelled edge, as the knife's).
     Saw,
     /// Grasp + scoop.
     Spoon,
@@ -52,7 +53,9 @@ pub enum ToolCategory {
     Cup,
     /// Contain.
     Bowl,
-    /// Grasp + pound.
+    /// Grasp + pound. One face strikes (random side); the head's back half
+    /// is the claw, thinner along the handle, so an image tells the faces
+    /// apart.
     Hammer,
     /// Grasp + pound (two striking faces).
     Mallet,

@@ -3,8 +3,11 @@
 use std::hint::black_box;
 
 use affkp_core::{Affordance, Keypoints};
-use affkp_frames::{FrameTolerance, Preference, frame_from, natural_symmetry, preferred_frame};
+use affkp_frames::{
+    FrameTolerance, Preference, frame_from, natural_symmetry, preferred_frame, width_across_axis,
+};
 use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Point3;
 
 fn bench(c: &mut Criterion) {
     let kp = Keypoints::from_arrays([
@@ -34,6 +37,20 @@ fn bench(c: &mut Criterion) {
                 &tol,
             )
         })
+    });
+    // A spoon handle's region at 12,288 points per image: about 100 points.
+    let handle: Vec<Point3<f64>> = (0..100)
+        .map(|k| {
+            let y = 0.005 * ((k % 10) as f64 / 4.5 - 1.0);
+            Point3::new(
+                0.012 * (k / 10) as f64,
+                y,
+                0.5 + (2.5e-5 - y * y).max(0.0).sqrt(),
+            )
+        })
+        .collect();
+    c.bench_function("width_across_axis/100 points", |b| {
+        b.iter(|| width_across_axis(black_box(&handle)))
     });
 }
 

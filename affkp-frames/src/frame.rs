@@ -33,7 +33,9 @@ pub struct AffordanceFrame {
     pub pose: Isometry3<f64>,
     /// Gripper opening, metres: grasp `|kp3 - kp4|` (the contact points
     /// across the handle), wrap-grasp `|kp1 - kp2|` (paper, Sec. VI
-    /// "Wrap-grasp a cup").
+    /// "Wrap-grasp a cup"). A pipeline that has the region's points may
+    /// measure a grasp's width from them instead ([`crate::width_across_axis`];
+    /// `affkp::pipeline::detect` does).
     pub width_m: Option<f64>,
     /// The point where the part meets its target: cut kp2, the blade's
     /// contact point (paper, Sec. VI "Cut sausage"); pound kp2, the centre

@@ -78,6 +78,7 @@ mod pose;
 pub mod prefer;
 pub mod rules;
 mod tolerance;
+pub mod width;
 
 pub use axis::Axis;
 pub use error::{FrameError, Result};
@@ -87,3 +88,4 @@ pub use pose::{RIGID_TOLERANCE, isometry_from_rows, isometry_to_rows, rotation_f
 pub use prefer::{Preference, TIE_TOLERANCE, natural_symmetry, preferred_frame};
 pub use rules::{MAX_COORDINATE_M, frame_from, frame_from_with};
 pub use tolerance::FrameTolerance;
+pub use width::{MIN_ELONGATION, MIN_WIDTH_POINTS, width_across_axis};
