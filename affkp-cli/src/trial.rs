@@ -29,7 +29,9 @@
 //! `error_m`, the distance to the nearest found frame of that affordance,
 //! null when none was found; `width_m` and `true_width_m`, the gripper
 //! widths of that found frame and of the true one, null where a frame has
-//! none), the rule's `metrics`), `OUT/summary.md`
+//! none; `offset_m`, the found origin minus the true one `[x, y, z]` in the
+//! robot base frame, z up, null when none was found), the rule's
+//! `metrics`), `OUT/summary.md`
 //! (Table III's form, also printed) and `OUT/trial-0.png` (snapshots of the
 //! first trial; `--picture K` draws trial K instead, to look at a failure).
 
@@ -154,6 +156,7 @@ fn frame_errors(
             FrameError {
                 affordance: t.affordance,
                 error_m: nearest.map_or(f64::INFINITY, |n| n.0),
+                offset_m: nearest.map(|n| (n.1.origin() - t.origin()).into()),
                 width_m: nearest.and_then(|n| n.1.width_m),
                 true_width_m: t.width_m,
             }
@@ -166,6 +169,8 @@ struct FrameError {
     affordance: Affordance,
     /// Origin distance, metres (infinite: none of that affordance found).
     error_m: f64,
+    /// Found origin minus true origin, base frame, metres.
+    offset_m: Option<[f64; 3]>,
     /// The nearest perceived frame's gripper width, if it has one.
     width_m: Option<f64>,
     /// The truth frame's gripper width, if it has one.
@@ -233,6 +238,7 @@ fn one_trial(
                 "error_m": e.error_m.is_finite().then_some(e.error_m),
                 "width_m": e.width_m,
                 "true_width_m": e.true_width_m,
+                "offset_m": e.offset_m,
             })
         })
         .collect();

@@ -44,6 +44,11 @@ fn ground_truth_trials_write_their_lines_summary_and_picture() {
         assert_eq!(errors.len(), 1, "{l}");
         assert_eq!(errors[0]["affordance"], "wrap-grasp");
         assert_eq!(errors[0]["error_m"].as_f64(), Some(0.0), "{l}");
+        assert_eq!(
+            errors[0]["offset_m"],
+            serde_json::json!([0.0, 0.0, 0.0]),
+            "{l}"
+        );
         // A wrap-grasp frame has a gripper width; the found one is the truth.
         let w = errors[0]["true_width_m"].as_f64().unwrap();
         assert!(w > 0.0 && w < 0.2, "{l}");
