@@ -149,15 +149,11 @@ pub fn detect(
         ) {
             Ok(mut f) => {
                 if config.width_from_points && r.affordance == Affordance::Grasp {
+                    // The cloud the network's input (and so the vote) came from.
                     let members: Vec<Point3<f64>> = r
                         .members
                         .iter()
-                        .filter_map(|&i| {
-                            let p = input.points.row(i);
-                            (p.len() == 3).then(|| {
-                                Point3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]))
-                            })
-                        })
+                        .filter_map(|&i| cloud.points().get(i).copied())
                         .collect();
                     if let Some(w) = width_across_axis(&members) {
                         f.width_m = Some(w);
