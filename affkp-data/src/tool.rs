@@ -30,7 +30,9 @@ use crate::shape::{Convex, Solid};
 #[serde(rename_all = "kebab-case")]
 pub enum ToolCategory {
     /// Grasp + cut. The blade's edge side (random) is a ground bevel, a
-    /// thinner and darker strip, so an image tells the edge from the spine.
+    /// thinner and darker strip that stops short of the tip (the edge
+    /// curves up to the spine there), so an image tells the edge from the
+    /// spine.
     Knife,
     /// Grasp + cut (a bevelled edge, as the knife's).
     Saw,

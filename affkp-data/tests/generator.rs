@@ -340,7 +340,7 @@ fn the_image_shows_a_blades_edge_and_a_hammers_striking_face() {
             match r.affordance {
                 Affordance::Cut => {
                     blades += 1;
-                    dark_edges += usize::from(edge_or_face + 10.0 < spine_or_back);
+                    dark_edges += usize::from(edge_or_face + 15.0 < spine_or_back);
                 }
                 Affordance::Pound => {
                     hammers += 1;
@@ -417,6 +417,21 @@ fn a_blades_bevel_and_a_hammers_claw_sit_on_their_keypoints_sides() {
                 assert!(
                     (span - (k2.y - k1.y).abs() / 0.8).abs() < 1e-9,
                     "seed {seed}"
+                );
+                // Both start at the handle; only the spine side runs on to
+                // the tip (kp4), a quarter of the blade beyond the bevel.
+                let x = |p: &affkp_data::Part| p.outer.pose.translation.x;
+                let k4 = local(&region.keypoints[3]);
+                let (bevel_end, flat_end) = (x(bevel) + half(bevel).x, x(other) + half(other).x);
+                assert!((x(bevel) - half(bevel).x).abs() < 1e-12, "seed {seed}");
+                assert!((x(other) - half(other).x).abs() < 1e-12, "seed {seed}");
+                assert!(
+                    k4.x > bevel_end && k4.x < flat_end,
+                    "seed {seed}: tip past the bevel"
+                );
+                assert!(
+                    (bevel_end - 0.75 * flat_end).abs() < 1e-9,
+                    "seed {seed}: the bevel stops a quarter short of the tip"
                 );
             }
         }

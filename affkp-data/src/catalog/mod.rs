@@ -52,7 +52,14 @@ pub(crate) fn build(category: ToolCategory, rng: &mut impl Rng) -> (Vec<Part>, V
 const BEVEL_SHARE: f64 = 0.3;
 /// A blade's bevel's colour relative to its flat's (darker: the flat's
 /// shaded steel is near white, where a brighter bevel would saturate).
-const BEVEL_SHADE: f32 = 0.75;
+/// Half as bright: at the network's input size (160 x 120 for `small`)
+/// the bevel is one or two pixels wide, and 0.75 was too faint to learn.
+const BEVEL_SHADE: f32 = 0.5;
+/// The share of a blade's length, at its tip, where the edge has curved up
+/// to the spine: the bevel stops there and only the spine side runs on to
+/// the tip, as on a chef's knife. The blade's outline is then asymmetric,
+/// a cue that survives downsampling.
+const TIP_SHARE: f64 = 0.25;
 /// A hammer's claw (the back half of its head) is this share of the
 /// striking half's thickness along the handle.
 const CLAW_SHARE: f64 = 0.55;
@@ -192,8 +199,10 @@ impl<R: Rng> Builder<'_, R> {
         // Which long side is the edge is random (a mirror), and the image
         // shows it: the edge side is a ground bevel, a strip of the blade's
         // width that is half as thick and darker than the flat of the
-        // blade. (A symmetric cuboid made the edge side invisible, and the
-        // cut keypoints kp1 / kp2 unlearnable.)
+        // blade, and it stops short of the tip, where the edge curves up to
+        // the spine (so only the spine side reaches the tip). (A symmetric
+        // cuboid made the edge side invisible, and the cut keypoints
+        // kp1 / kp2 unlearnable.)
         let edge: f64 = if self.rng.random_bool(0.5) { 1.0 } else { -1.0 };
         self.handle(hl, hr, hr, 0.0, hc);
         let strip = BEVEL_SHARE * bw;
@@ -205,10 +214,11 @@ impl<R: Rng> Builder<'_, R> {
             Affordance::Cut,
             steel,
         );
+        let bevel_len = (1.0 - TIP_SHARE) * bl;
         self.solid(
             Solid::new(
-                Convex::Cuboid(Vector3::new(bl / 2.0, strip / 2.0, bt / 4.0)),
-                at(bl / 2.0, edge * (bw - strip) / 2.0, bt / 4.0),
+                Convex::Cuboid(Vector3::new(bevel_len / 2.0, strip / 2.0, bt / 4.0)),
+                at(bevel_len / 2.0, edge * (bw - strip) / 2.0, bt / 4.0),
             ),
             Affordance::Cut,
             steel.map(|v| v * BEVEL_SHADE),
