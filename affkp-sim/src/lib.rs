@@ -67,7 +67,7 @@ pub use trial::{
 };
 pub use world::{
     FINGER_CENTER_Z, FINGER_HALF, PALM_CENTER_Z, PALM_HALF, PhysicsConfig, SimWorld,
-    TABLE_THICKNESS_M, hand_part_poses,
+    TABLE_THICKNESS_M, TABLE_TOP_XY_M, hand_part_poses,
 };
 
 pub use affkp_franka::Task;

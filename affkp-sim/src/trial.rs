@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Result, SimError};
 use crate::scene::{Role, TrialScene};
 use crate::trajectory::HandTrajectory;
-use crate::world::{PhysicsConfig, SimWorld};
+use crate::world::{PhysicsConfig, SimWorld, TABLE_TOP_XY_M};
 
 /// Most simulation steps of one trial (at 240 Hz, about 7 minutes).
 pub const MAX_STEPS: usize = 100_000;
@@ -452,14 +452,18 @@ impl Rule {
                 rim: (rc, rr),
             } => {
                 let world = end.objects[held] * center;
-                // A tomato under the table top went through the slab (a
-                // finger pressed it in, or it tunnelled): not in the bowl,
-                // even where it lies below the bowl's rim circle.
+                // A tomato under the table top went over its edge, or
+                // through the slab (a finger pressed it in, or it
+                // tunnelled): not in the bowl, even where it lies below
+                // the bowl's rim circle.
                 if world.z < 0.0 {
+                    let [[x0, x1], [y0, y1]] = TABLE_TOP_XY_M;
+                    let over = (x0..=x1).contains(&world.x) && (y0..=y1).contains(&world.y);
                     return fail(
                         m,
                         format!(
-                            "the tomato fell through the table: its centre ended {:.1} cm below the table top",
+                            "the tomato fell {} the table: its centre ended {:.1} cm below the table top",
+                            if over { "through" } else { "off" },
                             -world.z * 100.0
                         ),
                     );
@@ -676,6 +680,11 @@ mod tests {
     /// height `z` on the axis of a bowl standing at (0.5, 0, 0) with its
     /// rim 6 cm up, radius 8 cm.
     fn tomato_at(z: f64) -> Option<String> {
+        tomato_at_xyz(0.5, 0.0, z)
+    }
+
+    /// As [`tomato_at`], the tomato's centre at `(x, y, z)`.
+    fn tomato_at_xyz(x: f64, y: f64, z: f64) -> Option<String> {
         let rule = Rule::Tomato {
             held: 0,
             bowl: 1,
@@ -683,7 +692,7 @@ mod tests {
             rim: (Point3::new(0.0, 0.0, 0.06), 0.08),
         };
         let objects = vec![
-            Isometry3::translation(0.5, 0.0, z),
+            Isometry3::translation(x, y, z),
             Isometry3::translation(0.5, 0.0, 0.0),
         ];
         let trace = Trace {
@@ -711,5 +720,16 @@ mod tests {
             r.contains("fell through the table") && r.contains("30.0 cm"),
             "{r}"
         );
+        // Beyond the table top's edge (x up to 1.05 m, y up to 0.7 m): it
+        // went over the edge.
+        for (x, y) in [(1.2, 0.0), (0.5, -0.8), (-0.3, 0.0)] {
+            let r = tomato_at_xyz(x, y, -2.0).unwrap();
+            assert!(
+                r.contains("fell off the table") && r.contains("200.0 cm"),
+                "{r}"
+            );
+        }
+        let r = tomato_at_xyz(1.0, 0.65, -0.01).unwrap();
+        assert!(r.contains("fell through the table"), "{r}");
     }
 }

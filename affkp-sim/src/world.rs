@@ -18,8 +18,12 @@ use crate::scene::TrialScene;
 
 /// Thickness of the table slab, metres. Its top is the base frame's
 /// z = 0 plane (the Panda stands on the table); it spans 1.2 m in x (from
-/// -0.15 m to 1.05 m) and 1.4 m in y.
+/// -0.15 m to 1.05 m) and 1.4 m in y ([`TABLE_TOP_XY_M`]).
 pub const TABLE_THICKNESS_M: f64 = 0.05;
+
+/// The table top's extent in the base frame, metres: `[x_min, x_max]`,
+/// `[y_min, y_max]`.
+pub const TABLE_TOP_XY_M: [[f64; 2]; 2] = [[-0.15, 1.05], [-0.7, 0.7]];
 
 pub use affkp_franka::{FINGER_CENTER_Z, FINGER_HALF, PALM_CENTER_Z, PALM_HALF};
 
@@ -245,11 +249,17 @@ impl SimWorld {
                 .natural_frequency,
         );
         let half = (0.5 * TABLE_THICKNESS_M) as f32;
+        let [[x0, x1], [y0, y1]] = TABLE_TOP_XY_M;
         let table = world
             .bodies
-            .insert(RigidBodyBuilder::fixed().translation(Vector::new(0.45, 0.0, -half)));
+            .insert(RigidBodyBuilder::fixed().translation(Vector::new(
+                (0.5 * (x0 + x1)) as f32,
+                (0.5 * (y0 + y1)) as f32,
+                -half,
+            )));
         world.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(0.6, 0.7, half).friction(cfg.table_friction as f32),
+            ColliderBuilder::cuboid((0.5 * (x1 - x0)) as f32, (0.5 * (y1 - y0)) as f32, half)
+                .friction(cfg.table_friction as f32),
             table,
             &mut world.bodies,
         );
@@ -333,12 +343,14 @@ impl SimWorld {
     /// it meets the object: once both pads touch an object (a contact at
     /// zero distance or deeper) while the command closes, the opening
     /// stops [`PhysicsConfig::grip_squeeze_m`] inside the width at which
-    /// they met, however far the command goes on; a command that opens
-    /// again releases it. A command that stops before the object is
-    /// followed as it is (the hand closes on air, as a grasp whose width
-    /// is too large does).
+    /// they met, however far the command goes on. A command that opens
+    /// again opens the fingers from where they stopped: they stay there
+    /// until the command passes that width, and follow it from then on
+    /// (releasing the grip never closes them further). A command that
+    /// stops before the object is followed as it is (the hand closes on
+    /// air, as a grasp whose width is too large does).
     pub fn step(&mut self, tcp: &Isometry3<f64>, width_m: f64) {
-        if width_m > self.commanded_m {
+        if width_m > self.commanded_m && self.stall_m.is_some_and(|s| width_m >= s) {
             self.stall_m = None;
         }
         let closing = width_m < self.commanded_m;

@@ -389,3 +389,46 @@ fn a_tomato_whose_width_is_seen_1_5_cm_too_wide_is_still_held() {
     let loose = run_with(0.006);
     assert!(!loose.success, "{:?}", loose.metrics);
 }
+
+#[test]
+fn releasing_a_deep_grasp_opens_from_where_the_fingers_stopped() {
+    // A grasp commanded 4 cm inside the tomato stops at it; the release
+    // then ramps the command up from 4 cm inside. The fingers must wait
+    // where they stopped until the command passes them, not jump to the
+    // command (which flung the tomato off the table).
+    let scene = scene(Task::Tomato);
+    let frames = ground_truth_frames(&scene).unwrap();
+    let truth = frames
+        .iter()
+        .find(|f| f.affordance == affkp_core::Affordance::WrapGrasp)
+        .and_then(|f| f.width_m)
+        .unwrap();
+    let diameter = truth / affkp_sim::ACROSS_FRACTION;
+    let mut plan = PlanConfig::default();
+    plan.motion.squeeze_m = 0.04;
+    let path = hand_trajectory(Task::Tomato, &frames, &scene.camera_position(), &plan).unwrap();
+    let commanded = path
+        .commands()
+        .iter()
+        .map(|c| c.width_m)
+        .fold(f64::INFINITY, f64::min);
+    assert!(commanded < diameter - 0.035, "{commanded} vs {diameter}");
+    let cfg = TrialConfig {
+        snapshots: 600,
+        ..TrialConfig::default()
+    };
+    let o = run_trial(Task::Tomato, &scene, &path, &cfg).unwrap();
+    let squeeze = affkp_sim::PhysicsConfig::default().grip_squeeze_m;
+    let narrowest = o
+        .snapshots
+        .iter()
+        .map(|s| s.width_m)
+        .fold(f64::INFINITY, f64::min);
+    // As in the cup's case: `squeeze` inside the tomato, give or take a
+    // step's travel.
+    assert!(
+        (narrowest - (diameter - squeeze)).abs() < 1.5e-3,
+        "the fingers closed to {narrowest} m on a tomato {diameter} m wide"
+    );
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+}
