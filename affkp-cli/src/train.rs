@@ -105,9 +105,10 @@ pub struct Args {
     imagenet: Option<PathBuf>,
     /// Start from the weights of this model folder (its config.json must be
     /// the --config; the optimiser starts fresh): fine-tuning. The one
-    /// difference allowed: --config may turn `fp_rel_xyz` on for a model
-    /// trained without it; the new inputs start at zero weight, so the run
-    /// starts from the same predictions.
+    /// differences allowed: --config may turn `fp_rel_xyz` on for a model
+    /// trained without it (the new inputs start at zero weight, so the run
+    /// starts from the same predictions), and may set `shuffle_points`
+    /// otherwise (no weight depends on it).
     #[arg(long)]
     init: Option<PathBuf>,
     /// lambda, the weight of the semantic term in L = L_kp + lambda L_sem (paper: 100).
@@ -419,11 +420,19 @@ pub fn run(args: Args) -> Result<()> {
             })?;
             let init_config = parse_config(&text, &cpath)?;
             let weights = dir.join(affkp_model::WEIGHTS_FILE);
-            if init_config == config {
+            if same_weights(&init_config, &config) {
+                if init_config.shuffle_points != config.shuffle_points {
+                    eprintln!(
+                        "--init {}: shuffle_points {:?} -> {:?} (the first level's ball query visits the points in another order; no weight changes)",
+                        dir.display(),
+                        init_config.shuffle_points,
+                        config.shuffle_points
+                    );
+                }
                 trainer
                     .load_weights(&weights)
                     .with_context(|| format!("--init {}", dir.display()))?;
-            } else if grafts_fp_rel_xyz(&init_config, &config) {
+            } else if grafts_fp_rel_xyz(&init_config, &without_shuffle(&config, &init_config)) {
                 // The --config differs only by fp_rel_xyz turned on: widen
                 // the trained network (zero weights for the new inputs).
                 let mut net = FakpNet::new(&init_config, trainer.device())?;
@@ -437,7 +446,7 @@ pub fn run(args: Args) -> Result<()> {
                 );
             } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on)",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on and by shuffle_points)",
                     dir.display(),
                     init_config.name,
                     config.name,
@@ -702,6 +711,21 @@ pub fn run(args: Args) -> Result<()> {
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// Whether `a` and `b` describe the same weights: equal but perhaps for
+/// [`FakpConfig::shuffle_points`], which orders a ball query's visits and
+/// changes no layer.
+fn same_weights(a: &FakpConfig, b: &FakpConfig) -> bool {
+    *a == without_shuffle(b, a)
+}
+
+/// `c` with `like`'s [`FakpConfig::shuffle_points`].
+fn without_shuffle(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
+    FakpConfig {
+        shuffle_points: like.shuffle_points,
+        ..c.clone()
+    }
 }
 
 /// Whether `to` is `from` with [`FakpConfig::fp_rel_xyz`] turned on (and

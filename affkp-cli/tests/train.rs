@@ -340,8 +340,10 @@ fn init_widens_a_model_trained_without_fp_rel_xyz() {
     let dir = tempfile::tempdir().unwrap();
     let (data, wide_config) = setup(dir.path());
     let mut c = affkp_model::read_config(&wide_config).unwrap();
-    assert_eq!(c.fp_rel_xyz, Some(true));
+    assert_eq!((c.fp_rel_xyz, c.shuffle_points), (Some(true), Some(true)));
+    // As the shipped model was trained: neither option.
     c.fp_rel_xyz = None;
+    c.shuffle_points = None;
     let narrow_config = dir.path().join("narrow.json");
     std::fs::write(&narrow_config, serde_json::to_string(&c).unwrap()).unwrap();
     let narrow = dir.path().join("narrow");
@@ -359,8 +361,31 @@ fn init_widens_a_model_trained_without_fp_rel_xyz() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("fp_rel_xyz turned on"), "{err}");
     let best = affkp_model::read_config(&wide.join("best/config.json")).unwrap();
-    assert_eq!(best.fp_rel_xyz, Some(true));
+    assert_eq!(
+        (best.fp_rel_xyz, best.shuffle_points),
+        (Some(true), Some(true))
+    );
     assert!(affkp_model::load_model(wide.join("best")).is_ok());
+    // shuffle_points alone changes no weight: the weights load as they are.
+    c.shuffle_points = Some(true);
+    let shuffled_config = dir.path().join("shuffled.json");
+    std::fs::write(&shuffled_config, serde_json::to_string(&c).unwrap()).unwrap();
+    let o = train(
+        &data,
+        &shuffled_config,
+        &dir.path().join("shuffled"),
+        1,
+        &["--init"],
+    )
+    .arg(narrow.join("best"))
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("shuffle_points None -> Some(true)") && !err.contains("fp_rel_xyz turned on"),
+        "{err}"
+    );
     // The other way round is no graft: refused, naming --init.
     let o = train(
         &data,

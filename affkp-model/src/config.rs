@@ -142,6 +142,21 @@ pub struct FakpConfig {
     /// feature propagation hands the point no `c - x` at all (`None`: off,
     /// as in PVN3D and in models written before this field).
     pub fp_rel_xyz: Option<bool>,
+    /// Group each finest-level ball from the points in a shuffled order.
+    /// PointNet++'s ball query keeps the first `nsample` points within the
+    /// radius in index order; PVN3D's data loaders shuffle the sampled
+    /// points (`sf_idx`) before the network, so a group is a random subset
+    /// of its ball. Clouds sampled from a depth image come in raster order
+    /// ([`affkp_core::PointCloud::from_depth`]), where the first points of
+    /// a ball are its top image rows: a 4 cm ball on a surface holds about
+    /// 75 of 4,096 points, and its 16 form a cap above the centre. With this
+    /// option the first level's ball query visits the points in a fixed
+    /// pseudo-random order (seeded by the point count: inference stays
+    /// deterministic), the coarser levels' points are centres in
+    /// farthest-point order, already spread (`None`: off, raster order, as
+    /// in models written before this field; the shipped small model was
+    /// trained so).
+    pub shuffle_points: Option<bool>,
     /// Added to the 7 class logits (label order: background, grasp, cut,
     /// scoop, contain, pound, wrap-grasp) at inference, before the softmax;
     /// training never applies it. A prior correction (logit adjustment,
@@ -201,6 +216,7 @@ impl FakpConfig {
             offset_scale_m: None,
             normalize_xyz: None,
             fp_rel_xyz: None,
+            shuffle_points: Some(true),
             class_logit_bias: None,
         }
     }
@@ -273,6 +289,7 @@ impl FakpConfig {
             offset_scale_m: Some(SMALL_OFFSET_SCALE_M),
             normalize_xyz: Some(true),
             fp_rel_xyz: Some(true),
+            shuffle_points: Some(true),
             class_logit_bias: None,
         }
     }

@@ -12,6 +12,9 @@
 use burn::module::Module;
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::tensor::{Device, Int, Tensor, TensorData, activation::relu};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
 
 use crate::config::{FakpConfig, SaConfig};
 use crate::geometry::{ball_query, farthest_point_sample, three_nn};
@@ -198,6 +201,15 @@ pub struct Grouping {
     pub rel_xyz: Vec<f32>,
 }
 
+/// The order [`FakpConfig::shuffle_points`] visits `n` points in: a
+/// permutation of `0..n` drawn with the seed `n`, the same on every call.
+pub fn shuffled_order(n: usize) -> Vec<u32> {
+    let mut rng = StdRng::seed_from_u64(n as u64);
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.shuffle(&mut rng);
+    order
+}
+
 /// One set-abstraction level's groupings.
 #[derive(Clone, Debug)]
 pub struct SaPlan {
@@ -239,6 +251,7 @@ impl GeometryPlan {
         let normalize = config.normalize_xyz.unwrap_or(false);
         let mut levels: Vec<Vec<Vec<[f32; 3]>>> = vec![batch.to_vec()];
         let mut sa_plans = Vec::with_capacity(config.sa.len());
+        let shuffle = config.shuffle_points.unwrap_or(false);
         for s in &config.sa {
             let prev = levels.last().expect("level 0");
             let n_prev = prev.first().map_or(0, Vec::len);
@@ -258,8 +271,20 @@ impl GeometryPlan {
                     .into_iter()
                     .map(|i| pts[i as usize])
                     .collect();
+                // The finest level's ball query visits the points in a
+                // shuffled order ([`FakpConfig::shuffle_points`]).
+                let order = (shuffle && levels.len() == 1).then(|| shuffled_order(pts.len()));
+                let visited: Option<Vec<[f32; 3]>> = order
+                    .as_ref()
+                    .map(|o| o.iter().map(|&i| pts[i as usize]).collect());
                 for ((g, &r), &k) in groups.iter_mut().zip(&s.radii_m).zip(&s.nsamples) {
-                    let idx = ball_query(pts, &centres, r, k);
+                    let idx = match (&order, &visited) {
+                        (Some(o), Some(v)) => ball_query(v, &centres, r, k)
+                            .into_iter()
+                            .map(|i| o[i as usize])
+                            .collect(),
+                        _ => ball_query(pts, &centres, r, k),
+                    };
                     let unit = if normalize { 1.0 / r } else { 1.0 };
                     for (j, &i) in idx.iter().enumerate() {
                         let c = centres[j / k];

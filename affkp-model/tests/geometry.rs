@@ -194,3 +194,59 @@ fn normalize_xyz_divides_the_grouped_offsets_by_each_balls_radius() {
             .all(|v| v.abs() <= 0.02 + 1e-6)
     );
 }
+
+#[test]
+fn shuffle_points_groups_a_balls_points_from_all_around_its_centre() {
+    // A 60 x 60 grid, 5 mm apart, in raster order (rows of increasing y),
+    // as a depth image's cloud comes. A 4 cm ball holds about 200 of its
+    // points; the first 16 in index order are its lowest rows, a cap on
+    // one side of the centre. Shuffled, the 16 are spread around it.
+    let mut c = affkp_model::FakpConfig::small();
+    c.sa.truncate(1);
+    c.fp.truncate(1);
+    c.sa[0].npoint = 64;
+    c.normalize_xyz = Some(true);
+    let pts: Vec<[f32; 3]> = (0..3600)
+        .map(|i| [0.005 * (i % 60) as f32, 0.005 * (i / 60) as f32, 0.5])
+        .collect();
+    let mut mean_rel_y = |shuffle: Option<bool>| {
+        c.shuffle_points = shuffle;
+        let plan = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
+        // The larger scale (radius 4 cm), centres at least a radius inside
+        // the grid; offsets in radii.
+        let g = &plan.sa[0].groups[1];
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for (j, group) in g.rel_xyz.chunks(3 * g.nsample).enumerate() {
+            // The centre, from the first grouped point and its offset.
+            let first = g.index[j * g.nsample] as usize;
+            let cy = pts[first][1] - group[1] * c.sa[0].radii_m[1];
+            if !(0.04..=0.255).contains(&cy) {
+                continue;
+            }
+            sum += group.chunks(3).map(|o| o[1] as f64).sum::<f64>();
+            n += g.nsample;
+        }
+        assert!(n >= 16 * 10, "{n} grouped points inside");
+        sum / n as f64
+    };
+    let raster = mean_rel_y(None);
+    let shuffled = mean_rel_y(Some(true));
+    assert!(raster < -0.5, "raster order: mean offset {raster} radii");
+    assert!(
+        shuffled.abs() < 0.1,
+        "shuffled: mean offset {shuffled} radii"
+    );
+    // Shuffled or not, every group holds points of its ball only.
+    c.shuffle_points = Some(true);
+    let plan = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
+    for g in &plan.sa[0].groups {
+        assert!(g.rel_xyz.chunks(3).all(|o| o[0].hypot(o[1]) <= 1.0 + 1e-5));
+    }
+    // The same order on every call: inference is deterministic.
+    assert_eq!(
+        affkp_model::shuffled_order(3600),
+        affkp_model::shuffled_order(3600)
+    );
+    let again = affkp_model::GeometryPlan::new(&c, std::slice::from_ref(&pts));
+    assert_eq!(plan.sa[0].groups[1].index, again.sa[0].groups[1].index);
+}

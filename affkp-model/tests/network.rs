@@ -403,6 +403,7 @@ fn offset_scale_is_validated_and_absent_in_old_configs_means_metres() {
         "offset_scale_m",
         "normalize_xyz",
         "fp_rel_xyz",
+        "shuffle_points",
         "class_logit_bias",
     ] {
         v.as_object_mut().unwrap().remove(field);
@@ -414,6 +415,9 @@ fn offset_scale_is_validated_and_absent_in_old_configs_means_metres() {
     assert_eq!(FakpConfig::paper().offset_scale_m, None);
     assert_eq!(FakpConfig::paper().fp_rel_xyz, None);
     assert_eq!(small.fp_rel_xyz, Some(true));
+    assert_eq!(old.shuffle_points, None);
+    assert_eq!(small.shuffle_points, Some(true));
+    assert_eq!(FakpConfig::paper().shuffle_points, Some(true));
 }
 
 #[test]
