@@ -1,12 +1,13 @@
 //! Network + voting + metrics on a set of samples: the validation pass of
 //! `affkp train` and the body of `affkp eval`.
 
-use affkp_core::{CloudConfig, PointCloud};
+use affkp_core::{Affordance, CloudConfig, PointCloud};
 use affkp_data::Sample;
 use affkp_metrics::{
-    GtImage, KeypointEvaluation, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints,
+    GtImage, KeypointEvaluation, OffsetCalibration, PckRule, PredImage, Report, WfbAccumulator,
+    evaluate_keypoints,
 };
-use affkp_model::{AffordanceNetwork, NetworkInput};
+use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
 use affkp_vote::{PointClasses, VoteConfig, vote};
 use anyhow::{Context, Result};
 
@@ -20,6 +21,9 @@ pub struct Evaluation {
     pub pred: Vec<PredImage>,
     /// Samples skipped (with the reason), e.g. too few valid depth pixels.
     pub skipped: Vec<(String, String)>,
+    /// The network's offsets against the true ones, by true length, on the
+    /// points that truly lie in a region ([`offset_pairs`]).
+    pub offsets: OffsetCalibration,
 }
 
 impl Evaluation {
@@ -30,6 +34,7 @@ impl Evaluation {
             gt: Vec::new(),
             pred: Vec::new(),
             skipped: Vec::new(),
+            offsets: OffsetCalibration::default(),
         }
     }
 
@@ -70,6 +75,8 @@ impl Evaluation {
             vote_config,
         )
         .with_context(|| format!("{name}: voting"))?;
+        offset_pairs(sample, &input, &p, &mut self.offsets)
+            .with_context(|| format!("{name}: offsets"))?;
         let (w, h) = sample.rgb.size();
         let dense = p.dense_probabilities(input.pixels.view(), w, h)?;
         self.wfb
@@ -93,10 +100,55 @@ impl Evaluation {
     /// mean rule).
     pub fn report(&self, threshold: f64) -> Result<(Report, KeypointEvaluation)> {
         let kp = evaluate_keypoints(&self.gt, &self.pred)?;
-        let report =
-            Report::new()
-                .with_wfb(&self.wfb)
-                .with_keypoints(&kp, threshold, PckRule::Mean);
+        let report = Report::new()
+            .with_wfb(&self.wfb)
+            .with_keypoints(&kp, threshold, PckRule::Mean)
+            .with_offset_calibration(&self.offsets);
         Ok((report, kp))
     }
+}
+
+/// Adds to `calibration` the four `(true, predicted)` offset pairs of every
+/// point whose pixel lies in a true region (label and instance images),
+/// whatever the network labelled it: the keypoint head's answer where it
+/// has one to give. The true offsets take the region's allowed ordering
+/// (its symmetry) nearest the prediction, by the sum of the four
+/// distances, as the metrics and the best-ordering loss do.
+pub fn offset_pairs(
+    sample: &Sample,
+    input: &NetworkInput,
+    p: &Prediction,
+    calibration: &mut OffsetCalibration,
+) -> Result<()> {
+    let dist = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    for i in 0..input.len() {
+        let (u, v) = (input.pixels[[i, 0]] as usize, input.pixels[[i, 1]] as usize);
+        let label = sample.label.get(u, v).unwrap_or(0);
+        let instance = sample.instance.get(u, v).unwrap_or(0);
+        let Some(r) = Affordance::from_id(label)
+            .ok()
+            .and_then(|a| sample.region_of(instance, a))
+        else {
+            continue;
+        };
+        let region = &sample.regions[r];
+        let x: [f64; 3] = std::array::from_fn(|a| f64::from(input.points[[i, a]]));
+        let predicted: [[f64; 3]; 4] =
+            std::array::from_fn(|j| std::array::from_fn(|a| f64::from(p.offsets[[i, j, a]])));
+        let truths = region.symmetry.variants(&region.keypoints).map(|kp| {
+            let t: [[f64; 3]; 4] =
+                std::array::from_fn(|j| std::array::from_fn(|a| kp.0[j][a] - x[a]));
+            let e: f64 = (0..4).map(|j| dist(t[j], predicted[j])).sum();
+            (e, t)
+        });
+        let Some((_, truth)) = truths.min_by(|a, b| a.0.total_cmp(&b.0)) else {
+            continue;
+        };
+        for j in 0..4 {
+            calibration.add(truth[j], predicted[j])?;
+        }
+    }
+    Ok(())
 }

@@ -142,6 +142,33 @@ fn eval_with_the_ground_truth_scores_near_perfectly_on_our_layout() {
     assert!(r["pck"]["mean"].as_f64().unwrap() >= 80.0, "{r}");
     assert!(r["nmse"]["mean"].as_f64().unwrap() < 0.05, "{r}");
     assert!(image::open(out.join("pck.png")).is_ok());
+    // The truth's offsets are the true ones: each bin's predicted mean is
+    // its true mean, which lies inside the bin, with no error (f32
+    // rounding aside); four pairs a region point.
+    let bins = r["offset_lengths"].as_array().expect("offset_lengths");
+    assert_eq!(bins.len(), 8, "{r}");
+    let mut pairs = 0;
+    for b in bins {
+        let n = b["count"].as_u64().unwrap();
+        pairs += n;
+        if n == 0 {
+            assert!(b["true_mean_m"].is_null(), "{b}");
+            continue;
+        }
+        let t = b["true_mean_m"].as_f64().unwrap();
+        let from = b["from_m"].as_f64().unwrap();
+        assert!(
+            t >= from && b["to_m"].as_f64().is_none_or(|to| t < to),
+            "{b}"
+        );
+        assert!(
+            (b["predicted_mean_m"].as_f64().unwrap() - t).abs() < 1e-6,
+            "{b}"
+        );
+        assert!(b["error_mean_m"].as_f64().unwrap() < 1e-6, "{b}");
+    }
+    assert!(pairs > 0 && pairs % 4 == 0, "{pairs}");
+    assert!(text.contains("| true length | pairs |"), "{text}");
 }
 
 #[test]
@@ -245,16 +272,34 @@ fn eval_oracle_swaps_one_output_for_the_truth() {
         (
             r["wfb"]["mean"].as_f64().unwrap(),
             String::from_utf8_lossy(&o.stdout).into_owned(),
+            r["offset_lengths"].clone(),
         )
     };
-    let (model, _) = report(&[], "model");
-    let (truth, _) = report(&["--network", "ground-truth", "--points", "4096"], "truth");
-    let (labels, text) = report(&["--oracle", "labels"], "labels");
+    let (model, _, model_offsets) = report(&[], "model");
+    let (truth, _, _) = report(&["--network", "ground-truth", "--points", "4096"], "truth");
+    let (labels, text, label_offsets) = report(&["--oracle", "labels"], "labels");
     assert!(text.contains("on the true labels"), "{text}");
     assert!((labels - truth).abs() < 1e-9, "{labels} vs {truth}");
-    let (offsets, text) = report(&["--oracle", "offsets"], "offsets");
+    // The offsets are measured on the true regions' points whatever the
+    // labels: the model's own, with either labels.
+    assert_eq!(label_offsets, model_offsets);
+    let errors = |v: &serde_json::Value| -> Vec<f64> {
+        let bins = v.as_array().expect("offset_lengths");
+        bins.iter()
+            .filter_map(|b| b["error_mean_m"].as_f64())
+            .collect()
+    };
+    assert!(
+        errors(&model_offsets).iter().all(|&e| e > 1e-4),
+        "{model_offsets}"
+    );
+    let (offsets, text, true_offsets) = report(&["--oracle", "offsets"], "offsets");
     assert!(text.contains("with the true offsets"), "{text}");
     assert!((offsets - model).abs() < 1e-9, "{offsets} vs {model}");
+    assert!(
+        errors(&true_offsets).iter().all(|&e| e < 1e-6),
+        "{true_offsets}"
+    );
     assert!(model < truth, "{model} vs {truth}");
     let o = affkp()
         .args(["eval", "--data"])

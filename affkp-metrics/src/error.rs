@@ -83,6 +83,14 @@ pub enum MetricsError {
     /// A PCK threshold that is negative or not finite.
     #[error("PCK threshold {0} must be finite and >= 0")]
     InvalidThreshold(f64),
+    /// A parameter or value outside its domain (offset calibration).
+    #[error("{name}: {why}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// What is wrong with it.
+        why: String,
+    },
     /// Two images with the same name in one evaluation set.
     #[error("image name {0:?} occurs twice in the {1}")]
     DuplicateImage(String, &'static str),

@@ -13,6 +13,9 @@
 //! - [`evaluate_keypoints`]: d_aff, NMSE_aff and PCK_aff@t (any threshold,
 //!   three [`PckRule`]s, PCK curves), symmetric swaps per GT region
 //!   ([`affkp_core::Symmetry`]), optimal one-to-one matching per class.
+//! - [`OffsetCalibration`]: a diagnostic beyond the paper, a network's
+//!   per-point keypoint offsets binned by their true length (does it
+//!   shrink long parts?).
 //! - [`Report`]: the paper's Tables I and II as Markdown and as JSON; with
 //!   the default `plot` feature, PCK-curve PNGs ([`write_pck_curves_png`]).
 //!
@@ -91,6 +94,7 @@ mod error;
 mod gaussian;
 mod keypoint_metrics;
 mod matching;
+mod offsets;
 #[cfg(feature = "plot")]
 mod plot;
 mod report;
@@ -106,6 +110,7 @@ pub use keypoint_metrics::{
     PredImage, PredSet, best_ordering_errors, curve_thresholds, evaluate_keypoints,
 };
 pub use matching::optimal_assignment;
+pub use offsets::{MAX_OFFSET_BINS, OffsetBin, OffsetCalibration};
 #[cfg(feature = "plot")]
 pub use plot::{Series, render_line_chart, render_pck_curves, write_pck_curves_png};
 pub use report::{ClassCounts, ClassTable, RegionCounts, Report};

@@ -14,6 +14,11 @@
 //! }
 //! ```
 //!
+//! An evaluation that measured the network's offsets against the truth
+//! adds `"offset_lengths": [{"from_m": 0.0, "to_m": 0.04, "count": 26512,
+//! "true_mean_m": 0.024, "predicted_mean_m": 0.028, "error_mean_m": 0.03},
+//! ...]` ([`crate::OffsetBin`]; the last bin's `to_m` is `null`).
+//!
 //! PCK is in percent, as the paper prints it; `null` marks a class absent
 //! from the ground truth (or, for NMSE, a class with no matched region);
 //! `mean` is the mean over the classes that have a value.
@@ -25,6 +30,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::classwise::WfbAccumulator;
 use crate::keypoint_metrics::{KeypointEvaluation, PckRule};
+use crate::offsets::{OffsetBin, OffsetCalibration};
 
 /// One value per foreground class and their mean; serialised as an object
 /// keyed by class name plus `"mean"`.
@@ -137,6 +143,11 @@ pub struct Report {
     pub rule: PckRule,
     /// Region counts per class.
     pub regions: ClassCounts,
+    /// The network's keypoint offsets binned by true length
+    /// ([`crate::OffsetCalibration`]), where the evaluation measured them
+    /// (key `offset_lengths`, absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub offset_lengths: Option<Vec<OffsetBin>>,
 }
 
 impl Default for Report {
@@ -150,6 +161,7 @@ impl Default for Report {
             threshold: 0.3,
             rule: PckRule::Mean,
             regions: ClassCounts::default(),
+            offset_lengths: None,
         }
     }
 }
@@ -217,6 +229,13 @@ impl Report {
         self
     }
 
+    /// Sets the offset lengths (`offset_lengths` in JSON) from a
+    /// calibration; an empty one (no pair added) leaves them absent.
+    pub fn with_offset_calibration(mut self, c: &OffsetCalibration) -> Self {
+        self.offset_lengths = (c.count() > 0).then(|| c.bins());
+        self
+    }
+
     /// The report as JSON (module docs).
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a report is plain data")
@@ -224,7 +243,8 @@ impl Report {
 
     /// The report as Markdown in the paper's layout: Table I (one row per
     /// class, wFb) and Table II (NMSE and PCK rows, one column per class),
-    /// two decimals, `-` for no value.
+    /// two decimals, `-` for no value; then, where the evaluation measured
+    /// them, the offset lengths per bin (centimetres, one decimal).
     ///
     /// ```
     /// use affkp_metrics::{ClassTable, Report};
@@ -272,6 +292,29 @@ impl Report {
             "\nGT regions matched: {}, missed: {} (PCK rule: {}).",
             self.matched, self.missed, self.rule
         );
+        if let Some(bins) = &self.offset_lengths {
+            let _ = writeln!(
+                s,
+                "\nKeypoint offsets by true length (cm):\n\n\
+                 | true length | pairs | true mean | predicted mean | error |\n\
+                 |---|---|---|---|---|"
+            );
+            let cm = |v: Option<f64>| v.map_or("-".to_owned(), |m| format!("{:.1}", 100.0 * m));
+            for b in bins {
+                let range = match b.to_m {
+                    Some(to) => format!("{:.0}-{:.0}", 100.0 * b.from_m, 100.0 * to),
+                    None => format!(">= {:.0}", 100.0 * b.from_m),
+                };
+                let _ = writeln!(
+                    s,
+                    "| {range} | {} | {} | {} | {} |",
+                    b.count,
+                    cm(b.true_mean_m),
+                    cm(b.predicted_mean_m),
+                    cm(b.error_mean_m)
+                );
+            }
+        }
         s
     }
 }
