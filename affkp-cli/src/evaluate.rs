@@ -1,7 +1,7 @@
 //! Network + voting + metrics on a set of samples: the validation pass of
 //! `affkp train` and the body of `affkp eval`.
 
-use affkp_core::{Affordance, CloudConfig, PointCloud};
+use affkp_core::{CloudConfig, PointCloud};
 use affkp_data::Sample;
 use affkp_metrics::{
     GtImage, KeypointEvaluation, OffsetCalibration, PckRule, PredImage, Report, WfbAccumulator,
@@ -125,12 +125,7 @@ pub fn offset_pairs(
     };
     for i in 0..input.len() {
         let (u, v) = (input.pixels[[i, 0]] as usize, input.pixels[[i, 1]] as usize);
-        let label = sample.label.get(u, v).unwrap_or(0);
-        let instance = sample.instance.get(u, v).unwrap_or(0);
-        let Some(r) = Affordance::from_id(label)
-            .ok()
-            .and_then(|a| sample.region_of(instance, a))
-        else {
+        let Some(r) = sample.region_at(u, v) else {
             continue;
         };
         let region = &sample.regions[r];

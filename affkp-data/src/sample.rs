@@ -242,6 +242,18 @@ impl Sample {
             .position(|r| r.instance == instance && r.affordance == affordance)
     }
 
+    /// The index in [`Sample::regions`] of the region under pixel
+    /// `(u, v)`: the one of the label image's affordance and the instance
+    /// image's tool there. `None` on the background, outside the image, or
+    /// where no region has that label and tool.
+    pub fn region_at(&self, u: usize, v: usize) -> Option<usize> {
+        let label = self.label.get(u, v)?;
+        let instance = self.instance.get(u, v)?;
+        Affordance::from_id(label)
+            .ok()
+            .and_then(|a| self.region_of(instance, a))
+    }
+
     /// Writes the sample's five files into `dir` (which must exist).
     ///
     /// # Errors

@@ -42,6 +42,20 @@ fn every_labelled_pixel_belongs_to_a_region_with_that_count() {
             assert_eq!(counts[&(r.instance, r.affordance.id())], r.points);
             assert!(r.keypoints.is_finite());
         }
+        // `region_at` finds each region on exactly its pixels, nothing on
+        // the background or outside the image.
+        let mut found = vec![0usize; s.regions.len()];
+        for v in 0..120 {
+            for u in 0..160 {
+                match s.region_at(u, v) {
+                    Some(r) => found[r] += 1,
+                    None => assert_eq!(s.label.get(u, v), Some(0), "seed {seed} ({u}, {v})"),
+                }
+            }
+        }
+        let points: Vec<usize> = s.regions.iter().map(|r| r.points).collect();
+        assert_eq!(found, points, "seed {seed}");
+        assert_eq!((s.region_at(160, 0), s.region_at(0, 120)), (None, None));
     }
 }
 

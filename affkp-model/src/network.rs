@@ -1,7 +1,6 @@
 //! [`AffordanceNetwork`], the one interface every network answers through,
 //! and [`GroundTruthNetwork`], a stand-in that answers from ground truth.
 
-use affkp_core::Affordance;
 use affkp_data::Sample;
 use ndarray::{Array2, Array3};
 use rand::rngs::StdRng;
@@ -139,10 +138,7 @@ impl AffordanceNetwork for GroundTruthNetwork {
         for i in 0..n {
             let (u, v) = (input.pixels[[i, 0]] as usize, input.pixels[[i, 1]] as usize);
             let label = s.label.get(u, v).unwrap_or(0);
-            let instance = s.instance.get(u, v).unwrap_or(0);
-            let region = Affordance::from_id(label)
-                .ok()
-                .and_then(|a| s.region_of(instance, a));
+            let region = s.region_at(u, v);
             let mut shown = label.min(NUM_CLASSES as u8 - 1);
             if self.flip_rate > 0.0 && rng.random::<f64>() < self.flip_rate {
                 let other = rng.random_range(0..NUM_CLASSES as u8 - 1);

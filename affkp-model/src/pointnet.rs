@@ -273,17 +273,20 @@ impl GeometryPlan {
                     .collect();
                 // The finest level's ball query visits the points in a
                 // shuffled order ([`FakpConfig::shuffle_points`]).
-                let order = (shuffle && levels.len() == 1).then(|| shuffled_order(pts.len()));
-                let visited: Option<Vec<[f32; 3]>> = order
-                    .as_ref()
-                    .map(|o| o.iter().map(|&i| pts[i as usize]).collect());
+                // (The order, and the points in it.)
+                let shuffled: Option<(Vec<u32>, Vec<[f32; 3]>)> = (shuffle && levels.len() == 1)
+                    .then(|| {
+                        let order = shuffled_order(pts.len());
+                        let visited = order.iter().map(|&i| pts[i as usize]).collect();
+                        (order, visited)
+                    });
                 for ((g, &r), &k) in groups.iter_mut().zip(&s.radii_m).zip(&s.nsamples) {
-                    let idx = match (&order, &visited) {
-                        (Some(o), Some(v)) => ball_query(v, &centres, r, k)
+                    let idx = match &shuffled {
+                        Some((order, visited)) => ball_query(visited, &centres, r, k)
                             .into_iter()
-                            .map(|i| o[i as usize])
+                            .map(|i| order[i as usize])
                             .collect(),
-                        _ => ball_query(pts, &centres, r, k),
+                        None => ball_query(pts, &centres, r, k),
                     };
                     let unit = if normalize { 1.0 / r } else { 1.0 };
                     for (j, &i) in idx.iter().enumerate() {

@@ -348,19 +348,26 @@ fn a_grasp_commanded_too_narrow_stops_at_the_cup_and_holds_it() {
     // kp1-kp2 lie 0.95 of the diameter apart (`ACROSS_FRACTION`).
     let diameter = truth / 0.95;
     assert!(commanded < diameter - 0.03, "{commanded} vs {diameter}");
+    // The pads stop at the cup, `squeeze` inside it, give or take a step's
+    // travel (the command closes at most 8 cm in 0.5 s, 0.7 mm a step).
+    assert_fingers_stopped_squeeze_inside(&o, diameter, "cup");
+    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
+}
+
+/// The fingers' narrowest opening in a trial is
+/// [`affkp_sim::PhysicsConfig::grip_squeeze_m`] inside an object
+/// `diameter` wide, give or take a step's travel.
+fn assert_fingers_stopped_squeeze_inside(o: &TrialOutcome, diameter: f64, what: &str) {
     let squeeze = affkp_sim::PhysicsConfig::default().grip_squeeze_m;
     let narrowest = o
         .snapshots
         .iter()
         .map(|s| s.width_m)
         .fold(f64::INFINITY, f64::min);
-    // The pads stop at the cup, `squeeze` inside it, give or take a step's
-    // travel (the command closes at most 8 cm in 0.5 s, 0.7 mm a step).
     assert!(
         (narrowest - (diameter - squeeze)).abs() < 1.5e-3,
-        "the fingers closed to {narrowest} m on a cup {diameter} m wide"
+        "the fingers closed to {narrowest} m on a {what} {diameter} m wide"
     );
-    assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
 
 #[test]
@@ -418,17 +425,7 @@ fn releasing_a_deep_grasp_opens_from_where_the_fingers_stopped() {
         ..TrialConfig::default()
     };
     let o = run_trial(Task::Tomato, &scene, &path, &cfg).unwrap();
-    let squeeze = affkp_sim::PhysicsConfig::default().grip_squeeze_m;
-    let narrowest = o
-        .snapshots
-        .iter()
-        .map(|s| s.width_m)
-        .fold(f64::INFINITY, f64::min);
-    // As in the cup's case: `squeeze` inside the tomato, give or take a
-    // step's travel.
-    assert!(
-        (narrowest - (diameter - squeeze)).abs() < 1.5e-3,
-        "the fingers closed to {narrowest} m on a tomato {diameter} m wide"
-    );
+    // As in the cup's case: `squeeze` inside the tomato.
+    assert_fingers_stopped_squeeze_inside(&o, diameter, "tomato");
     assert!(o.success, "{:?} {:?}", o.reason, o.metrics);
 }
