@@ -49,7 +49,10 @@ use affkp::franka::{
 use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
 use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
 use affkp::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base, labelled_cloud};
+use affkp::pipeline::{
+    DetectConfig, detect, draw_overlay, frames_in_base, labelled_cloud, model_vote_config,
+};
+use affkp::vote::VoteConfig;
 use affkp::{Affordance, CameraIntrinsics, DepthImage, PlyFormat, Region, RgbImage};
 
 /// The embedded default: a scene with a knife, a mug and a bowl.
@@ -232,9 +235,13 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
 
     // 2-4. Cloud, network, voting, frames.
     let t = Instant::now();
-    let (net, points): (Box<dyn AffordanceNetwork>, usize) = if opt.ground_truth {
+    let (net, points, vote): (Box<dyn AffordanceNetwork>, usize, VoteConfig) = if opt.ground_truth {
         let truth = frame.truth.clone().ok_or("no truth")?;
-        (Box::new(GroundTruthNetwork::new(truth)), 12_288)
+        (
+            Box::new(GroundTruthNetwork::new(truth)),
+            12_288,
+            VoteConfig::default(),
+        )
     } else {
         let dir = opt
             .model
@@ -242,12 +249,15 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
             .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small"));
         let m = FakpModel::load(&dir).map_err(|e| format!("the model: {e}"))?;
         let n = m.config().num_points;
-        (Box::new(m), n)
+        // The voting parameters tuned for the model (its vote.json).
+        let vote = model_vote_config(&dir)?;
+        (Box::new(m), n, vote)
     };
     let load_ms = ms(t);
     let config = DetectConfig {
         num_points: points,
         seed: opt.seed,
+        vote,
         ..DetectConfig::default()
     };
     let d = detect(

@@ -59,6 +59,40 @@ impl Default for DetectConfig {
     }
 }
 
+/// The file of a model folder that holds the voting parameters tuned for
+/// that model: an [`affkp_vote::VoteConfig`] in JSON, missing fields taking
+/// their defaults.
+pub const VOTE_FILE: &str = "vote.json";
+
+/// The voting parameters of a model folder: its [`VOTE_FILE`] when it has
+/// one, else [`VoteConfig::default`] (PVN3D's voting).
+///
+/// A model's offsets and class probabilities have their own error profile,
+/// so the parameters that vote them best (how many points a region needs,
+/// the keypoint bandwidth, which share of a region votes) are measured per
+/// model on scenes it was not trained on, and shipped beside its weights.
+///
+/// ```
+/// let dir = tempfile::tempdir().unwrap();
+/// assert_eq!(affkp::pipeline::model_vote_config(dir.path()).unwrap(), affkp::vote::VoteConfig::default());
+/// std::fs::write(dir.path().join("vote.json"), r#"{"min_points": 10}"#).unwrap();
+/// assert_eq!(affkp::pipeline::model_vote_config(dir.path()).unwrap().min_points, 10);
+/// ```
+///
+/// # Errors
+/// [`PipelineError::Core`] when the file cannot be read or is not a
+/// `VoteConfig`; [`PipelineError::Vote`] when its values are invalid
+/// ([`VoteConfig::validate`]).
+pub fn model_vote_config(dir: &std::path::Path) -> Result<VoteConfig, PipelineError> {
+    let path = dir.join(VOTE_FILE);
+    if !path.is_file() {
+        return Ok(VoteConfig::default());
+    }
+    let config: VoteConfig = affkp_core::read_json(&path)?;
+    config.validate()?;
+    Ok(config)
+}
+
 /// Milliseconds per stage of [`detect`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Timings {

@@ -3,10 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base};
+use affkp::pipeline::{DetectConfig, detect, draw_overlay, frames_in_base, model_vote_config};
 use affkp_core::{CameraIntrinsics, DepthImage, RgbImage, write_json};
 use affkp_frames::isometry_from_rows;
 use affkp_model::FakpModel;
+use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
 
 /// Arguments of `affkp detect`.
@@ -39,6 +40,11 @@ pub struct Args {
     /// Seed of the point sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Voting parameters: a VoteConfig JSON file (missing fields take
+    /// their defaults); default: the model folder's `vote.json`, else the
+    /// defaults.
+    #[arg(long)]
+    vote: Option<PathBuf>,
 }
 
 /// The shipped model folder: `$AFFKP_MODEL`, else `models/fakp-small` of
@@ -50,11 +56,35 @@ pub fn default_model_dir() -> PathBuf {
     )
 }
 
+/// `--model` or the shipped model's folder.
+pub fn model_dir(model: Option<&Path>) -> PathBuf {
+    model.map_or_else(default_model_dir, Path::to_path_buf)
+}
+
 /// Loads `--model` or the shipped model, naming the folder on failure.
 pub fn load(model: Option<&Path>) -> Result<FakpModel> {
-    let dir = model.map_or_else(default_model_dir, Path::to_path_buf);
+    let dir = model_dir(model);
     FakpModel::load(&dir)
         .with_context(|| format!("--model {}: not a usable model folder", dir.display()))
+}
+
+/// The voting parameters: `--vote FILE` (a VoteConfig JSON, missing fields
+/// defaulted), else those the model folder ships (its `vote.json`, see
+/// `affkp::pipeline::model_vote_config`), else the defaults (`model_dir`
+/// `None`: the ground truth).
+pub fn vote_config(vote: Option<&Path>, model_dir: Option<&Path>) -> Result<VoteConfig> {
+    let config = match (vote, model_dir) {
+        (Some(path), _) => {
+            let c: VoteConfig = crate::output::read_json(path, "--vote (a VoteConfig JSON)")?;
+            c.validate()
+                .with_context(|| format!("--vote {}", path.display()))?;
+            c
+        }
+        (None, Some(dir)) => model_vote_config(dir)
+            .with_context(|| format!("the voting parameters of {}", dir.display()))?,
+        (None, None) => VoteConfig::default(),
+    };
+    Ok(config)
 }
 
 /// Runs `affkp detect`.
@@ -88,6 +118,10 @@ pub fn run(args: Args) -> Result<()> {
     let config = DetectConfig {
         num_points: model.config().num_points,
         seed: args.seed,
+        vote: vote_config(
+            args.vote.as_deref(),
+            Some(&model_dir(args.model.as_deref())),
+        )?,
         ..DetectConfig::default()
     };
     let d = detect(&model, &rgb, &depth, &camera, &config)?;

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use affkp_metrics::{PckRule, write_pck_curves_png};
 use affkp_model::{AffordanceNetwork, Borrowed, GroundTruthNetwork, MixedNetwork};
-use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -55,6 +54,11 @@ pub struct Args {
     /// the model's (affkp_model::MixedNetwork).
     #[arg(long, value_enum, conflicts_with = "network")]
     oracle: Option<OracleArg>,
+    /// Voting parameters: a VoteConfig JSON file (missing fields take
+    /// their defaults); default: the model folder's `vote.json`, else the
+    /// defaults (always, for `--network ground-truth`).
+    #[arg(long)]
+    vote: Option<PathBuf>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
@@ -92,7 +96,10 @@ pub fn run(args: Args) -> Result<()> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let mut eval = Evaluation::new();
-    let vote = VoteConfig::default();
+    let model_dir = model
+        .is_some()
+        .then(|| crate::detect::model_dir(args.model.as_deref()));
+    let vote = crate::detect::vote_config(args.vote.as_deref(), model_dir.as_deref())?;
     for item in &items {
         let name = sources.name(item);
         let sample = sources

@@ -49,6 +49,7 @@ use affkp_sim::{
     RenderConfig, SceneSpec, TrialConfig, TrialScene, ground_truth_frames, hand_trajectory,
     hand_waypoints, run_trial, save_trial_png,
 };
+use affkp_vote::VoteConfig;
 use anyhow::{Context, Result};
 
 use crate::eval::NetworkArg;
@@ -108,6 +109,11 @@ pub struct Args {
     /// Output folder (created): trials.jsonl, summary.md, trial-K.png.
     #[arg(long)]
     out: PathBuf,
+    /// Voting parameters: a VoteConfig JSON file (missing fields take
+    /// their defaults); default: the model folder's `vote.json`, else the
+    /// defaults.
+    #[arg(long)]
+    vote: Option<PathBuf>,
     /// The trial whose simulation is drawn to `trial-K.png` (a trial that
     /// is not planned draws nothing).
     #[arg(long, default_value_t = 0)]
@@ -195,6 +201,7 @@ fn one_trial(
     args: &Args,
     index: usize,
     net: Option<&FakpModel>,
+    vote: &VoteConfig,
     robot: &Robot,
     picture: bool,
 ) -> Result<Record> {
@@ -220,6 +227,7 @@ fn one_trial(
             let config = DetectConfig {
                 num_points: args.points,
                 seed,
+                vote: vote.clone(),
                 ..DetectConfig::default()
             };
             let d = detect(m, &sample.rgb, &sample.depth, &sample.camera, &config)?;
@@ -329,6 +337,10 @@ pub fn run(args: Args) -> Result<()> {
         NetworkArg::GroundTruth => None,
         NetworkArg::Fakp => Some(crate::detect::load(args.model.as_deref())?),
     };
+    let model_dir = net
+        .is_some()
+        .then(|| crate::detect::model_dir(args.model.as_deref()));
+    let vote = crate::detect::vote_config(args.vote.as_deref(), model_dir.as_deref())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let jsonl = args.out.join("trials.jsonl");
@@ -342,7 +354,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let (mut ok, mut planned) = (0usize, 0usize);
     for i in 0..args.trials {
-        let r = match one_trial(&args, i, net.as_ref(), &robot, i == args.picture) {
+        let r = match one_trial(&args, i, net.as_ref(), &vote, &robot, i == args.picture) {
             Ok(r) => r,
             // A scene or simulation error is this trial's failure, said in
             // its line; the run goes on.

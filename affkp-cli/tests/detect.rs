@@ -310,3 +310,63 @@ fn eval_oracle_swaps_one_output_for_the_truth() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--oracle"));
 }
+
+/// Voting parameters: a model folder's `vote.json` when it has one,
+/// `--vote FILE` over it, and bad files refused by name.
+#[test]
+fn eval_votes_with_the_model_folders_vote_json_unless_told_otherwise() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = test_set(dir.path(), 1, 80);
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small");
+    let model = dir.path().join("model");
+    std::fs::create_dir_all(&model).unwrap();
+    for f in ["config.json", "model.bpk"] {
+        std::fs::copy(shipped.join(f), model.join(f)).unwrap();
+    }
+    let eval = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        affkp()
+            .args(["eval", "--data"])
+            .arg(&data)
+            .arg("--model")
+            .arg(&model)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let matched = |o: &std::process::Output, name: &str| -> u64 {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let r: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join(name).join("report.json")).unwrap(),
+        )
+        .unwrap();
+        r["matched"].as_u64().unwrap()
+    };
+    // No vote.json: the defaults.
+    let plain = matched(&eval(&[], "plain"), "plain");
+    assert!(plain > 0, "the shipped model finds some region in a scene");
+    // A vote.json that no region can satisfy: nothing is matched.
+    std::fs::write(model.join("vote.json"), r#"{"min_points": 1000000}"#).unwrap();
+    assert_eq!(matched(&eval(&[], "strict"), "strict"), 0);
+    // --vote overrides it; `{}` is the defaults again.
+    let defaults = dir.path().join("defaults.json");
+    std::fs::write(&defaults, "{}").unwrap();
+    let o = eval(&["--vote", defaults.to_str().unwrap()], "defaults");
+    assert_eq!(matched(&o, "defaults"), plain);
+    // Invalid values and unknown fields are refused, naming what is wrong.
+    std::fs::write(model.join("vote.json"), r#"{"keypoint_vote_share": 2.0}"#).unwrap();
+    let o = eval(&[], "bad");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("keypoint_vote_share") && err.contains("vote"),
+        "{err}"
+    );
+    std::fs::write(&defaults, r#"{"min_point": 3}"#).unwrap();
+    let o = eval(&["--vote", defaults.to_str().unwrap()], "typo");
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--vote") && err.contains("min_point"), "{err}");
+}

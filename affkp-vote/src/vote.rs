@@ -75,6 +75,14 @@ pub struct VoteConfig {
     pub gaussian_cutoff: f64,
     /// Whether each region keeps its member point indices (default true).
     pub keep_members: bool,
+    /// Share in (0, 1] of a region's points that vote for each keypoint:
+    /// those whose predicted offset to it is shortest (default 1: every
+    /// member votes, as PVN3D). A network's offsets are most accurate near
+    /// the keypoint and fall short of distant ones (an L1 regression
+    /// returns the conditional median when a point cannot see how far
+    /// the keypoint lies); a share below 1 lets the near points decide.
+    /// At least `min(members, min_points)` points vote.
+    pub keypoint_vote_share: f64,
 }
 
 impl Default for VoteConfig {
@@ -90,6 +98,7 @@ impl Default for VoteConfig {
             max_seeds: 4,
             gaussian_cutoff: 3.0,
             keep_members: true,
+            keypoint_vote_share: 1.0,
         }
     }
 }
@@ -160,6 +169,13 @@ impl VoteConfig {
         }
         self.instance_mean_shift().validate()?;
         self.keypoint_mean_shift().validate()?;
+        if !(self.keypoint_vote_share > 0.0 && self.keypoint_vote_share <= 1.0) {
+            return Err(VoteError::InvalidConfig {
+                field: "keypoint_vote_share",
+                value: self.keypoint_vote_share.to_string(),
+                reason: "must be in (0, 1]",
+            });
+        }
         if !(0.0..=1.0).contains(&self.min_probability) {
             return Err(VoteError::InvalidConfig {
                 field: "min_probability",
@@ -223,6 +239,8 @@ struct LabelVotes {
     members: Vec<usize>,
     centers: Vec<[f64; 3]>,
     votes: [Vec<[f64; 3]>; 4],
+    /// Squared length of each vote's offset.
+    lengths: [Vec<f64>; 4],
 }
 
 /// Regions from points `[N, 3]` (metres, camera frame), classes (`[N, 7]`
@@ -243,11 +261,14 @@ struct LabelVotes {
 /// `min_points` members are dropped. (Peeling modes off instead, as FFB6D
 /// does, lets the outlier shell around a removed instance form a false
 /// one.) Keypoint `j` of an instance is the densest mode of its members'
-/// votes for `j`: the densest flat mode from the `max_seeds` densest bins
+/// votes for `j` (with [`VoteConfig::keypoint_vote_share`] below 1, of the
+/// votes of the members whose offsets to `j` are shortest): the densest
+/// flat mode from the `max_seeds` densest bins
 /// ([`MeanShift::densest_mode`]), then, for the Gaussian kernel, the
 /// Gaussian mode reached from it (the flat search finds the basin without
 /// an `exp` per vote). The score is the mean over the four keypoints of the
-/// share of member votes within one keypoint bandwidth of the keypoint.
+/// share of the votes cast for it that lie within one keypoint bandwidth of
+/// it.
 /// Points that are not finite, or whose votes overflow, are skipped and
 /// counted.
 ///
@@ -328,6 +349,7 @@ pub fn vote_with_report<T: VoteScalar>(
         lv.centers.push(center);
         for (j, v) in votes.iter().enumerate() {
             lv.votes[j].push(*v);
+            lv.lengths[j].push((0..3).map(|a| (v[a] - x[a]).powi(2)).sum());
         }
     }
     let foreground: usize = per_label.iter().map(|l| l.members.len()).sum();
@@ -374,26 +396,28 @@ pub fn vote_with_report<T: VoteScalar>(
     let regions: Vec<Region> = instances
         .par_iter()
         .map(|(affordance, lv, group)| -> Result<Region> {
-            let found: Vec<([f64; 3], usize)> = (0..4)
+            // Each keypoint's mode and the share of its votes near it.
+            let found: Vec<([f64; 3], f64)> = (0..4)
                 .into_par_iter()
-                .map(|j| -> Result<([f64; 3], usize)> {
-                    let votes: Vec<[f64; 3]> = group.iter().map(|&k| lv.votes[j][k]).collect();
+                .map(|j| -> Result<([f64; 3], f64)> {
+                    let votes = keypoint_votes(lv, group, j, config);
                     let index = PointIndex::for_wide_windows(&votes)?;
                     // The basin: the densest flat mode (cheap, no exp); then
                     // the configured kernel's mode from there.
                     let coarse = flat_ms.densest_in(&index);
+                    let n = votes.len() as f64;
                     if keypoint_ms.kernel == Kernel::Flat {
-                        return Ok((coarse.center, coarse.inliers.len()));
+                        return Ok((coarse.center, coarse.inliers.len() as f64 / n));
                     }
                     let fine = keypoint_ms.shift_seed(&index, coarse.center, false);
-                    Ok((fine.center, fine.strength))
+                    Ok((fine.center, fine.strength as f64 / n))
                 })
                 .collect::<Result<_>>()?;
             let keypoints = Keypoints::new(std::array::from_fn(|j| {
                 let c = found[j].0;
                 Point3::new(c[0], c[1], c[2])
             }));
-            let score = found.iter().map(|f| f.1 as f64).sum::<f64>() / (4.0 * group.len() as f64);
+            let score = found.iter().map(|f| f.1).sum::<f64>() / 4.0;
             let members: Vec<usize> = group.iter().map(|&k| lv.members[k]).collect();
             let mut region = Region::new(*affordance, keypoints, members, score);
             if !config.keep_members {
@@ -409,6 +433,30 @@ pub fn vote_with_report<T: VoteScalar>(
         skipped_points,
         unassigned_points: foreground - assigned,
     })
+}
+
+/// The votes of an instance's members for keypoint `j`: all of them, or
+/// the `keypoint_vote_share` of them with the shortest offsets (at least
+/// `min(members, min_points)`; ties broken by member order).
+fn keypoint_votes(
+    lv: &LabelVotes,
+    group: &[usize],
+    j: usize,
+    config: &VoteConfig,
+) -> Vec<[f64; 3]> {
+    let n = group.len();
+    let keep = ((config.keypoint_vote_share * n as f64).ceil() as usize)
+        .max(config.min_points.min(n))
+        .clamp(1, n);
+    if keep == n {
+        return group.iter().map(|&k| lv.votes[j][k]).collect();
+    }
+    let mut order: Vec<usize> = group.to_vec();
+    let len = &lv.lengths[j];
+    order.select_nth_unstable_by(keep - 1, |&a, &b| len[a].total_cmp(&len[b]).then(a.cmp(&b)));
+    order.truncate(keep);
+    order.sort_unstable();
+    order.iter().map(|&k| lv.votes[j][k]).collect()
 }
 
 /// Each point's foreground label, or `None` for background and for points
