@@ -13,7 +13,7 @@ use affkp_frames::{
     AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
     width_across_axis,
 };
-use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
+use affkp_model::{AffordanceNetwork, ChunkedNetwork, NetworkInput, Prediction};
 use affkp_vote::{PointClasses, VoteConfig, vote};
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -45,6 +45,11 @@ pub struct DetectConfig {
     /// ([`affkp_frames::width_across_axis`]) where they are elongated
     /// enough, instead of `|kp3 - kp4|` (default true).
     pub width_from_points: bool,
+    /// Run the network on chunks of at most this many points
+    /// ([`affkp_model::ChunkedNetwork`]): a model's own `num_points`, when
+    /// `num_points` is larger, so that it sees the point density it was
+    /// trained on (default `None`: the whole cloud at once).
+    pub chunk_points: Option<usize>,
 }
 
 impl Default for DetectConfig {
@@ -55,6 +60,7 @@ impl Default for DetectConfig {
             seed: 0,
             vote: VoteConfig::default(),
             width_from_points: true,
+            chunk_points: None,
         }
     }
 }
@@ -160,7 +166,10 @@ pub fn detect(
     timings.cloud_ms = ms(t);
     let t = Instant::now();
     let input = NetworkInput::from_cloud(&cloud, rgb)?;
-    let prediction = net.predict(&input)?;
+    let prediction = match config.chunk_points {
+        Some(chunk) => ChunkedNetwork::new(net, chunk, config.seed)?.predict(&input)?,
+        None => net.predict(&input)?,
+    };
     timings.network_ms = ms(t);
     let t = Instant::now();
     let regions = vote(

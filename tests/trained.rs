@@ -131,3 +131,51 @@ fn the_rgb_only_baseline_loads_without_a_geometry_branch_and_finds_regions() {
         );
     }
 }
+
+/// The shipped model on three times its points, in chunks of its own: the
+/// answers are those of the model run alone on each chunk, stitched back,
+/// and the regions are voted on the whole cloud with the folder's voting
+/// parameters.
+#[test]
+fn the_shipped_model_runs_on_more_points_in_chunks_of_its_own() {
+    use affkp::model::{AffordanceNetwork, ChunkedNetwork, NetworkInput};
+    use affkp::pipeline::model_vote_config;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small");
+    let model = FakpModel::load(&dir).unwrap();
+    let n = model.config().num_points;
+    let config = DetectConfig {
+        num_points: 3 * n,
+        seed: 5,
+        vote: model_vote_config(&dir).unwrap(),
+        chunk_points: Some(n),
+        ..DetectConfig::default()
+    };
+    let sample = scene(90_004);
+    let d = detect(&model, &sample.rgb, &sample.depth, &sample.camera, &config).unwrap();
+    assert_eq!(d.prediction.probabilities.nrows(), 3 * n);
+    // The same answer from the chunks by hand: the second chunk alone.
+    let chunker = ChunkedNetwork::new(&model, n, 5).unwrap();
+    let chunks = chunker.chunks(3 * n);
+    assert_eq!(chunks.len(), 3);
+    let part = &chunks[1];
+    let sub = NetworkInput {
+        rgb: d.input.rgb.clone(),
+        points: d.input.points.select(affkp::ndarray::Axis(0), part),
+        normals: d.input.normals.select(affkp::ndarray::Axis(0), part),
+        colors: d.input.colors.select(affkp::ndarray::Axis(0), part),
+        pixels: d.input.pixels.select(affkp::ndarray::Axis(0), part),
+    };
+    let alone = model.predict(&sub).unwrap();
+    for (k, &i) in part.iter().enumerate() {
+        for c in 0..7 {
+            assert_eq!(
+                d.prediction.probabilities[[i, c]],
+                alone.probabilities[[k, c]]
+            );
+        }
+    }
+    assert!(!d.regions.is_empty(), "no region on a fresh scene");
+    for r in &d.regions {
+        assert!(r.points >= config.vote.min_points, "{r:?}");
+    }
+}

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use affkp_metrics::{PckRule, write_pck_curves_png};
-use affkp_model::{AffordanceNetwork, Borrowed, GroundTruthNetwork, MixedNetwork};
+use affkp_model::{AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MixedNetwork};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -50,6 +50,12 @@ pub struct Args {
     /// denser points find small regions a sparse sample misses.
     #[arg(long)]
     points: Option<usize>,
+    /// Run the model on disjoint chunks of at most this many points and
+    /// vote on their union (affkp_model::ChunkedNetwork). Default: the
+    /// model's `num_points`, so that `--points` above it keeps the point
+    /// density the model trained on; 0: the whole cloud at once.
+    #[arg(long)]
+    chunk: Option<usize>,
     /// An oracle ablation: the ground truth's labels or offsets in place of
     /// the model's (affkp_model::MixedNetwork).
     #[arg(long, value_enum, conflicts_with = "network")]
@@ -90,6 +96,11 @@ pub fn run(args: Args) -> Result<()> {
     let points = args
         .points
         .unwrap_or_else(|| model.as_ref().map_or(12_288, |m| m.config().num_points));
+    // Chunks only for a model, and only where they split the cloud.
+    let chunk = model
+        .as_ref()
+        .map(|m| args.chunk.unwrap_or(m.config().num_points))
+        .filter(|&c| c > 0 && c < points);
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")
@@ -122,6 +133,14 @@ pub fn run(args: Args) -> Result<()> {
                 truth = GroundTruthNetwork::new(sample.clone());
                 &truth
             }
+        };
+        let chunked;
+        let net = match chunk {
+            Some(c) => {
+                chunked = ChunkedNetwork::new(net, c, 0)?;
+                &chunked as &dyn AffordanceNetwork
+            }
+            None => net,
         };
         eval.add(&name, &sample, net, points, &vote)?;
         bar.inc(1);

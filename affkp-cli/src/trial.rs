@@ -99,13 +99,18 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = NetworkArg::Fakp)]
     network: NetworkArg,
     /// Points sampled per image for the network (default 12,288, the
-    /// collision checks' cloud). A model may be run on more points than it
-    /// was trained with (its layers sample and interpolate to any N). The
-    /// shipped model's own 4,096 leave a small object (a tomato) so few
-    /// points that voting's `min_points` (20) often drops its region: of
-    /// 30 tomato trials (seed 0) 4,096 points planned 16, 12,288 all 30.
+    /// collision checks' cloud). A model trained on fewer points runs on
+    /// disjoint chunks of its own `num_points` (affkp_model::ChunkedNetwork)
+    /// and votes on their union. The shipped model's own 4,096 leave a
+    /// small object (a tomato) so few points that voting's `min_points`
+    /// (then 20) often dropped its region: of 30 tomato trials (seed 0)
+    /// 4,096 points planned 16, 12,288 all 30.
     #[arg(long, default_value_t = 12_288)]
     points: usize,
+    /// The chunk size of the network's runs (default: the model's
+    /// `num_points`; 0: the whole cloud at once).
+    #[arg(long)]
+    chunk: Option<usize>,
     /// Output folder (created): trials.jsonl, summary.md, trial-K.png.
     #[arg(long)]
     out: PathBuf,
@@ -228,6 +233,8 @@ fn one_trial(
                 num_points: args.points,
                 seed,
                 vote: vote.clone(),
+                chunk_points: Some(args.chunk.unwrap_or(m.config().num_points))
+                    .filter(|&c| c > 0 && c < args.points),
                 ..DetectConfig::default()
             };
             let d = detect(m, &sample.rgb, &sample.depth, &sample.camera, &config)?;

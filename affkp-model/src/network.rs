@@ -229,3 +229,110 @@ impl AffordanceNetwork for MixedNetwork<'_> {
         )
     }
 }
+
+/// A network run on a cloud larger than it was trained on, in chunks of
+/// the size it was trained on.
+///
+/// A network trained on N points per image sees, in every set-abstraction
+/// ball, the point density of N points over the image. Run directly on 3 N
+/// points it sees three times that density, which it never trained on;
+/// run on three disjoint uniform subsets of N points it sees its own
+/// density three times, and the union of the three answers gives the vote
+/// and the dense label map three times the points. The input's points are
+/// dealt to `ceil(len / chunk)` chunks of near-equal size (at most
+/// `chunk`) by a seeded shuffle, each chunk keeping the input's order (a
+/// cloud sampled from a depth image comes in raster order, as in
+/// training); an input of at most `chunk` points goes to `base` whole.
+///
+/// ```
+/// use affkp_model::{AffordanceNetwork, ChunkedNetwork, GroundTruthNetwork, NetworkInput};
+/// use affkp_core::{CloudConfig, PointCloud};
+/// let sample = affkp_data::generate(&affkp_data::SceneConfig::with_size(80, 60)?, 3)?;
+/// let cloud = PointCloud::from_depth(&sample.depth, Some(&sample.rgb), &sample.camera,
+///     &CloudConfig { num_points: Some(600), min_valid: 50, ..CloudConfig::default() })?;
+/// let input = NetworkInput::from_cloud(&cloud, &sample.rgb)?;
+/// let truth = GroundTruthNetwork::new(sample);
+/// // Three chunks of 200 points; the truth answers each point alike.
+/// let chunked = ChunkedNetwork::new(&truth, 200, 0)?;
+/// assert_eq!(chunked.predict(&input)?, truth.predict(&input)?);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct ChunkedNetwork<'a> {
+    base: &'a dyn AffordanceNetwork,
+    chunk: usize,
+    seed: u64,
+}
+
+impl<'a> ChunkedNetwork<'a> {
+    /// `base` on chunks of at most `chunk` points, dealt by `seed`.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] for a chunk of 0 points.
+    pub fn new(base: &'a dyn AffordanceNetwork, chunk: usize, seed: u64) -> Result<Self> {
+        if chunk == 0 {
+            return Err(ModelError::InvalidConfig(
+                "a chunk must hold at least one point".into(),
+            ));
+        }
+        Ok(ChunkedNetwork { base, chunk, seed })
+    }
+
+    /// The point indices of each chunk, each chunk in increasing order.
+    pub fn chunks(&self, n: usize) -> Vec<Vec<usize>> {
+        if n <= self.chunk {
+            return vec![(0..n).collect()];
+        }
+        let k = n.div_ceil(self.chunk);
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut rng = StdRng::seed_from_u64(self.seed);
+        // Fisher-Yates.
+        for i in (1..n).rev() {
+            let j = rng.random_range(0..=i);
+            order.swap(i, j);
+        }
+        (0..k)
+            .map(|c| {
+                let mut part = order[c * n / k..(c + 1) * n / k].to_vec();
+                part.sort_unstable();
+                part
+            })
+            .collect()
+    }
+}
+
+impl AffordanceNetwork for ChunkedNetwork<'_> {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+        input.validate()?;
+        let n = input.len();
+        if n <= self.chunk {
+            return self.base.predict(input);
+        }
+        let mut probabilities = Array2::<f32>::zeros((n, NUM_CLASSES));
+        let mut offsets = Array3::<f32>::zeros((n, 4, 3));
+        for part in self.chunks(n) {
+            let sub = NetworkInput {
+                rgb: input.rgb.clone(),
+                points: input.points.select(ndarray::Axis(0), &part),
+                normals: input.normals.select(ndarray::Axis(0), &part),
+                colors: input.colors.select(ndarray::Axis(0), &part),
+                pixels: input.pixels.select(ndarray::Axis(0), &part),
+            };
+            let p = self.base.predict(&sub)?;
+            p.validate(part.len())?;
+            for (k, &i) in part.iter().enumerate() {
+                probabilities.row_mut(i).assign(&p.probabilities.row(k));
+                offsets
+                    .index_axis_mut(ndarray::Axis(0), i)
+                    .assign(&p.offsets.index_axis(ndarray::Axis(0), k));
+            }
+        }
+        Ok(Prediction {
+            probabilities,
+            offsets,
+        })
+    }
+
+    fn name(&self) -> String {
+        format!("{} in chunks of {} points", self.base.name(), self.chunk)
+    }
+}

@@ -144,9 +144,8 @@ proptest! {
         prop_assert_eq!(regions.len(), 1);
         prop_assert_eq!(regions[0].points, n);
         prop_assert!((regions[0].score - 1.0).abs() < 1e-12);
-        for j in 0..4 {
-            let k = regions[0].keypoints.0[j];
-            prop_assert!(near([k.x, k.y, k.z], KP[j]), "{j}: {k:?}");
+        for (k, truth) in regions[0].keypoints.0.iter().zip(KP) {
+            prop_assert!(near([k.x, k.y, k.z], truth), "{k:?} vs {truth:?}");
         }
     }
 }
