@@ -110,5 +110,26 @@ fn bench_vote_f32(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_vote, bench_vote_f32);
+/// Half of each region's points vote each keypoint (the shortest offsets):
+/// a selection per keypoint on top of the default's work.
+fn bench_vote_share(c: &mut Criterion) {
+    let (points, probs, offsets) = scene(3);
+    let config = VoteConfig {
+        keypoint_vote_share: 0.5,
+        ..VoteConfig::default()
+    };
+    c.bench_function("vote_12288_points_6_regions_share_0.5", |b| {
+        b.iter(|| {
+            vote(
+                points.view(),
+                PointClasses::Probabilities(probs.view()),
+                offsets.view(),
+                &config,
+            )
+            .unwrap()
+        })
+    });
+}
+
+criterion_group!(benches, bench_vote, bench_vote_f32, bench_vote_share);
 criterion_main!(benches);
