@@ -60,6 +60,26 @@ fn scene(seed: u64) -> (Array2<f64>, Array2<f64>, Array3<f64>) {
     (points, probs, offsets)
 }
 
+/// Benchmarks `vote` on one scene's arrays under `name`.
+fn bench_one<T: affkp_vote::VoteScalar>(
+    c: &mut Criterion,
+    name: &str,
+    (points, probs, offsets): (&Array2<T>, &Array2<T>, &Array3<T>),
+    config: &VoteConfig,
+) {
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            vote(
+                points.view(),
+                PointClasses::Probabilities(probs.view()),
+                offsets.view(),
+                config,
+            )
+            .unwrap()
+        })
+    });
+}
+
 fn bench_vote(c: &mut Criterion) {
     let (points, probs, offsets) = scene(3);
     let config = VoteConfig::default();
@@ -75,17 +95,15 @@ fn bench_vote(c: &mut Criterion) {
         regions.len(),
         regions.iter().map(|r| r.score).collect::<Vec<_>>()
     );
-    c.bench_function("vote_12288_points_6_regions", |b| {
-        b.iter(|| {
-            vote(
-                points.view(),
-                PointClasses::Probabilities(probs.view()),
-                offsets.view(),
-                &config,
-            )
-            .unwrap()
-        })
-    });
+    let arrays = (&points, &probs, &offsets);
+    bench_one(c, "vote_12288_points_6_regions", arrays, &config);
+    // Half of each region's points vote each keypoint (the shortest
+    // offsets): a selection per keypoint on top of the default's work.
+    let share = VoteConfig {
+        keypoint_vote_share: 0.5,
+        ..VoteConfig::default()
+    };
+    bench_one(c, "vote_12288_points_6_regions_share_0.5", arrays, &share);
 }
 
 /// The same scene in f32, as a network predicts it: read in place.
@@ -96,40 +114,13 @@ fn bench_vote_f32(c: &mut Criterion) {
         probs.mapv(|v| v as f32),
         offsets.mapv(|v| v as f32),
     );
-    let config = VoteConfig::default();
-    c.bench_function("vote_12288_points_6_regions_f32", |b| {
-        b.iter(|| {
-            vote(
-                points.view(),
-                PointClasses::Probabilities(probs.view()),
-                offsets.view(),
-                &config,
-            )
-            .unwrap()
-        })
-    });
+    bench_one(
+        c,
+        "vote_12288_points_6_regions_f32",
+        (&points, &probs, &offsets),
+        &VoteConfig::default(),
+    );
 }
 
-/// Half of each region's points vote each keypoint (the shortest offsets):
-/// a selection per keypoint on top of the default's work.
-fn bench_vote_share(c: &mut Criterion) {
-    let (points, probs, offsets) = scene(3);
-    let config = VoteConfig {
-        keypoint_vote_share: 0.5,
-        ..VoteConfig::default()
-    };
-    c.bench_function("vote_12288_points_6_regions_share_0.5", |b| {
-        b.iter(|| {
-            vote(
-                points.view(),
-                PointClasses::Probabilities(probs.view()),
-                offsets.view(),
-                &config,
-            )
-            .unwrap()
-        })
-    });
-}
-
-criterion_group!(benches, bench_vote, bench_vote_f32, bench_vote_share);
+criterion_group!(benches, bench_vote, bench_vote_f32);
 criterion_main!(benches);
