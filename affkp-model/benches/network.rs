@@ -7,7 +7,8 @@
 use affkp_core::CloudConfig;
 use affkp_data::{ExampleConfig, SceneConfig, generate, training_example};
 use affkp_model::{
-    AffordanceNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer, default_device,
+    AffordanceNetwork, ChunkedNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer,
+    default_device,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 
@@ -53,6 +54,18 @@ fn bench(c: &mut Criterion) {
         let model = FakpModel::new(c, &net, default_device());
         g.bench_function(format!("forward_small_{name}"), |b| {
             b.iter(|| model.predict(&input).unwrap())
+        });
+    }
+    // Three times the points in chunks of its own (ChunkedNetwork), as
+    // `affkp trial` runs it: about three forwards plus the copies.
+    {
+        let net = FakpNet::new(&small, &default_device()).unwrap();
+        let model = FakpModel::new(small.clone(), &net, default_device());
+        let big = example(3 * small.num_points);
+        let input = NetworkInput::from_example(&big);
+        let chunked = ChunkedNetwork::new(&model, small.num_points, 0).unwrap();
+        g.bench_function("forward_small_12288pts_in_3_chunks", |b| {
+            b.iter(|| chunked.predict(&input).unwrap())
         });
     }
     let xyz: Vec<[f32; 3]> = ex
