@@ -45,6 +45,16 @@ pub struct Args {
     /// defaults.
     #[arg(long)]
     vote: Option<PathBuf>,
+    /// Points sampled from the depth image (default: the model's
+    /// `num_points`). More than that run the model on disjoint chunks of
+    /// its own size (see --chunk) and vote on their union: 12,288 find
+    /// small parts that 4,096 leave too sparse to vote.
+    #[arg(long)]
+    points: Option<usize>,
+    /// The chunk size of the network's runs (default: the model's
+    /// `num_points`; 0: the whole cloud at once).
+    #[arg(long)]
+    chunk: Option<usize>,
 }
 
 /// The shipped model folder: `$AFFKP_MODEL`, else `models/fakp-small` of
@@ -114,9 +124,15 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => None,
     };
+    if let Some(n) = args.points {
+        crate::output::check_points(n)?;
+    }
     let model = load(args.model.as_deref())?;
+    let num_points = args.points.unwrap_or(model.config().num_points);
     let config = DetectConfig {
-        num_points: model.config().num_points,
+        num_points,
+        chunk_points: Some(args.chunk.unwrap_or(model.config().num_points))
+            .filter(|&c| c > 0 && c < num_points),
         seed: args.seed,
         vote: vote_config(
             args.vote.as_deref(),

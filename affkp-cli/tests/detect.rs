@@ -60,6 +60,28 @@ fn detect_writes_regions_frames_and_the_overlay() {
     assert_eq!(report["regions"].as_u64().unwrap() as usize, regions.len());
 }
 
+/// `--points` above the model's own runs it in chunks; `--chunk 0` at
+/// once; both write the same files, and too many points is refused.
+#[test]
+fn detect_on_more_points_runs_in_chunks() {
+    let dir = tempfile::tempdir().unwrap();
+    user_images(dir.path());
+    for extra in [
+        &["--points", "8192"][..],
+        &["--points", "8192", "--chunk", "0"],
+    ] {
+        let o = detect(dir.path(), extra);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let regions: Vec<affkp_core::Region> =
+            affkp_core::read_json(dir.path().join("out/regions.json")).unwrap();
+        let report: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(report["regions"].as_u64().unwrap() as usize, regions.len());
+    }
+    let o = detect(dir.path(), &["--points", "100000000"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--points"));
+}
+
 #[test]
 fn detect_rejects_bad_inputs_clearly() {
     let dir = tempfile::tempdir().unwrap();
