@@ -108,7 +108,9 @@ pub struct Args {
     /// differences allowed: --config may turn `fp_rel_xyz` on for a model
     /// trained without it (the new inputs start at zero weight, so the run
     /// starts from the same predictions), and may set `shuffle_points`
-    /// otherwise (no weight depends on it).
+    /// and the RGB input's size (`image_width`, `image_height`) otherwise
+    /// (no weight depends on them: a model trained at 160 x 120 can
+    /// fine-tune at 320 x 240).
     #[arg(long)]
     init: Option<PathBuf>,
     /// lambda, the weight of the semantic term in L = L_kp + lambda L_sem (paper: 100).
@@ -429,10 +431,24 @@ pub fn run(args: Args) -> Result<()> {
                         config.shuffle_points
                     );
                 }
+                let (from, to) = (
+                    (init_config.image_width, init_config.image_height),
+                    (config.image_width, config.image_height),
+                );
+                if from != to {
+                    eprintln!(
+                        "--init {}: RGB input {}x{} -> {}x{} (the convolutions slide over another size; no weight changes)",
+                        dir.display(),
+                        from.0,
+                        from.1,
+                        to.0,
+                        to.1
+                    );
+                }
                 trainer
                     .load_weights(&weights)
                     .with_context(|| format!("--init {}", dir.display()))?;
-            } else if grafts_fp_rel_xyz(&init_config, &without_shuffle(&config, &init_config)) {
+            } else if grafts_fp_rel_xyz(&init_config, &weightless_as(&config, &init_config)) {
                 // The --config differs only by fp_rel_xyz turned on: widen
                 // the trained network (zero weights for the new inputs).
                 let mut net = FakpNet::new(&init_config, trainer.device())?;
@@ -446,7 +462,7 @@ pub fn run(args: Args) -> Result<()> {
                 );
             } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on and by shuffle_points)",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on, shuffle_points and the image size)",
                     dir.display(),
                     init_config.name,
                     config.name,
@@ -714,16 +730,20 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Whether `a` and `b` describe the same weights: equal but perhaps for
-/// [`FakpConfig::shuffle_points`], which orders a ball query's visits and
-/// changes no layer.
+/// the fields no layer depends on ([`weightless_as`]).
 fn same_weights(a: &FakpConfig, b: &FakpConfig) -> bool {
-    *a == without_shuffle(b, a)
+    *a == weightless_as(b, a)
 }
 
-/// `c` with `like`'s [`FakpConfig::shuffle_points`].
-fn without_shuffle(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
+/// `c` with `like`'s values of the fields no weight depends on:
+/// [`FakpConfig::shuffle_points`] (the order of a ball query's visits) and
+/// the RGB input's size (convolutions and the PSP's adaptive pooling run
+/// on any size).
+fn weightless_as(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
     FakpConfig {
         shuffle_points: like.shuffle_points,
+        image_width: like.image_width,
+        image_height: like.image_height,
         ..c.clone()
     }
 }

@@ -386,6 +386,29 @@ fn init_widens_a_model_trained_without_fp_rel_xyz() {
         err.contains("shuffle_points None -> Some(true)") && !err.contains("fp_rel_xyz turned on"),
         "{err}"
     );
+    // The RGB input's size changes no weight either: the narrow model
+    // fine-tunes at twice its image size.
+    let mut big = c.clone();
+    big.image_width *= 2;
+    big.image_height *= 2;
+    let big_config = dir.path().join("big.json");
+    std::fs::write(&big_config, serde_json::to_string(&big).unwrap()).unwrap();
+    let o = train(&data, &big_config, &dir.path().join("big"), 1, &["--init"])
+        .arg(narrow.join("best"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let size = format!(
+        "RGB input {}x{} -> {}x{}",
+        c.image_width, c.image_height, big.image_width, big.image_height
+    );
+    assert!(err.contains(&size), "{err}");
+    let best = affkp_model::read_config(&dir.path().join("big/best/config.json")).unwrap();
+    assert_eq!(
+        (best.image_width, best.image_height),
+        (big.image_width, big.image_height)
+    );
     // The other way round is no graft: refused, naming --init.
     let o = train(
         &data,
