@@ -97,6 +97,13 @@ pub fn vote_config(vote: Option<&Path>, model_dir: Option<&Path>) -> Result<Vote
     Ok(config)
 }
 
+/// The chunk size a model runs in (`DetectConfig::chunk_points`):
+/// `--chunk`, else the model's own `num_points`; `None` where it would not
+/// split a cloud of `points` (0 turns chunks off).
+pub fn chunk_points(chunk: Option<usize>, model_points: usize, points: usize) -> Option<usize> {
+    Some(chunk.unwrap_or(model_points)).filter(|&c| c > 0 && c < points)
+}
+
 /// Runs `affkp detect`.
 pub fn run(args: Args) -> Result<()> {
     let camera = CameraIntrinsics::from_json_file(&args.camera)
@@ -131,8 +138,7 @@ pub fn run(args: Args) -> Result<()> {
     let num_points = args.points.unwrap_or(model.config().num_points);
     let config = DetectConfig {
         num_points,
-        chunk_points: Some(args.chunk.unwrap_or(model.config().num_points))
-            .filter(|&c| c > 0 && c < num_points),
+        chunk_points: chunk_points(args.chunk, model.config().num_points, num_points),
         seed: args.seed,
         vote: vote_config(
             args.vote.as_deref(),

@@ -99,8 +99,7 @@ pub fn run(args: Args) -> Result<()> {
     // Chunks only for a model, and only where they split the cloud.
     let chunk = model
         .as_ref()
-        .map(|m| args.chunk.unwrap_or(m.config().num_points))
-        .filter(|&c| c > 0 && c < points);
+        .and_then(|m| crate::detect::chunk_points(args.chunk, m.config().num_points, points));
     let bar = ProgressBar::new(items.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")

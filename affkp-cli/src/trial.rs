@@ -233,8 +233,11 @@ fn one_trial(
                 num_points: args.points,
                 seed,
                 vote: vote.clone(),
-                chunk_points: Some(args.chunk.unwrap_or(m.config().num_points))
-                    .filter(|&c| c > 0 && c < args.points),
+                chunk_points: crate::detect::chunk_points(
+                    args.chunk,
+                    m.config().num_points,
+                    args.points,
+                ),
                 ..DetectConfig::default()
             };
             let d = detect(m, &sample.rgb, &sample.depth, &sample.camera, &config)?;

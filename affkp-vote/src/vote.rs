@@ -239,7 +239,8 @@ struct LabelVotes {
     members: Vec<usize>,
     centers: Vec<[f64; 3]>,
     votes: [Vec<[f64; 3]>; 4],
-    /// Squared length of each vote's offset.
+    /// Squared length of each vote's offset; empty unless
+    /// `keypoint_vote_share` is below 1, the one use of them.
     lengths: [Vec<f64>; 4],
 }
 
@@ -329,6 +330,7 @@ pub fn vote_with_report<T: VoteScalar>(
         .map(|_| LabelVotes::default())
         .collect();
     let mut skipped_points = 0;
+    let keep_lengths = config.keypoint_vote_share < 1.0;
     for (i, label) in labels.iter().enumerate() {
         let Some(label) = *label else { continue };
         let x: [f64; 3] = std::array::from_fn(|a| points[[i, a]].to_f64());
@@ -349,7 +351,9 @@ pub fn vote_with_report<T: VoteScalar>(
         lv.centers.push(center);
         for (j, v) in votes.iter().enumerate() {
             lv.votes[j].push(*v);
-            lv.lengths[j].push((0..3).map(|a| (v[a] - x[a]).powi(2)).sum());
+            if keep_lengths {
+                lv.lengths[j].push((0..3).map(|a| (v[a] - x[a]).powi(2)).sum());
+            }
         }
     }
     let foreground: usize = per_label.iter().map(|l| l.members.len()).sum();
