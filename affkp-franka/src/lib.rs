@@ -171,8 +171,8 @@ pub use scene::{
 };
 
 pub use plan::{
-    Continuity, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint, WRAP_TURNS_RAD,
-    ik_candidates, plan_task, plan_waypoints, solve_near,
+    Continuity, GRASP_SLIDES_M, MAX_CANDIDATES, MAX_Q7_GRID, Plan, PlanConfig, PlannedWaypoint,
+    WRAP_TURNS_RAD, ik_candidates, plan_task, plan_waypoints, solve_near,
 };
 pub use report::{PlanReport, PlanSummary, SampleReport, WaypointReport};
 pub use task::{

@@ -457,7 +457,10 @@ pub(crate) fn plan_waypoints_preferring(
 }
 
 /// Plans one of the paper's tasks from affordance frames in the robot base
-/// frame, starting at `start` (e.g. [`crate::Q_READY`]).
+/// frame, starting at `start` (e.g. [`crate::Q_READY`]). When the task's
+/// rule cannot be planned it tries, in order, the hand's half turn, the
+/// wrap grasp from other sides ([`WRAP_TURNS_RAD`]) and a tool's grasp slid
+/// along its handle ([`GRASP_SLIDES_M`]).
 ///
 /// # Errors
 /// [`FrankaError::TaskInput`] for missing frames, [`FrankaError::Waypoint`]
@@ -488,11 +491,25 @@ pub const WRAP_TURNS_RAD: [f64; 6] = [
     -std::f64::consts::FRAC_PI_2,
 ];
 
+/// Slides of a tool's grasp along its handle that the planners try, in
+/// order, for the cut and scoop tasks when neither the natural hand nor its
+/// half turn can be planned (metres along the line from the tool's part,
+/// a knife's blade or a spoon's bowl, to the handle's grasp origin;
+/// positive is away from the part). In clutter the fingers at the
+/// handle's middle may meet a neighbour (a bowl's rim beside the knife)
+/// that a grasp a little further along the handle clears. The shortest
+/// handles of the UMD categories (knives and spoons, 10 cm) keep a finger
+/// width of handle beyond the longest slide on either side of their
+/// middle.
+pub const GRASP_SLIDES_M: [f64; 4] = [0.015, -0.015, 0.03, -0.03];
+
 /// Plans the task's waypoints with `plan`: as the task's rule gives them,
 /// then with the hand turned by a half turn (another arm posture, the same
 /// grasp for a parallel gripper), then, for the wrap task, with the
 /// wrap-grasp frames turned about the body's axis by each of
-/// [`WRAP_TURNS_RAD`]. The first plan found wins; when none is, the first
+/// [`WRAP_TURNS_RAD`], and for the cut and scoop tasks with the tool's
+/// grasp slid along its handle by each of [`GRASP_SLIDES_M`] (each with
+/// both hand turns). The first plan found wins; when none is, the first
 /// attempt's error is returned.
 pub(crate) fn plan_alternatives(
     task: Task,
@@ -508,6 +525,26 @@ pub(crate) fn plan_alternatives(
     let flipped = config_waypoints(task, frames, cfg, HandTurn::HalfTurn)?;
     if let Ok(p) = plan(&flipped) {
         return Ok(p);
+    }
+    let tool = match task {
+        Task::Cut => Some(Affordance::Cut),
+        Task::Scoop => Some(Affordance::Scoop),
+        Task::Tomato | Task::Wrap => None,
+    };
+    if let Some(tool) = tool {
+        for slide in GRASP_SLIDES_M {
+            let Some(slid) = slide_grasp(task, frames, tool, slide) else {
+                break;
+            };
+            for hand in [HandTurn::Natural, HandTurn::HalfTurn] {
+                let Ok(w) = config_waypoints(task, &slid, cfg, hand) else {
+                    continue;
+                };
+                if let Ok(p) = plan(&w) {
+                    return Ok(p);
+                }
+            }
+        }
     }
     if task == Task::Wrap {
         for turn in WRAP_TURNS_RAD {
@@ -531,6 +568,24 @@ pub(crate) fn plan_alternatives(
         }
     }
     Err(first)
+}
+
+/// `frames` with the grasp frame of the task's tool
+/// ([`crate::tool_and_grasp`]) moved `slide` metres along the line from
+/// the tool's part to the grasp origin (positive away from the part);
+/// `None` when the two origins coincide (no line to slide along).
+fn slide_grasp(
+    task: Task,
+    frames: &[AffordanceFrame],
+    tool: Affordance,
+    slide: f64,
+) -> Option<Vec<AffordanceFrame>> {
+    let (t, g) = crate::task::tool_and_grasp(task, frames, tool).ok()?;
+    let away = (g.origin() - t.origin()).try_normalize(1e-6)?;
+    let index = frames.iter().position(|f| std::ptr::eq(f, g))?;
+    let mut slid = frames.to_vec();
+    slid[index].pose.translation.vector += away * slide;
+    Some(slid)
 }
 
 /// The task's waypoints from `frames`, through [`crate::perceived`] when

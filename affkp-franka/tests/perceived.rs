@@ -5,10 +5,10 @@ mod common;
 
 use affkp_franka::nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use affkp_franka::{
-    BLADE_ON_TABLE_M, BLADE_TOP_M, FrankaError, HandState, HandTurn, Perceived, PlanConfig,
-    Q_READY, Robot, Scene, SceneConfig, Task, TaskConfig, TaskFrame, WRAP_TURNS_RAD, collides,
-    perceived_task_frames, perceived_task_waypoints, plan_task, plan_task_in_scene,
-    plan_waypoints_in_scene, task_waypoints,
+    BLADE_ON_TABLE_M, BLADE_TOP_M, FrankaError, GRASP_SLIDES_M, HandState, HandTurn, Perceived,
+    PlanConfig, Q_READY, Robot, Scene, SceneConfig, Task, TaskConfig, TaskFrame, WRAP_TURNS_RAD,
+    collides, perceived_task_frames, perceived_task_waypoints, plan_task, plan_task_in_scene,
+    plan_waypoints_in_scene, task_waypoints, task_waypoints_with_hand,
 };
 use common::frame;
 
@@ -316,6 +316,61 @@ fn a_blocked_wrap_grasp_turns_about_the_cups_axis() {
     // Checked here again, on its own: every planned configuration is free.
     for w in &plan.waypoints {
         let hand = HandState::open(0.07);
+        assert!(
+            matches!(collides(&robot, &w.q, &hand, &scene), Ok(None)),
+            "{}",
+            w.waypoint.name
+        );
+    }
+}
+
+/// A point beside the palm of the knife's natural grasp at the pre-grasp,
+/// on the blade's side, blocks it and its half turn; the planner then grasps the
+/// handle a little further along, by one of `GRASP_SLIDES_M` along the
+/// line from the blade to the handle, the hand's orientation and the
+/// cut stroke's shape unchanged, and that plan is free of the point.
+#[test]
+fn a_blocked_knife_grasp_slides_along_its_handle() {
+    let handle = knife_handle();
+    let mut blade = frame("cut", [0.4, 0.12, 0.01], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]);
+    blade.contact = Some(Point3::new(0.41, 0.12, 0.005));
+    let frames = [handle, blade];
+    let robot = Robot::panda();
+    let cfg = PlanConfig::default();
+    let natural = task_waypoints(Task::Cut, &frames, &cfg.task).unwrap();
+    // 2.5 cm from the palm's centre toward the blade: within the palm's
+    // reach until the grasp slides far enough away from the blade.
+    let palm = natural[0].pose * Point3::new(0.0, 0.0, affkp_franka::PALM_CENTER_Z);
+    let points = [palm + Vector3::new(0.0, 0.025, 0.0)];
+    let scene = Scene::new(&points, SceneConfig::default()).unwrap();
+    assert!(plan_waypoints_in_scene(&robot, Task::Cut, &natural, &Q_READY, &cfg, &scene).is_err());
+    let turned =
+        task_waypoints_with_hand(Task::Cut, &frames, &cfg.task, HandTurn::HalfTurn).unwrap();
+    assert!(plan_waypoints_in_scene(&robot, Task::Cut, &turned, &Q_READY, &cfg, &scene).is_err());
+    let plan = plan_task_in_scene(&robot, Task::Cut, &frames, &Q_READY, &cfg, &scene).unwrap();
+    // "Away" runs from the blade's origin (0.4, 0.12, 0.01) to the
+    // handle's (0.4, 0, 0.012): -y, rising 2 mm over 12 cm.
+    let away = Vector3::new(0.0, -0.12, 0.002).normalize();
+    let (a, b) = (natural[1].pose, pose_of(&plan, "grasp"));
+    let shift = b.translation.vector - a.translation.vector;
+    assert!(
+        GRASP_SLIDES_M
+            .iter()
+            .any(|s| (shift - away * *s).norm() < 1e-9),
+        "{shift}"
+    );
+    // The same hand (or its half turn) and the same stroke relative to it.
+    let grasp_turn = a.rotation.angle_to(&b.rotation);
+    assert!(
+        grasp_turn < 1e-9 || (grasp_turn - std::f64::consts::PI).abs() < 1e-9,
+        "{grasp_turn}"
+    );
+    let stroke = |p: Isometry3<f64>, q: Isometry3<f64>| q.translation.vector - p.translation.vector;
+    let planned_end = pose_of(&plan, "cut-end");
+    let natural_end = natural.iter().find(|w| w.name == "cut-end").unwrap().pose;
+    assert!((stroke(b, planned_end) - stroke(a, natural_end)).norm() < 1e-9);
+    for w in &plan.waypoints {
+        let hand = HandState::open(0.02);
         assert!(
             matches!(collides(&robot, &w.q, &hand, &scene), Ok(None)),
             "{}",
