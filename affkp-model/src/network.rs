@@ -4,6 +4,7 @@
 use affkp_data::Sample;
 use ndarray::{Array2, Array3};
 use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 
 use crate::error::{ModelError, Result};
@@ -284,12 +285,7 @@ impl<'a> ChunkedNetwork<'a> {
         }
         let k = n.div_ceil(self.chunk);
         let mut order: Vec<usize> = (0..n).collect();
-        let mut rng = StdRng::seed_from_u64(self.seed);
-        // Fisher-Yates.
-        for i in (1..n).rev() {
-            let j = rng.random_range(0..=i);
-            order.swap(i, j);
-        }
+        order.shuffle(&mut StdRng::seed_from_u64(self.seed));
         (0..k)
             .map(|c| {
                 let mut part = order[c * n / k..(c + 1) * n / k].to_vec();
