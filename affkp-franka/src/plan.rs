@@ -498,9 +498,9 @@ pub const WRAP_TURNS_RAD: [f64; 6] = [
 /// positive is away from the part). In clutter the fingers at the
 /// handle's middle may meet a neighbour (a bowl's rim beside the knife)
 /// that a grasp a little further along the handle clears. The shortest
-/// handles of the UMD categories (knives and spoons, 10 cm) keep a finger
-/// width of handle beyond the longest slide on either side of their
-/// middle.
+/// handles of affkp-data's catalog (knives from 9 cm, spoons from 10 cm)
+/// keep the pads (21 mm wide) on the handle at the longest slide either
+/// way from their middle.
 pub const GRASP_SLIDES_M: [f64; 4] = [0.015, -0.015, 0.03, -0.03];
 
 /// Plans the task's waypoints with `plan`: as the task's rule gives them,
@@ -531,11 +531,10 @@ pub(crate) fn plan_alternatives(
         Task::Scoop => Some(Affordance::Scoop),
         Task::Tomato | Task::Wrap => None,
     };
-    if let Some(tool) = tool {
+    if let Some((index, away)) = tool.and_then(|tool| grasp_slide_axis(task, frames, tool)) {
         for slide in GRASP_SLIDES_M {
-            let Some(slid) = slide_grasp(task, frames, tool, slide) else {
-                break;
-            };
+            let mut slid = frames.to_vec();
+            slid[index].pose.translation.vector += away * slide;
             for hand in [HandTurn::Natural, HandTurn::HalfTurn] {
                 let Ok(w) = config_waypoints(task, &slid, cfg, hand) else {
                     continue;
@@ -570,22 +569,19 @@ pub(crate) fn plan_alternatives(
     Err(first)
 }
 
-/// `frames` with the grasp frame of the task's tool
-/// ([`crate::tool_and_grasp`]) moved `slide` metres along the line from
-/// the tool's part to the grasp origin (positive away from the part);
-/// `None` when the two origins coincide (no line to slide along).
-fn slide_grasp(
+/// The index in `frames` of the grasp frame of the task's tool
+/// ([`crate::tool_and_grasp`]) and the unit line from the tool's part to
+/// that grasp's origin, along which [`GRASP_SLIDES_M`] slide it; `None`
+/// when the two origins coincide (no line to slide along).
+fn grasp_slide_axis(
     task: Task,
     frames: &[AffordanceFrame],
     tool: Affordance,
-    slide: f64,
-) -> Option<Vec<AffordanceFrame>> {
+) -> Option<(usize, Vector3<f64>)> {
     let (t, g) = crate::task::tool_and_grasp(task, frames, tool).ok()?;
     let away = (g.origin() - t.origin()).try_normalize(1e-6)?;
     let index = frames.iter().position(|f| std::ptr::eq(f, g))?;
-    let mut slid = frames.to_vec();
-    slid[index].pose.translation.vector += away * slide;
-    Some(slid)
+    Some((index, away))
 }
 
 /// The task's waypoints from `frames`, through [`crate::perceived`] when
