@@ -1,6 +1,7 @@
 //! FAKP-Net speed: forward per 640x480 frame (points + RGB resize + both
 //! branches + fusion + heads) and one training step per sample, for the
-//! `small` and `paper` configs, on the CPU (Flex backend, all cores).
+//! `small` and `paper` configs and the shipped model (`models/fakp-small`),
+//! on the CPU (Flex backend, all cores).
 //!
 //! `cargo bench -p affkp-model --bench network`
 
@@ -67,6 +68,21 @@ fn bench(c: &mut Criterion) {
         g.bench_function("forward_small_12288pts_in_3_chunks", |b| {
             b.iter(|| chunked.predict(&input).unwrap())
         });
+    }
+    // The shipped model (`models/fakp-small`, 320 x 240 RGB input): what
+    // the pipeline example and `affkp detect` run per frame.
+    {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small");
+        let model = FakpModel::load(&dir).unwrap();
+        let shipped = model.config().clone();
+        let input = NetworkInput::from_example(&example(shipped.num_points));
+        g.bench_function(
+            format!(
+                "forward_shipped_{}pts_{}x{}",
+                shipped.num_points, shipped.image_width, shipped.image_height
+            ),
+            |b| b.iter(|| model.predict(&input).unwrap()),
+        );
     }
     let xyz: Vec<[f32; 3]> = ex
         .points

@@ -55,8 +55,9 @@ impl DenseFusion {
         }
     }
 
-    /// `[f1, f2, global]` for `b` samples of `n` points each.
-    fn forward(&self, rgb: Tensor<2>, geo: Tensor<2>, b: usize, n: usize) -> Tensor<2> {
+    /// `[f1, f2, global]` for `b` samples of `n` points each, with the
+    /// global part kept once per sample (see [`Fused`]).
+    fn forward(&self, rgb: Tensor<2>, geo: Tensor<2>, b: usize, n: usize) -> Fused {
         let f1 = Tensor::cat(vec![rgb.clone(), geo.clone()], 1);
         let f2 = Tensor::cat(
             vec![
@@ -70,12 +71,82 @@ impl DenseFusion {
             gl = relu(l.forward(gl));
         }
         let c = gl.dims()[1];
-        let gl = gl
-            .reshape([b, n, c])
-            .mean_dim(1)
-            .repeat_dim(1, n)
-            .reshape([b * n, c]);
-        Tensor::cat(vec![f1, f2, gl], 1)
+        let gl = gl.reshape([b, n, c]).mean_dim(1).reshape([b, c]);
+        Fused {
+            local: Tensor::cat(vec![f1, f2], 1),
+            global: Some(gl),
+            b,
+            n,
+        }
+    }
+}
+
+/// The per-point feature the heads read, `[B * N, C]`, stored as its
+/// per-point columns and, with DenseFusion, the global feature once per
+/// sample: the full feature of point i of sample s is
+/// `[local_(s N + i), global_s]` (DenseFusion's `[f1, f2, global]`).
+///
+/// A head's first linear layer splits over the two parts,
+/// `[l, g] W + c = l W_l + (g W_g + c)`, and the second term is one row
+/// per sample, not per point: for `small` that halves the heads' work
+/// (the global part is 256 of the 512 columns), with the same outputs as
+/// the materialised feature up to float rounding.
+#[derive(Clone, Debug)]
+pub struct Fused {
+    /// The per-point columns `[B * N, C_local]`.
+    pub local: Tensor<2>,
+    /// The global feature `[B, C_global]` (absent without DenseFusion).
+    pub global: Option<Tensor<2>>,
+    /// Samples.
+    pub b: usize,
+    /// Points per sample.
+    pub n: usize,
+}
+
+impl Fused {
+    /// A feature with no global part.
+    pub fn local(local: Tensor<2>, b: usize, n: usize) -> Self {
+        Fused {
+            local,
+            global: None,
+            b,
+            n,
+        }
+    }
+
+    /// The full per-point feature `[B * N, C_local + C_global]`, the
+    /// global row repeated for every point of its sample.
+    pub fn materialise(&self) -> Tensor<2> {
+        match &self.global {
+            None => self.local.clone(),
+            Some(g) => {
+                let c = g.dims()[1];
+                let rows = g
+                    .clone()
+                    .reshape([self.b, 1, c])
+                    .repeat_dim(1, self.n)
+                    .reshape([self.b * self.n, c]);
+                Tensor::cat(vec![self.local.clone(), rows], 1)
+            }
+        }
+    }
+
+    /// `linear` applied to every row of the full feature, the global
+    /// part's product computed once per sample.
+    fn linear(&self, linear: &Linear) -> Tensor<2> {
+        let Some(g) = &self.global else {
+            return linear.forward(self.local.clone());
+        };
+        let w = linear.weight.val();
+        let [d_in, d_out] = w.dims();
+        let cl = self.local.dims()[1];
+        let mut per_sample = g.clone().matmul(w.clone().slice([cl..d_in, 0..d_out]));
+        if let Some(bias) = &linear.bias {
+            per_sample = per_sample + bias.val().reshape([1, d_out]);
+        }
+        let rows = self.local.clone().matmul(w.slice([0..cl, 0..d_out]));
+        (rows.reshape([self.b, self.n, d_out]) + per_sample.reshape([self.b, 1, d_out]))
+            .reshape([self.b * self.n, d_out])
     }
 }
 
@@ -97,8 +168,24 @@ impl Head {
         }
     }
 
-    fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+    /// The head on a materialised feature `[M, C]`.
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
         self.out.forward(self.mlp.forward(x))
+    }
+
+    /// The head on a [`Fused`] feature: the same outputs as
+    /// `forward(f.materialise())` (up to float rounding), with the first
+    /// layer split over the per-point and per-sample parts.
+    pub fn forward_fused(&self, f: &Fused) -> Tensor<2> {
+        let mut layers = self.mlp.layers.iter();
+        let Some(first) = layers.next() else {
+            return f.linear(&self.out);
+        };
+        let mut x = relu(first.bn.forward(f.linear(&first.linear)));
+        for l in layers {
+            x = relu(l.bn.forward(l.linear.forward(x)));
+        }
+        self.out.forward(x)
     }
 }
 
@@ -219,13 +306,13 @@ impl FakpNet {
             .map(|(g, plan)| g.forward(plan, batch.features.clone()));
         let feat = match (rgb, geo, &self.fusion) {
             (Some(r), Some(g), Some(f)) => f.forward(r, g, b, n),
-            (Some(r), Some(g), None) => Tensor::cat(vec![r, g], 1),
-            (Some(r), None, _) => r,
-            (None, Some(g), _) => g,
+            (Some(r), Some(g), None) => Fused::local(Tensor::cat(vec![r, g], 1), b, n),
+            (Some(r), None, _) => Fused::local(r, b, n),
+            (None, Some(g), _) => Fused::local(g, b, n),
             (None, None, _) => unreachable!("validated: one branch at least"),
         };
-        let logits = self.seg.forward(feat.clone());
-        let mut raw = self.kp.forward(feat);
+        let logits = self.seg.forward_fused(&feat);
+        let mut raw = self.kp.forward_fused(&feat);
         if let Some(s) = self.offset_scale_m {
             raw = raw.mul_scalar(s);
         }

@@ -85,7 +85,8 @@ mod train;
 pub use config::{FORMAT_VERSION, FakpConfig, SMALL_OFFSET_SCALE_M, SaConfig, prior_correction};
 pub use error::{ModelError, Result};
 pub use fakp::{
-    Batch, DenseFusion, FakpNet, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps, feature_map_size,
+    Batch, DenseFusion, FakpNet, Fused, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps,
+    feature_map_size,
 };
 pub use input::{NUM_CLASSES, NetworkInput, Prediction, class_names};
 pub use loss::{LossConfig, OffsetNormalisation, OffsetSymmetry};

@@ -10,8 +10,8 @@ use burn::nn::pool::{MaxPool2d, MaxPool2dConfig};
 use burn::nn::{
     BatchNorm, BatchNormConfig, Dropout, DropoutConfig, PRelu, PReluConfig, PaddingConfig2d,
 };
-use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::module::{adaptive_avg_pool2d, conv2d, interpolate};
+use burn::tensor::ops::{ConvOptions, InterpolateMode, InterpolateOptions};
 use burn::tensor::{Device, Tensor, activation::relu};
 
 use crate::config::FakpConfig;
@@ -141,7 +141,7 @@ impl ResNet {
     fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let mut x = self
             .maxpool
-            .forward(relu(self.bn1.forward(self.conv1.forward(x))));
+            .forward(relu(self.bn1.forward(stem_conv(&self.conv1, x))));
         for blk in self
             .layer1
             .iter()
@@ -153,6 +153,39 @@ impl ResNet {
         }
         x
     }
+}
+
+/// Input channels a convolution is given at least, zero channels added:
+/// burn-flex (0.22) runs a convolution of at most 4 input channels and at
+/// most 16 outputs (the `small` stem, 3 -> 16) on a direct loop that is
+/// 2-2.5 times slower on a 320 x 240 image than its im2col + GEMM path
+/// (15.8 ms against 6.5 ms with 5 channels, 2 cores).
+const STEM_MIN_CHANNELS: usize = 5;
+
+/// `conv.forward(x)` with zero input channels (and zero weights for them)
+/// added up to [`STEM_MIN_CHANNELS`]: the same sums (the added terms are
+/// all `0 * 0`), on the faster path. Differentiable in the weight as the
+/// plain call is.
+fn stem_conv(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    let [b, c_in, h, w] = x.dims();
+    let explicit = match conv.padding {
+        PaddingConfig2d::Explicit(top, left, bottom, right) => Some([(top, bottom), (left, right)]),
+        _ => None,
+    };
+    let Some(padding) = explicit.filter(|_| c_in < STEM_MIN_CHANNELS && conv.groups == 1) else {
+        return conv.forward(x);
+    };
+    let extra = STEM_MIN_CHANNELS - c_in;
+    let device = x.device();
+    let x = Tensor::cat(vec![x, Tensor::zeros([b, extra, h, w], &device)], 1);
+    let weight = conv.weight.val();
+    let [c_out, _, kh, kw] = weight.dims();
+    let weight = Tensor::cat(
+        vec![weight, Tensor::zeros([c_out, extra, kh, kw], &device)],
+        1,
+    );
+    let options = ConvOptions::new_with_padding(conv.stride, padding, conv.dilation, 1);
+    conv2d(x, weight, conv.bias.as_ref().map(|p| p.val()), options)
 }
 
 /// One pyramid-pooling stage: adaptive average pool to `bin x bin`, 1x1 conv.
@@ -263,5 +296,55 @@ impl RgbBranch {
             x = s.act.forward(s.bn.forward(s.conv.forward(x)));
         }
         self.head.forward(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::Distribution;
+
+    fn values(t: Tensor<4>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    fn assert_close(a: &[f32], b: &[f32]) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() <= 1e-4 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn the_padded_stem_gives_the_plain_convolution_and_its_gradient() {
+        // The small stem (3 -> 16, 7x7, stride 2, padding 3) on an odd-sized
+        // image, and a 4-channel conv with a bias and a dilation.
+        let device = Device::flex().autodiff();
+        for (c_in, c_out, k, stride, dilation, bias) in
+            [(3, 16, 7, 2, 1, false), (4, 8, 3, 1, 2, true)]
+        {
+            let pad = dilation * (k / 2);
+            let conv = Conv2dConfig::new([c_in, c_out], [k, k])
+                .with_stride([stride, stride])
+                .with_dilation([dilation, dilation])
+                .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+                .with_bias(bias)
+                .init(&device);
+            let x = Tensor::<4>::random([2, c_in, 23, 30], Distribution::Normal(0.0, 1.0), &device);
+            let fast = stem_conv(&conv, x.clone());
+            let plain = conv.forward(x);
+            assert_eq!(fast.dims(), plain.dims());
+            let g_fast = fast.clone().powf_scalar(2.0).sum().backward();
+            let g_plain = plain.clone().powf_scalar(2.0).sum().backward();
+            assert_close(&values(fast.inner()), &values(plain.inner()));
+            let w_fast = conv.weight.grad(&g_fast).unwrap();
+            let w_plain = conv.weight.grad(&g_plain).unwrap();
+            assert_close(&values(w_fast), &values(w_plain));
+        }
+        // Enough channels already, or padding that is not explicit: the
+        // plain call itself.
+        let conv = Conv2dConfig::new([6, 4], [3, 3]).init(&Device::flex());
+        let x = Tensor::<4>::random([1, 6, 9, 9], Distribution::Default, &Device::flex());
+        assert_eq!(values(stem_conv(&conv, x.clone())), values(conv.forward(x)));
     }
 }

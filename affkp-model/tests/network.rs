@@ -677,3 +677,59 @@ fn grafting_fp_rel_xyz_keeps_the_outputs_and_the_new_inputs_learn() {
         Err(ModelError::InvalidConfig(_))
     ));
 }
+
+#[test]
+fn heads_on_the_fused_feature_match_the_materialised_feature() {
+    use affkp_model::burn::nn::LinearConfig;
+    use affkp_model::burn::tensor::{Distribution, Tensor};
+    use affkp_model::{Fused, Head, SharedMlp};
+    let dev = default_device();
+    let c = FakpConfig::small();
+    let net = FakpNet::new(&c, &dev).unwrap();
+    // Two samples of five points, each sample with its own global row,
+    // through both of the small config's heads and a head without hidden
+    // layers (the output layer is then the split one).
+    let global = c.fusion_global.last().copied().unwrap();
+    let local = c.point_feature_width() - global;
+    let (b, n) = (2, 5);
+    let f = Fused {
+        local: Tensor::<2>::random([b * n, local], Distribution::Normal(0.0, 1.0), &dev),
+        global: Some(Tensor::<2>::random(
+            [b, global],
+            Distribution::Normal(0.0, 1.0),
+            &dev,
+        )),
+        b,
+        n,
+    };
+    let full = f.materialise();
+    assert_eq!(full.dims(), [b * n, c.point_feature_width()]);
+    // The materialised rows: point i of sample s ends with global row s.
+    let (fv, gv) = (data(full.clone()), data(f.global.clone().unwrap()));
+    let width = c.point_feature_width();
+    for s in 0..b {
+        for i in 0..n {
+            let row = &fv[(s * n + i) * width..(s * n + i + 1) * width];
+            assert_eq!(&row[local..], &gv[s * global..(s + 1) * global]);
+        }
+    }
+    let bare = Head {
+        mlp: SharedMlp { layers: vec![] },
+        out: LinearConfig::new(width, 12).init(&dev),
+    };
+    for head in [&net.seg, &net.kp, &bare] {
+        let split = data(head.forward_fused(&f));
+        let direct = data(head.forward(full.clone()));
+        assert_eq!(split.len(), direct.len());
+        for (a, d) in split.iter().zip(&direct) {
+            assert!((a - d).abs() <= 1e-4 * (1.0 + d.abs()), "{a} vs {d}");
+        }
+    }
+    // Without a global part the fused feature is its local columns.
+    let plain = Fused::local(full.clone(), b, n);
+    assert_eq!(data(plain.materialise()), fv);
+    assert_eq!(
+        data(net.kp.forward_fused(&plain)),
+        data(net.kp.forward(full))
+    );
+}
