@@ -422,6 +422,17 @@ fn a_blades_bevel_and_a_hammers_claw_sit_on_their_keypoints_sides() {
                     .max_by(|a, b| half(a).z.total_cmp(&half(b).z))
                     .unwrap();
                 assert!(bevel.color.iter().sum::<f32>() < other.color.iter().sum::<f32>());
+                // Darker than every table (linear RGB, Rec. 709
+                // luminance): the darkest table is dark wood [0.45, 0.30,
+                // 0.18], times at least 0.85 (the table's brightness) and
+                // 0.86 (its grain's dark stripes).
+                let luma = |c: [f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+                let darkest_table = luma([0.45, 0.30, 0.18]) * 0.85 * 0.86;
+                assert!(
+                    luma(bevel.color) < 0.75 * darkest_table,
+                    "seed {seed}: bevel {:?}",
+                    bevel.color
+                );
                 assert!(
                     y(bevel) * (k2.y - k1.y) > 0.0,
                     "seed {seed}: bevel on the edge side"

@@ -52,9 +52,13 @@ pub(crate) fn build(category: ToolCategory, rng: &mut impl Rng) -> (Vec<Part>, V
 const BEVEL_SHARE: f64 = 0.3;
 /// A blade's bevel's colour relative to its flat's (darker: the flat's
 /// shaded steel is near white, where a brighter bevel would saturate).
-/// Half as bright: at the network's input size (160 x 120 for `small`)
-/// the bevel is one or two pixels wide, and 0.75 was too faint to learn.
-const BEVEL_SHADE: f32 = 0.5;
+/// The colours are linear RGB: at 0.15 the bevel (at most 0.14 in any
+/// channel) is darker than every table (the darkest, dark wood, has a
+/// luminance of 0.32, times at least 0.85 for the table's brightness and
+/// 0.86 in its grain's dark stripes: 0.24), so the edge's side shows
+/// against any table. At 0.5 it had the gray table's colour (0.35 linear)
+/// and vanished on one table in four; at 0.75 it was too faint to learn.
+const BEVEL_SHADE: f32 = 0.15;
 /// The share of a blade's length, at its tip, where the edge has curved up
 /// to the spine: the bevel stops there and only the spine side runs on to
 /// the tip, as on a chef's knife. The blade's outline is then asymmetric,
