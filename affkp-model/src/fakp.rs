@@ -181,10 +181,7 @@ impl Head {
         let Some(first) = layers.next() else {
             return f.linear(&self.out);
         };
-        let mut x = relu(first.bn.forward(f.linear(&first.linear)));
-        for l in layers {
-            x = relu(l.bn.forward(l.linear.forward(x)));
-        }
+        let x = layers.fold(first.activate(f.linear(&first.linear)), |x, l| l.forward(x));
         self.out.forward(x)
     }
 }

@@ -28,6 +28,19 @@ pub struct MlpLayer {
     pub bn: BatchNorm,
 }
 
+impl MlpLayer {
+    /// `ReLU(bn(linear(x)))` on `[M, C]` rows.
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.activate(self.linear.forward(x))
+    }
+
+    /// `ReLU(bn(y))`: the layer after its linear map, for a caller that
+    /// computed `y = linear(x)` another way (`Fused`'s split product).
+    pub fn activate(&self, y: Tensor<2>) -> Tensor<2> {
+        relu(self.bn.forward(y))
+    }
+}
+
 /// A shared MLP: [`MlpLayer`]s applied to every row of a `[M, C]` tensor.
 #[derive(Module, Debug)]
 pub struct SharedMlp {
@@ -54,11 +67,8 @@ impl SharedMlp {
     }
 
     /// Applies the layers to `[M, C]` rows.
-    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
-        for l in &self.layers {
-            x = relu(l.bn.forward(l.linear.forward(x)));
-        }
-        x
+    pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        self.layers.iter().fold(x, |x, l| l.forward(x))
     }
 }
 
