@@ -23,7 +23,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use affkp_core::CloudConfig;
+use affkp_core::{Affordance, CloudConfig};
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
 use affkp_model::{
     FakpConfig, FakpModel, FakpNet, LossConfig, LrSchedule, NUM_CLASSES, OffsetNormalisation,
@@ -125,6 +125,12 @@ pub struct Args {
     /// nearest the prediction (as the metrics score it).
     #[arg(long, value_enum, default_value_t = OffsetSymmetryArg::Fixed)]
     offset_symmetry: OffsetSymmetryArg,
+    /// `AFFORDANCE=W` (repeatable, e.g. `--offset-weight cut=8`): the
+    /// offset loss counts the region points of that class W times (default
+    /// 1 each, the paper's loss); with `--offset-norm region-points` the
+    /// term stays a weighted mean over region points.
+    #[arg(long = "offset-weight", value_parser = parse_offset_weight)]
+    offset_weights: Vec<(Affordance, f32)>,
     /// Draw this share (0..1) of each training sample's points from pixels
     /// inside affordance regions, the rest from the others (default: uniform,
     /// PVN3D's sampling). Validation samples uniformly, as inference does,
@@ -167,8 +173,37 @@ impl Args {
                 OffsetSymmetryArg::Fixed => OffsetSymmetry::Fixed,
                 OffsetSymmetryArg::BestOrdering => OffsetSymmetry::BestOrdering,
             },
+            offset_class_weights: {
+                let mut w = LossConfig::default().offset_class_weights;
+                for &(a, x) in &self.offset_weights {
+                    w[a.index()] = x;
+                }
+                w
+            },
         }
     }
+}
+
+/// Parses `--offset-weight`'s `AFFORDANCE=W`: a foreground affordance's
+/// name and a finite weight >= 0.
+fn parse_offset_weight(s: &str) -> std::result::Result<(Affordance, f32), String> {
+    let (name, w) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected AFFORDANCE=WEIGHT, e.g. cut=8"))?;
+    let a: Affordance = name.trim().parse().map_err(|e| format!("`{s}`: {e}"))?;
+    if a == Affordance::Background {
+        return Err(format!(
+            "`{s}`: background points have no offsets to weight"
+        ));
+    }
+    let w: f32 = w
+        .trim()
+        .parse()
+        .map_err(|e| format!("`{s}`: weight: {e}"))?;
+    if !(w.is_finite() && w >= 0.0) {
+        return Err(format!("`{s}`: the weight must be finite and >= 0"));
+    }
+    Ok((a, w))
 }
 
 /// What `state.json` records after each finished epoch.
@@ -352,7 +387,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         if st.loss != args.loss() {
             bail!(
-                "--resume: {} trains with the loss {:?}, not {:?} (repeat the run's --sem-weight / --offset-norm / --offset-symmetry)",
+                "--resume: {} trains with the loss {:?}, not {:?} (repeat the run's --sem-weight / --offset-norm / --offset-symmetry / --offset-weight)",
                 args.out.display(),
                 st.loss,
                 args.loss()

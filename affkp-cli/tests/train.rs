@@ -139,6 +139,7 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
         .arg(&best)
         .args(["--offset-norm", "region-points", "--sem-weight", "10"])
         .args(["--offset-symmetry", "best-ordering"])
+        .args(["--offset-weight", "cut=4", "--offset-weight", "scoop=0.5"])
         .args(["--foreground-share", "0.5"])
         .output()
         .unwrap();
@@ -156,6 +157,10 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert_eq!(state["loss"]["semantic_weight"], 10.0);
     assert_eq!(state["loss"]["offset_normalisation"], "region-points");
     assert_eq!(state["loss"]["offset_symmetry"], "best-ordering");
+    assert_eq!(
+        state["loss"]["offset_class_weights"],
+        serde_json::json!([1.0, 1.0, 4.0, 0.5, 1.0, 1.0, 1.0])
+    );
     assert!(state["init"].as_str().unwrap().ends_with("best"));
     assert_eq!(state["foreground_share"], 0.5);
     // The best folder carries the prior correction for half the points on
@@ -190,6 +195,10 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
         "10",
         "--offset-symmetry",
         "best-ordering",
+        "--offset-weight",
+        "cut=4",
+        "--offset-weight",
+        "scoop=0.5",
     ];
     let o = train(&data, &config, &tuned, 2, &same_loss)
         .output()
@@ -209,6 +218,17 @@ fn metrics_have_one_line_per_epoch_and_the_best_folder_loads() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--foreground-share 2"), "{err}");
+    // A weight on the background, a negative one or no `=` is refused by
+    // the parser, naming the argument.
+    for bad in ["background=2", "cut=-1", "cut", "blade=2"] {
+        let o = train(&data, &config, &dir.path().join("bad-weight"), 1, &[])
+            .args(["--offset-weight", bad])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(bad), "{bad}: {err}");
+    }
     // --init from a folder of another config names both.
     let o = train(
         &data,

@@ -52,7 +52,10 @@ pub fn offset_loss(pred: Tensor<3>, target: Tensor<3>, in_region: Tensor<1>) -> 
 }
 
 /// [`offset_loss`] with a choice of its denominator (see
-/// [`OffsetNormalisation`]).
+/// [`OffsetNormalisation`]). `in_region` may hold any per-point weights
+/// >= 0 in place of 1.0 / 0.0: each point's L1 error is multiplied by its
+/// weight, and [`OffsetNormalisation::RegionPoints`] divides by the sum of
+/// the weights (+ 1e-3).
 pub fn offset_loss_normalised(
     pred: Tensor<3>,
     target: Tensor<3>,
@@ -236,6 +239,59 @@ pub struct LossConfig {
     /// (configs written before this field: [`OffsetSymmetry::Fixed`]).
     #[serde(default)]
     pub offset_symmetry: OffsetSymmetry,
+    /// A weight per class on the offset loss, in label order (background,
+    /// grasp, cut, scoop, contain, pound, wrap-grasp; the background's is
+    /// unused): each region point's L1 error counts this many times, and
+    /// with [`OffsetNormalisation::RegionPoints`] the denominator is the
+    /// sum of the weights, so the term stays a (weighted) mean over region
+    /// points. All ones is the paper's loss (and configs written before this
+    /// field). Not in the paper: a class whose regions are small and thin
+    /// (a blade's cut region holds a few per cent of the region points, and
+    /// which side is its edge is a centimetre of its offsets) gets little
+    /// of the gradient otherwise. Weights must be finite and >= 0
+    /// ([`LossConfig::validate`]).
+    #[serde(default = "unit_class_weights")]
+    pub offset_class_weights: [f32; NUM_CLASSES],
+}
+
+fn unit_class_weights() -> [f32; NUM_CLASSES] {
+    [1.0; NUM_CLASSES]
+}
+
+impl LossConfig {
+    /// Checks the numbers: `semantic_weight` and every offset class weight
+    /// finite and >= 0.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] naming the bad number.
+    ///
+    /// ```
+    /// use affkp_model::LossConfig;
+    /// let mut loss = LossConfig::default();
+    /// assert!(loss.validate().is_ok());
+    /// loss.offset_class_weights[2] = f32::NAN;
+    /// assert!(loss.validate().is_err());
+    /// ```
+    pub fn validate(&self) -> Result<()> {
+        let ok = |w: f32| w.is_finite() && w >= 0.0;
+        if !ok(self.semantic_weight) {
+            return Err(ModelError::InvalidConfig(format!(
+                "loss: semantic weight {} must be finite and >= 0",
+                self.semantic_weight
+            )));
+        }
+        if let Some((c, w)) = self
+            .offset_class_weights
+            .iter()
+            .enumerate()
+            .find(|(_, w)| !ok(**w))
+        {
+            return Err(ModelError::InvalidConfig(format!(
+                "loss: offset weight {w} of class {c} must be finite and >= 0"
+            )));
+        }
+        Ok(())
+    }
 }
 
 impl Default for LossConfig {
@@ -245,6 +301,7 @@ impl Default for LossConfig {
             semantic_weight: SEMANTIC_WEIGHT,
             offset_normalisation: OffsetNormalisation::AllPoints,
             offset_symmetry: OffsetSymmetry::Fixed,
+            offset_class_weights: unit_class_weights(),
         }
     }
 }
@@ -298,18 +355,28 @@ pub fn multi_task_loss(
 
 /// [`multi_task_loss`] with the weights of `config`:
 /// `L_kp + config.semantic_weight * L_sem`, `L_kp` normalised as
-/// `config.offset_normalisation` says.
+/// `config.offset_normalisation` says, each region point weighted by
+/// `config.offset_class_weights` of its label.
 pub fn multi_task_loss_with(
     logits: Tensor<2>,
     offsets: Tensor<3>,
     t: &Targets,
     config: &LossConfig,
 ) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+    let weight = if config.offset_class_weights == unit_class_weights() {
+        t.in_region.clone()
+    } else {
+        let w = Tensor::<1>::from_data(
+            TensorData::new(config.offset_class_weights.to_vec(), [NUM_CLASSES]),
+            &t.in_region.device(),
+        );
+        t.in_region.clone() * w.select(0, t.labels.clone())
+    };
     let sem = focal_loss(logits, t.labels.clone(), &FOCAL_ALPHA, FOCAL_GAMMA);
     let kp = offset_loss_normalised(
         offsets,
         t.offsets.clone(),
-        t.in_region.clone(),
+        weight,
         config.offset_normalisation,
     );
     (

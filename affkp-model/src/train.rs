@@ -172,6 +172,7 @@ impl Trainer {
     /// # Errors
     /// As [`Trainer::step`].
     pub fn loss(&self, examples: &[&TrainingExample]) -> Result<LossValues> {
+        self.loss.validate()?;
         let inner = default_device();
         let net = self.net.valid();
         let (batch, raw) = prepare(&self.config, examples, &inner)?;
@@ -190,8 +191,11 @@ impl Trainer {
     ///
     /// # Errors
     /// [`ModelError::Batch`] for an empty batch or mixed point counts;
-    /// the input errors of [`NetworkInput::validate`].
+    /// the input errors of [`NetworkInput::validate`];
+    /// [`ModelError::InvalidConfig`] for a loss weight that is negative or
+    /// not finite ([`LossConfig::validate`]).
     pub fn step(&mut self, examples: &[&TrainingExample], lr: f64) -> Result<LossValues> {
+        self.loss.validate()?;
         let (batch, raw) = prepare(&self.config, examples, &self.device)?;
         let out = self.net.forward(&batch);
         let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &self.device)?;

@@ -122,6 +122,58 @@ fn region_normalised_loss_of_a_batch_without_regions_is_zero_not_nan() {
 }
 
 #[test]
+fn offset_class_weights_scale_each_region_point_and_the_region_denominator() {
+    let d = affkp_model::default_device();
+    // A grasp point off by 0.1 per component (L1 1.2), a cut point off by
+    // 0.3 (3.6), a background point (ignored). Cut weighs 3: region
+    // points (1.2 + 3 * 3.6) / (1 + 3 + 1e-3), all points 12 / 3.
+    let mut pred = vec![0.1f32; 12];
+    pred.extend(vec![0.3f32; 12]);
+    pred.extend(vec![7.0f32; 12]);
+    let pred = Tensor::<3>::from_data(TensorData::new(pred, [3, 4, 3]), &d);
+    let t = Targets::new(&[1, 2, 0], vec![0.0; 36], &[true, true, false], &d);
+    let mut config = LossConfig {
+        semantic_weight: 0.0,
+        offset_normalisation: OffsetNormalisation::RegionPoints,
+        ..LossConfig::default()
+    };
+    config.offset_class_weights[2] = 3.0;
+    let kp = |c: &LossConfig| value(multi_task_loss_with(logits3(), pred.clone(), &t, c).2);
+    let got = kp(&config);
+    assert!((got - 12.0 / 4.001).abs() < 1e-5, "{got}");
+    config.offset_normalisation = OffsetNormalisation::AllPoints;
+    let got = kp(&config);
+    assert!((got - 4.0).abs() < 1e-5, "{got}");
+    // A zero weight drops the class; unit weights are the plain loss.
+    config.offset_class_weights[2] = 0.0;
+    assert!((kp(&config) - 0.4).abs() < 1e-5);
+    config.offset_class_weights = LossConfig::default().offset_class_weights;
+    assert!((kp(&config) - 1.6).abs() < 1e-5);
+    // The background's weight is never used: its points are outside regions.
+    config.offset_class_weights[0] = 50.0;
+    assert!((kp(&config) - 1.6).abs() < 1e-5);
+    // Bad weights are refused by validate.
+    for bad in [-1.0, f32::NAN, f32::INFINITY] {
+        let mut c = LossConfig::default();
+        c.offset_class_weights[4] = bad;
+        assert!(
+            matches!(c.validate(), Err(ModelError::InvalidConfig(_))),
+            "{bad}"
+        );
+    }
+    let c = LossConfig {
+        semantic_weight: -1.0,
+        ..LossConfig::default()
+    };
+    assert!(c.validate().is_err());
+    assert!(LossConfig::default().validate().is_ok());
+}
+
+fn logits3() -> Tensor<2> {
+    Tensor::<2>::zeros([3, 7], &affkp_model::default_device())
+}
+
+#[test]
 fn multi_task_loss_with_weights_from_its_config() {
     let d = affkp_model::default_device();
     let mut pred = vec![0.1f32; 12];
@@ -132,6 +184,7 @@ fn multi_task_loss_with_weights_from_its_config() {
         semantic_weight: 10.0,
         offset_normalisation: OffsetNormalisation::RegionPoints,
         offset_symmetry: OffsetSymmetry::BestOrdering,
+        ..LossConfig::default()
     };
     let (total, sem, kp) = multi_task_loss_with(logits(), pred, &t, &config);
     let (total, sem, kp) = (value(total), value(sem), value(kp));
@@ -151,6 +204,8 @@ fn multi_task_loss_with_weights_from_its_config() {
     )
     .unwrap();
     assert_eq!(old.offset_symmetry, OffsetSymmetry::Fixed);
+    // ... and, written before `offset_class_weights`, with unit weights.
+    assert_eq!(old.offset_class_weights, [1.0; 7]);
     let json = serde_json::to_string(&config).unwrap();
     assert_eq!(serde_json::from_str::<LossConfig>(&json).unwrap(), config);
 }
