@@ -1,11 +1,11 @@
 //! Network + voting + metrics on a set of samples: the validation pass of
 //! `affkp train` and the body of `affkp eval`.
 
-use affkp_core::{CloudConfig, PointCloud};
+use affkp_core::{CloudConfig, PointCloud, Symmetry};
 use affkp_data::Sample;
 use affkp_metrics::{
-    GtImage, KeypointEvaluation, OffsetCalibration, PckRule, PredImage, Report, WfbAccumulator,
-    evaluate_keypoints,
+    GtImage, KeypointEvaluation, OffsetCalibration, PairDirection, PckRule, PredImage, Report,
+    WfbAccumulator, evaluate_keypoints,
 };
 use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
 use affkp_vote::{PointClasses, VoteConfig, vote};
@@ -24,6 +24,9 @@ pub struct Evaluation {
     /// The network's offsets against the true ones, by true length, on the
     /// points that truly lie in a region ([`offset_pairs`]).
     pub offsets: OffsetCalibration,
+    /// Per class, whether the network's kp1 -> kp2 points the true way,
+    /// on the same points ([`offset_pairs`]).
+    pub pairs: PairDirection,
 }
 
 impl Evaluation {
@@ -35,6 +38,7 @@ impl Evaluation {
             pred: Vec::new(),
             skipped: Vec::new(),
             offsets: OffsetCalibration::default(),
+            pairs: PairDirection::new(),
         }
     }
 
@@ -75,7 +79,7 @@ impl Evaluation {
             vote_config,
         )
         .with_context(|| format!("{name}: voting"))?;
-        offset_pairs(sample, &input, &p, &mut self.offsets)
+        offset_pairs(sample, &input, &p, &mut self.offsets, &mut self.pairs)
             .with_context(|| format!("{name}: offsets"))?;
         let (w, h) = sample.rgb.size();
         let dense = p.dense_probabilities(input.pixels.view(), w, h)?;
@@ -103,7 +107,8 @@ impl Evaluation {
         let report = Report::new()
             .with_wfb(&self.wfb)
             .with_keypoints(&kp, threshold, PckRule::Mean)
-            .with_offset_calibration(&self.offsets);
+            .with_offset_calibration(&self.offsets)
+            .with_pair_direction(&self.pairs);
         Ok((report, kp))
     }
 }
@@ -113,12 +118,15 @@ impl Evaluation {
 /// whatever the network labelled it: the keypoint head's answer where it
 /// has one to give. The true offsets take the region's allowed ordering
 /// (its symmetry) nearest the prediction, by the sum of the four
-/// distances, as the metrics and the best-ordering loss do.
+/// distances, as the metrics and the best-ordering loss do. Adds to
+/// `pairs` each such point's true and predicted kp1 -> kp2 where the
+/// region's symmetry keeps kp1 and kp2 apart (no `swap_12`).
 pub fn offset_pairs(
     sample: &Sample,
     input: &NetworkInput,
     p: &Prediction,
     calibration: &mut OffsetCalibration,
+    pairs: &mut PairDirection,
 ) -> Result<()> {
     let dist = |a: [f64; 3], b: [f64; 3]| {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -143,6 +151,10 @@ pub fn offset_pairs(
         };
         for j in 0..4 {
             calibration.add(truth[j], predicted[j])?;
+        }
+        if matches!(region.symmetry, Symmetry::None | Symmetry::Swap34) {
+            let d = |o: [[f64; 3]; 4]| std::array::from_fn(|a| o[1][a] - o[0][a]);
+            pairs.add(region.affordance, d(truth), d(predicted))?;
         }
     }
     Ok(())

@@ -15,7 +15,9 @@
 //!   ([`affkp_core::Symmetry`]), optimal one-to-one matching per class.
 //! - [`OffsetCalibration`]: a diagnostic beyond the paper, a network's
 //!   per-point keypoint offsets binned by their true length (does it
-//!   shrink long parts?).
+//!   shrink long parts?), and [`PairDirection`]: the share of points whose
+//!   predicted kp1 -> kp2 points the true way (does it know a blade's edge
+//!   side?).
 //! - [`Report`]: the paper's Tables I and II as Markdown and as JSON; with
 //!   the default `plot` feature, PCK-curve PNGs ([`write_pck_curves_png`]).
 //!
@@ -110,7 +112,9 @@ pub use keypoint_metrics::{
     PredImage, PredSet, best_ordering_errors, curve_thresholds, evaluate_keypoints,
 };
 pub use matching::optimal_assignment;
-pub use offsets::{MAX_OFFSET_BINS, OffsetBin, OffsetCalibration};
+pub use offsets::{
+    MAX_OFFSET_BINS, OffsetBin, OffsetCalibration, PairDirection, PairDirectionClass,
+};
 #[cfg(feature = "plot")]
 pub use plot::{Series, render_line_chart, render_pck_curves, write_pck_curves_png};
 pub use report::{ClassCounts, ClassTable, RegionCounts, Report};

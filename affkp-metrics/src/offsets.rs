@@ -9,6 +9,7 @@
 //! a calibrated network's predicted means follow the true ones, a
 //! shrinking one's level off.
 
+use affkp_core::Affordance;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{MetricsError, Result};
@@ -172,5 +173,156 @@ impl OffsetCalibration {
                 }
             })
             .collect()
+    }
+}
+
+/// Whether a network's offsets put each region's kp2 on the right side of
+/// its kp1: per class, the share of points whose predicted `kp1 -> kp2`
+/// vector (`offset_2 - offset_1`) has a positive dot product with the true
+/// one.
+///
+/// The two first keypoints of a region name its orientation (the design's
+/// conventions: a blade's spine then its edge, a handle's free end then its
+/// junction, a head's back then its striking face), and the frame built
+/// from them turns with them. NMSE and PCK average a wrong side in with
+/// every other error; this share isolates it: 50 % is a coin toss, 100 % an
+/// orientation learned. Only regions whose symmetry does not let kp1 and
+/// kp2 swap have a side to get right; the caller leaves the others out.
+///
+/// ```
+/// use affkp_core::Affordance;
+/// use affkp_metrics::PairDirection;
+/// let mut d = PairDirection::new();
+/// // A blade whose edge lies 2 cm along +y from its spine: one point
+/// // gets it, one points the other way, one has no separation at all.
+/// d.add(Affordance::Cut, [0.0, 0.02, 0.0], [0.001, 0.012, 0.0]).unwrap();
+/// d.add(Affordance::Cut, [0.0, 0.02, 0.0], [0.0, -0.01, 0.0]).unwrap();
+/// d.add(Affordance::Cut, [0.0, 0.02, 0.0], [0.0, 0.0, 0.0]).unwrap();
+/// let cut = d.class(Affordance::Cut).unwrap();
+/// assert_eq!((cut.points, cut.right), (3, 1));
+/// assert!((cut.right_percent() - 100.0 / 3.0).abs() < 1e-9);
+/// // The mean predicted separation along the true direction: (1.2 - 1 + 0) / 3 cm.
+/// assert!((cut.projected_mean_m() - 0.002 / 3.0).abs() < 1e-12);
+/// assert!(d.class(Affordance::Grasp).is_none());
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairDirection {
+    /// Per class in [`Affordance::FOREGROUND`] order.
+    classes: [PairDirectionClass; 6],
+}
+
+/// One class of a [`PairDirection`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairDirectionClass {
+    /// Points added.
+    pub points: u64,
+    /// Points whose predicted `kp1 -> kp2` has a positive dot product with
+    /// the true one (a zero prediction is not right).
+    pub right: u64,
+    /// Sum over the points of the predicted vector's projection on the
+    /// true direction, metres.
+    pub projected_sum_m: f64,
+    /// Sum over the points of the true vector's length, metres.
+    pub true_sum_m: f64,
+}
+
+impl PairDirectionClass {
+    /// The share of points right, percent (0 when no point was added).
+    pub fn right_percent(&self) -> f64 {
+        if self.points == 0 {
+            0.0
+        } else {
+            100.0 * self.right as f64 / self.points as f64
+        }
+    }
+
+    /// The mean predicted separation along the true direction, metres
+    /// (negative: the wrong side on average; 0 when empty).
+    pub fn projected_mean_m(&self) -> f64 {
+        self.projected_sum_m / self.points.max(1) as f64
+    }
+
+    /// The mean true separation, metres (0 when empty).
+    pub fn true_mean_m(&self) -> f64 {
+        self.true_sum_m / self.points.max(1) as f64
+    }
+}
+
+impl PairDirection {
+    /// An empty accumulator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds one point of a region of `affordance`: the true `kp2 - kp1`
+    /// and the predicted `offset_2 - offset_1` (metres, one frame). A true
+    /// vector of zero length has no direction and is not added.
+    ///
+    /// # Errors
+    /// [`MetricsError::InvalidParameter`] for the background or a
+    /// non-finite coordinate (nothing is added).
+    pub fn add(
+        &mut self,
+        affordance: Affordance,
+        truth: [f64; 3],
+        predicted: [f64; 3],
+    ) -> Result<()> {
+        let Some(k) = Affordance::FOREGROUND.iter().position(|&a| a == affordance) else {
+            return Err(MetricsError::InvalidParameter {
+                name: "affordance",
+                why: "the background has no keypoints".into(),
+            });
+        };
+        if truth.iter().chain(&predicted).any(|v| !v.is_finite()) {
+            return Err(MetricsError::InvalidParameter {
+                name: "pair",
+                why: format!("non-finite kp1 -> kp2 pair {truth:?} / {predicted:?}"),
+            });
+        }
+        let len = (truth[0] * truth[0] + truth[1] * truth[1] + truth[2] * truth[2]).sqrt();
+        if len == 0.0 {
+            return Ok(());
+        }
+        let dot: f64 = (0..3).map(|a| truth[a] * predicted[a]).sum();
+        let c = &mut self.classes[k];
+        c.points += 1;
+        c.right += u64::from(dot > 0.0);
+        c.projected_sum_m += dot / len;
+        c.true_sum_m += len;
+        Ok(())
+    }
+
+    /// Adds every point of another accumulator.
+    pub fn merge(&mut self, other: &PairDirection) {
+        for (a, b) in self.classes.iter_mut().zip(&other.classes) {
+            a.points += b.points;
+            a.right += b.right;
+            a.projected_sum_m += b.projected_sum_m;
+            a.true_sum_m += b.true_sum_m;
+        }
+    }
+
+    /// Points added, all classes.
+    pub fn count(&self) -> u64 {
+        self.classes.iter().map(|c| c.points).sum()
+    }
+
+    /// The counts of `affordance`, `None` for the background or a class
+    /// with no point added.
+    pub fn class(&self, affordance: Affordance) -> Option<PairDirectionClass> {
+        Affordance::FOREGROUND
+            .iter()
+            .position(|&a| a == affordance)
+            .map(|k| self.classes[k])
+            .filter(|c| c.points > 0)
+    }
+
+    /// The share right per class, percent, in [`Affordance::FOREGROUND`]
+    /// order (`None` where no point was added).
+    pub fn right_percent(&self) -> [Option<f64>; 6] {
+        std::array::from_fn(|k| {
+            let c = self.classes[k];
+            (c.points > 0).then(|| c.right_percent())
+        })
     }
 }

@@ -17,7 +17,11 @@
 //! An evaluation that measured the network's offsets against the truth
 //! adds `"offset_lengths": [{"from_m": 0.0, "to_m": 0.04, "count": 26512,
 //! "true_mean_m": 0.024, "predicted_mean_m": 0.028, "error_mean_m": 0.03},
-//! ...]` ([`crate::OffsetBin`]; the last bin's `to_m` is `null`).
+//! ...]` ([`crate::OffsetBin`]; the last bin's `to_m` is `null`), and
+//! `"pair_direction": {"grasp": 97.1, "cut": 51.3, ..., "mean": 80.2}`,
+//! the percentage of region points whose predicted kp1 -> kp2 points the
+//! true way ([`crate::PairDirection`]; `null` for a class with no region
+//! whose kp1 and kp2 are fixed).
 //!
 //! PCK is in percent, as the paper prints it; `null` marks a class absent
 //! from the ground truth (or, for NMSE, a class with no matched region);
@@ -30,7 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::classwise::WfbAccumulator;
 use crate::keypoint_metrics::{KeypointEvaluation, PckRule};
-use crate::offsets::{OffsetBin, OffsetCalibration};
+use crate::offsets::{OffsetBin, OffsetCalibration, PairDirection};
 
 /// One value per foreground class and their mean; serialised as an object
 /// keyed by class name plus `"mean"`.
@@ -148,6 +152,11 @@ pub struct Report {
     /// (key `offset_lengths`, absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub offset_lengths: Option<Vec<OffsetBin>>,
+    /// Per class, the percentage of region points whose predicted
+    /// kp1 -> kp2 points the true way ([`crate::PairDirection`]), where the
+    /// evaluation measured it (key `pair_direction`, absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pair_direction: Option<ClassTable>,
 }
 
 impl Default for Report {
@@ -162,6 +171,7 @@ impl Default for Report {
             rule: PckRule::Mean,
             regions: ClassCounts::default(),
             offset_lengths: None,
+            pair_direction: None,
         }
     }
 }
@@ -236,6 +246,13 @@ impl Report {
         self
     }
 
+    /// Sets the kp1 -> kp2 direction shares (`pair_direction` in JSON);
+    /// an empty accumulator leaves them absent.
+    pub fn with_pair_direction(mut self, d: &PairDirection) -> Self {
+        self.pair_direction = (d.count() > 0).then(|| ClassTable::new(d.right_percent()));
+        self
+    }
+
     /// The report as JSON (module docs).
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).expect("a report is plain data")
@@ -244,7 +261,8 @@ impl Report {
     /// The report as Markdown in the paper's layout: Table I (one row per
     /// class, wFb) and Table II (NMSE and PCK rows, one column per class),
     /// two decimals, `-` for no value; then, where the evaluation measured
-    /// them, the offset lengths per bin (centimetres, one decimal).
+    /// them, the kp1 -> kp2 direction shares (percent) and the offset
+    /// lengths per bin (centimetres, one decimal).
     ///
     /// ```
     /// use affkp_metrics::{ClassTable, Report};
@@ -292,6 +310,18 @@ impl Report {
             "\nGT regions matched: {}, missed: {} (PCK rule: {}).",
             self.matched, self.missed, self.rule
         );
+        if let Some(d) = &self.pair_direction {
+            let cells: Vec<String> = d.values.iter().map(|&v| fmt_value(v)).collect();
+            let _ = writeln!(
+                s,
+                "\nPoints whose predicted kp1 -> kp2 points the true way (%):\n\n\
+                 | Affordance | {} | mean |\n|---|{}---|\n| kp1 -> kp2 | {} | {} |",
+                names.join(" | "),
+                "---|".repeat(6),
+                cells.join(" | "),
+                fmt_value(d.mean())
+            );
+        }
         if let Some(bins) = &self.offset_lengths {
             let _ = writeln!(
                 s,

@@ -144,3 +144,80 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn pair_direction_counts_each_class_apart_and_refuses_bad_pairs() {
+    use affkp_core::Affordance;
+    use affkp_metrics::PairDirection;
+    let mut d = PairDirection::new();
+    // Cut: edge 2 cm along -x of the spine. Right (dot 0.0003 > 0), wrong,
+    // perpendicular (dot 0: not right).
+    d.add(Affordance::Cut, [-0.02, 0.0, 0.0], [-0.015, 0.01, 0.0])
+        .unwrap();
+    d.add(Affordance::Cut, [-0.02, 0.0, 0.0], [0.005, 0.0, 0.0])
+        .unwrap();
+    d.add(Affordance::Cut, [-0.02, 0.0, 0.0], [0.0, 0.03, 0.0])
+        .unwrap();
+    // Grasp: 10 cm along z, right.
+    d.add(Affordance::Grasp, [0.0, 0.0, 0.1], [0.0, 0.0, 0.04])
+        .unwrap();
+    // A true pair of zero length has no side: not added.
+    d.add(Affordance::Pound, [0.0; 3], [0.01, 0.0, 0.0])
+        .unwrap();
+    assert_eq!(d.count(), 4);
+    let cut = d.class(Affordance::Cut).unwrap();
+    assert_eq!((cut.points, cut.right), (3, 1));
+    // Projections on -x: 1.5, -0.5, 0 cm; true lengths 2 cm each.
+    assert!((cut.projected_mean_m() - 0.01 / 3.0).abs() < 1e-12);
+    assert!((cut.true_mean_m() - 0.02).abs() < 1e-12);
+    let g = d.class(Affordance::Grasp).unwrap();
+    assert_eq!(g.right_percent(), 100.0);
+    assert!(d.class(Affordance::Pound).is_none());
+    assert!(d.class(Affordance::Background).is_none());
+    let p = d.right_percent();
+    assert_eq!(p[0], Some(100.0));
+    assert!((p[1].unwrap() - 100.0 / 3.0).abs() < 1e-9);
+    assert!(p[2..].iter().all(Option::is_none));
+    // Refused: the background, non-finite numbers; nothing is added.
+    assert!(matches!(
+        d.add(Affordance::Background, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        Err(MetricsError::InvalidParameter { .. })
+    ));
+    assert!(
+        d.add(Affordance::Cut, [f64::NAN, 0.0, 0.0], [1.0, 0.0, 0.0])
+            .is_err()
+    );
+    assert!(
+        d.add(Affordance::Cut, [1.0, 0.0, 0.0], [0.0, f64::INFINITY, 0.0])
+            .is_err()
+    );
+    assert_eq!(d.count(), 4);
+    // Merging two halves equals adding all.
+    let mut a = PairDirection::new();
+    a.add(Affordance::Cut, [-0.02, 0.0, 0.0], [-0.015, 0.01, 0.0])
+        .unwrap();
+    let mut b = PairDirection::new();
+    b.add(Affordance::Cut, [-0.02, 0.0, 0.0], [0.005, 0.0, 0.0])
+        .unwrap();
+    b.add(Affordance::Cut, [-0.02, 0.0, 0.0], [0.0, 0.03, 0.0])
+        .unwrap();
+    b.add(Affordance::Grasp, [0.0, 0.0, 0.1], [0.0, 0.0, 0.04])
+        .unwrap();
+    a.merge(&b);
+    assert_eq!(a, d);
+    // In the report: percent per class, in JSON and Markdown, only when measured.
+    let empty = Report::new().with_pair_direction(&PairDirection::new());
+    assert!(empty.to_json().get("pair_direction").is_none());
+    assert!(!empty.to_markdown().contains("kp1 -> kp2"));
+    let r = Report::new().with_pair_direction(&d);
+    let json = r.to_json();
+    assert_eq!(json["pair_direction"]["grasp"], 100.0);
+    assert!(json["pair_direction"]["scoop"].is_null());
+    let back: Report = serde_json::from_value(json).unwrap();
+    assert_eq!(back, r);
+    let md = r.to_markdown();
+    assert!(
+        md.contains("| kp1 -> kp2 | 100.00 | 33.33 | - | - | - | - | 66.67 |"),
+        "{md}"
+    );
+}
