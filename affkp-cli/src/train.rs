@@ -105,9 +105,10 @@ pub struct Args {
     imagenet: Option<PathBuf>,
     /// Start from the weights of this model folder (its config.json must be
     /// the --config; the optimiser starts fresh): fine-tuning. The one
-    /// differences allowed: --config may turn `fp_rel_xyz` on for a model
-    /// trained without it (the new inputs start at zero weight, so the run
-    /// starts from the same predictions), and may set `shuffle_points`
+    /// differences allowed: --config may turn `fp_rel_xyz` and / or
+    /// `up_skips` on for a model trained without them (the new inputs
+    /// start at zero weight, so the run starts from the same predictions),
+    /// and may set `shuffle_points`
     /// and the RGB input's size (`image_width`, `image_height`) otherwise
     /// (no weight depends on them: a model trained at 160 x 120 can
     /// fine-tune at 320 x 240).
@@ -483,21 +484,34 @@ pub fn run(args: Args) -> Result<()> {
                 trainer
                     .load_weights(&weights)
                     .with_context(|| format!("--init {}", dir.display()))?;
-            } else if grafts_fp_rel_xyz(&init_config, &weightless_as(&config, &init_config)) {
-                // The --config differs only by fp_rel_xyz turned on: widen
-                // the trained network (zero weights for the new inputs).
+            } else if let Some(grafts) = grafts(&init_config, &weightless_as(&config, &init_config))
+            {
+                // The --config differs only by options turned on that
+                // widen the trained network (zero weights for the new
+                // inputs): the same outputs at the start.
                 let mut net = FakpNet::new(&init_config, trainer.device())?;
                 affkp_model::load_weights(&mut net, &weights)
                     .with_context(|| format!("--init {}", dir.display()))?;
-                let (net, _) = net.graft_fp_rel_xyz(&init_config)?;
+                let mut now = init_config.clone();
+                if grafts.fp_rel_xyz {
+                    (net, now) = net.graft_fp_rel_xyz(&now)?;
+                    eprintln!(
+                        "--init {}: fp_rel_xyz turned on (its 9 new inputs per feature-propagation layer start at zero weight)",
+                        dir.display()
+                    );
+                }
+                if grafts.up_skips {
+                    (net, now) = net.graft_up_skips(&now)?;
+                    eprintln!(
+                        "--init {}: up_skips turned on (each upsampling stage's skip inputs start at zero weight)",
+                        dir.display()
+                    );
+                }
+                debug_assert_eq!(now, weightless_as(&config, &init_config));
                 *trainer.net_mut() = net;
-                eprintln!(
-                    "--init {}: fp_rel_xyz turned on (its 9 new inputs per feature-propagation layer start at zero weight)",
-                    dir.display()
-                );
             } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz turned on, shuffle_points and the image size)",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz or up_skips turned on, shuffle_points and the image size)",
                     dir.display(),
                     init_config.name,
                     config.name,
@@ -715,6 +729,7 @@ pub fn run(args: Args) -> Result<()> {
             "val_wfb": j["wfb"],
             "val_pck": j["pck"],
             "val_nmse": j["nmse"],
+            "val_pair_direction": j["pair_direction"],
             "lr": lr,
             "seconds": seconds,
             "train_seconds": train_seconds,
@@ -783,13 +798,30 @@ fn weightless_as(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
     }
 }
 
-/// Whether `to` is `from` with [`FakpConfig::fp_rel_xyz`] turned on (and
-/// nothing else changed), so that `--init` can widen `from`'s weights.
-fn grafts_fp_rel_xyz(from: &FakpConfig, to: &FakpConfig) -> bool {
-    if from.fp_rel_xyz.unwrap_or(false) || !to.fp_rel_xyz.unwrap_or(false) {
-        return false;
-    }
+/// Which options `--init` turns on to make `from` into `to`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Grafts {
+    /// [`FakpConfig::fp_rel_xyz`].
+    fp_rel_xyz: bool,
+    /// [`FakpConfig::up_skips`].
+    up_skips: bool,
+}
+
+/// `Some` when `to` is `from` with [`FakpConfig::fp_rel_xyz`] and / or
+/// [`FakpConfig::up_skips`] turned on (at least one, nothing else
+/// changed), so that `--init` can widen `from`'s weights.
+fn grafts(from: &FakpConfig, to: &FakpConfig) -> Option<Grafts> {
+    let on = |o: Option<bool>| o.unwrap_or(false);
+    let g = Grafts {
+        fp_rel_xyz: !on(from.fp_rel_xyz) && on(to.fp_rel_xyz),
+        up_skips: !on(from.up_skips) && on(to.up_skips),
+    };
     let mut widened = from.clone();
-    widened.fp_rel_xyz = to.fp_rel_xyz;
-    widened == *to
+    if g.fp_rel_xyz {
+        widened.fp_rel_xyz = to.fp_rel_xyz;
+    }
+    if g.up_skips {
+        widened.up_skips = to.up_skips;
+    }
+    ((g.fp_rel_xyz || g.up_skips) && widened == *to).then_some(g)
 }

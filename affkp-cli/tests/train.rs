@@ -356,7 +356,7 @@ fn a_corrupt_sample_is_skipped_and_named() {
 }
 
 #[test]
-fn init_widens_a_model_trained_without_fp_rel_xyz() {
+fn init_widens_a_model_trained_without_fp_rel_xyz_or_up_skips() {
     let dir = tempfile::tempdir().unwrap();
     let (data, wide_config) = setup(dir.path());
     let mut c = affkp_model::read_config(&wide_config).unwrap();
@@ -386,6 +386,37 @@ fn init_widens_a_model_trained_without_fp_rel_xyz() {
         (Some(true), Some(true))
     );
     assert!(affkp_model::load_model(wide.join("best")).is_ok());
+    // Both options at once: fp_rel_xyz and the RGB branch's skips.
+    let mut skips = affkp_model::read_config(&wide_config).unwrap();
+    skips.up_skips = Some(true);
+    let skips_config = dir.path().join("skips.json");
+    std::fs::write(&skips_config, serde_json::to_string(&skips).unwrap()).unwrap();
+    let skipped = dir.path().join("skipped");
+    let o = train(&data, &skips_config, &skipped, 1, &["--init"])
+        .arg(narrow.join("best"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("fp_rel_xyz turned on") && err.contains("up_skips turned on"),
+        "{err}"
+    );
+    let best = affkp_model::FakpModel::load(&skipped.join("best")).unwrap();
+    assert_eq!(best.config().up_skips, Some(true));
+    // Turning an option off is no graft: refused.
+    let o = train(
+        &data,
+        &narrow_config,
+        &dir.path().join("off"),
+        1,
+        &["--init"],
+    )
+    .arg(skipped.join("best"))
+    .output()
+    .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("up_skips"));
     // shuffle_points alone changes no weight: the weights load as they are.
     c.shuffle_points = Some(true);
     let shuffled_config = dir.path().join("shuffled.json");

@@ -142,6 +142,18 @@ pub struct FakpConfig {
     /// feature propagation hands the point no `c - x` at all (`None`: off,
     /// as in PVN3D and in models written before this field).
     pub fp_rel_xyz: Option<bool>,
+    /// Give each upsampling stage of the RGB branch, besides the upsampled
+    /// coarse map, the ResNet's map at the stage's output stride, as the
+    /// skip connections of U-Net (Ronneberger et al. 2015) and FFB6D's
+    /// RGB decoder do: layer 1's output at stride 4, the stem's (after its
+    /// ReLU) at stride 2, the image itself at stride 1. PVN3D's PSPNet has
+    /// none: its per-pixel features come from the stride-8 map alone, where
+    /// one cell of a 320 x 240 input spans a blade's whole width, so details
+    /// a few pixels wide (a blade's bevel, a hammer's claw) reach the heads
+    /// only blurred (`None`: off, as in PVN3D and models written before
+    /// this field). The skip's channels enter each stage's 3x3 convolution
+    /// as extra inputs.
+    pub up_skips: Option<bool>,
     /// Group each finest-level ball from the points in a shuffled order.
     /// PointNet++'s ball query keeps the first `nsample` points within the
     /// radius in index order; PVN3D's data loaders shuffle the sampled
@@ -216,6 +228,7 @@ impl FakpConfig {
             offset_scale_m: None,
             normalize_xyz: None,
             fp_rel_xyz: None,
+            up_skips: None,
             shuffle_points: Some(true),
             class_logit_bias: None,
         }
@@ -289,6 +302,7 @@ impl FakpConfig {
             offset_scale_m: Some(SMALL_OFFSET_SCALE_M),
             normalize_xyz: Some(true),
             fp_rel_xyz: Some(true),
+            up_skips: None,
             shuffle_points: Some(true),
             class_logit_bias: None,
         }
@@ -340,12 +354,32 @@ impl FakpConfig {
         }
     }
 
+    /// The channels of the skip feature that upsampling stage `k` (0 =
+    /// the first, from stride 8 to 4) receives with
+    /// [`FakpConfig::up_skips`]: layer 1's width, the stem's, then the
+    /// image's 3; 0 without skips.
+    pub fn up_skip_channels(&self, k: usize) -> usize {
+        if !self.up_skips.unwrap_or(false) {
+            return 0;
+        }
+        match k {
+            0 => self.resnet_widths.first().copied().unwrap_or(0),
+            1 => self.resnet_stem,
+            _ => 3,
+        }
+    }
+
     /// Checks every size, so that building the network cannot fail.
     ///
     /// # Errors
     /// [`ModelError::Version`] for another format version,
     /// [`ModelError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), ModelError> {
+        if self.up_skips.unwrap_or(false) && !self.rgb {
+            return Err(ModelError::InvalidConfig(
+                "up_skips: needs the RGB branch (rgb: true)".into(),
+            ));
+        }
         if self.version != FORMAT_VERSION {
             return Err(ModelError::Version {
                 found: self.version,

@@ -280,6 +280,43 @@ impl FakpNet {
         Ok((self, widened))
     }
 
+    /// Turns on [`FakpConfig::up_skips`] in a network trained without
+    /// them, keeping what it computes: each upsampling stage's 3x3
+    /// convolution gains the input channels of its skip feature with zero
+    /// weights, so the widened network gives exactly the outputs it gave
+    /// before, and fine-tuning can then learn to use the skips (the
+    /// gradient of a zero weight is not zero). `config` is the network's
+    /// present config; returns the network and its config with the option
+    /// on.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] when `config` already has the option
+    /// on, or has no RGB branch.
+    pub fn graft_up_skips(mut self, config: &FakpConfig) -> Result<(Self, FakpConfig)> {
+        if config.up_skips.unwrap_or(false) {
+            return Err(ModelError::InvalidConfig(
+                "up_skips is on already: nothing to graft".into(),
+            ));
+        }
+        let mut widened = config.clone();
+        widened.up_skips = Some(true);
+        widened.validate()?;
+        let Some(rgb) = self.rgb.as_mut() else {
+            return Err(ModelError::InvalidConfig(
+                "up_skips needs the RGB branch (rgb: true)".into(),
+            ));
+        };
+        for (k, stage) in rgb.up.iter_mut().enumerate() {
+            let w = stage.conv.weight.val();
+            let [out, _, kh, kw] = w.dims();
+            let extra = widened.up_skip_channels(k);
+            let zeros = Tensor::<4>::zeros([out, extra, kh, kw], &w.device());
+            // Detached: a parameter must be a leaf of the autodiff graph.
+            stage.conv.weight = Param::from_tensor(Tensor::cat(vec![w, zeros], 1).detach());
+        }
+        Ok((self, widened))
+    }
+
     /// Runs the network on a prepared batch.
     pub fn forward(&self, batch: &Batch) -> Output {
         let (b, n) = (batch.b, batch.n);

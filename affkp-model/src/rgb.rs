@@ -138,21 +138,34 @@ impl ResNet {
         }
     }
 
-    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let mut x = self
-            .maxpool
-            .forward(relu(self.bn1.forward(stem_conv(&self.conv1, x))));
-        for blk in self
-            .layer1
-            .iter()
-            .chain(&self.layer2)
-            .chain(&self.layer3)
-            .chain(&self.layer4)
-        {
+    /// The stride-8 output and, where `keep` asks, the stem's map after
+    /// its ReLU (stride 2) and layer 1's output (stride 4).
+    fn forward_keep(&self, x: Tensor<4>, keep: bool) -> ResNetMaps {
+        let stem = relu(self.bn1.forward(stem_conv(&self.conv1, x)));
+        let mut x = self.maxpool.forward(stem.clone());
+        for blk in &self.layer1 {
             x = blk.forward(x);
         }
-        x
+        let layer1 = keep.then(|| x.clone());
+        for blk in self.layer2.iter().chain(&self.layer3).chain(&self.layer4) {
+            x = blk.forward(x);
+        }
+        ResNetMaps {
+            out: x,
+            stem: keep.then_some(stem),
+            layer1,
+        }
     }
+}
+
+/// What [`ResNet::forward_keep`] returns.
+struct ResNetMaps {
+    /// The stride-8 output.
+    out: Tensor<4>,
+    /// The stem's map after its ReLU, stride 2 (when kept).
+    stem: Option<Tensor<4>>,
+    /// Layer 1's output, stride 4 (when kept).
+    layer1: Option<Tensor<4>>,
 }
 
 /// Input channels a convolution is given at least, zero channels added:
@@ -243,9 +256,10 @@ impl RgbBranch {
         let up = c
             .up_channels
             .iter()
-            .map(|&c_out| {
+            .enumerate()
+            .map(|(k, &c_out)| {
                 let s = UpStage {
-                    conv: Conv2dConfig::new([c_in, c_out], [3, 3])
+                    conv: Conv2dConfig::new([c_in + c.up_skip_channels(k), c_out], [3, 3])
                         .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
                         .init(device),
                     bn: BatchNormConfig::new(c_out).init(device),
@@ -266,9 +280,17 @@ impl RgbBranch {
     }
 
     /// The per-pixel feature map `[B, rgb_features, h, w]` of images
-    /// `[B, 3, H, W]`, with `h = H / 8 * 2^stages`.
+    /// `[B, 3, H, W]`, with `h = H / 8 * 2^stages`. Each upsampling stage
+    /// is given the skip feature of its output stride where the stage's
+    /// convolution has inputs for it ([`FakpConfig::up_skips`]).
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let f = self.resnet.forward(x);
+        let skips = self
+            .up
+            .first()
+            .is_some_and(|s| s.conv.weight.dims()[1] > self.bottleneck.weight.dims()[0]);
+        let image = skips.then(|| x.clone());
+        let maps = self.resnet.forward_keep(x, skips);
+        let f = maps.out;
         let [_, _, h, w] = f.dims();
         let mut parts = vec![f.clone()];
         for s in &self.psp {
@@ -285,6 +307,7 @@ impl RgbBranch {
         let mut x = self
             .dropout
             .forward(relu(self.bottleneck.forward(Tensor::cat(parts, 1))));
+        let mut sources = [maps.layer1, maps.stem, image].into_iter();
         for s in &self.up {
             let [_, _, h, w] = x.dims();
             x = interpolate(
@@ -293,6 +316,22 @@ impl RgbBranch {
                     .with_align_corners(true)
                     .with_output_size([2 * h, 2 * w]),
             );
+            if let Some(skip) = sources.next().flatten() {
+                let [_, _, sh, sw] = skip.dims();
+                // A side not divisible by 8 rounds the strides up: the
+                // skip is resampled onto the upsampled grid.
+                let skip = if (sh, sw) == (2 * h, 2 * w) {
+                    skip
+                } else {
+                    interpolate(
+                        skip,
+                        InterpolateOptions::new(InterpolateMode::Bilinear)
+                            .with_align_corners(true)
+                            .with_output_size([2 * h, 2 * w]),
+                    )
+                };
+                x = Tensor::cat(vec![x, skip], 1);
+            }
             x = s.act.forward(s.bn.forward(s.conv.forward(x)));
         }
         self.head.forward(x)

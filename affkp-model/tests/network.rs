@@ -679,6 +679,128 @@ fn grafting_fp_rel_xyz_keeps_the_outputs_and_the_new_inputs_learn() {
 }
 
 #[test]
+fn grafting_up_skips_keeps_the_outputs_and_the_skips_learn() {
+    let c = tiny(256);
+    assert_eq!(c.up_skips, None);
+    let ex = example(12, 160, 120, 256);
+    let input = NetworkInput::from_example(&ex);
+    let mut tr = Trainer::new(&c, 3).unwrap();
+    tr.step(&[&ex], 1e-3).unwrap();
+    let net = tr.net().valid();
+    let before = FakpModel::new(c.clone(), &net, default_device())
+        .predict(&input)
+        .unwrap();
+    let (grafted, wide) = net.clone().graft_up_skips(&c).unwrap();
+    let mut expect = c.clone();
+    expect.up_skips = Some(true);
+    assert_eq!(wide, expect);
+    // Stage 0 (stride 8 -> 4) gains layer 1's 16 channels, stage 1
+    // (4 -> 2) the stem's 16, all zero; the old inputs keep their weights.
+    let (old, new) = (
+        &net.rgb.as_ref().unwrap().up,
+        &grafted.rgb.as_ref().unwrap().up,
+    );
+    assert_eq!(old.len(), 2);
+    for (k, (o, n)) in old.iter().zip(new).enumerate() {
+        let (ow, nw) = (o.conv.weight.val(), n.conv.weight.val());
+        let ([oo, oi, kh, kw], [no, ni, ..]) = (ow.dims(), nw.dims());
+        let extra = [c.resnet_widths[0], c.resnet_stem][k];
+        assert_eq!((no, ni), (oo, oi + extra));
+        assert_eq!(wide.up_skip_channels(k), extra);
+        let (ow, nw) = (data(ow), data(nw));
+        let per = kh * kw;
+        for out in 0..oo {
+            let (orow, nrow) = (
+                &ow[out * oi * per..][..oi * per],
+                &nw[out * ni * per..][..ni * per],
+            );
+            assert_eq!(&nrow[..oi * per], orow);
+            assert!(nrow[oi * per..].iter().all(|&v| v == 0.0));
+        }
+    }
+    // The widened network predicts what the old one did.
+    let after = FakpModel::new(wide.clone(), &grafted, default_device())
+        .predict(&input)
+        .unwrap();
+    let gap = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max)
+    };
+    assert!(
+        gap(
+            after.probabilities.as_slice().unwrap(),
+            before.probabilities.as_slice().unwrap()
+        ) < 1e-6
+    );
+    assert!(
+        gap(
+            after.offsets.as_slice().unwrap(),
+            before.offsets.as_slice().unwrap()
+        ) < 1e-6
+    );
+    // The skip inputs learn: one step moves most of their weights.
+    let device = default_device().autodiff();
+    let (g, wide) = FakpNet::new(&c, &device)
+        .unwrap()
+        .graft_up_skips(&c)
+        .unwrap();
+    let mut tr = Trainer::from_net(wide.clone(), g, device, affkp_model::DEFAULT_CLIP_NORM);
+    tr.step(&[&ex], 1e-3).unwrap();
+    for (k, st) in tr.net().rgb.as_ref().unwrap().up.iter().enumerate() {
+        let w = st.conv.weight.val();
+        let [o, i, kh, kw] = w.dims();
+        let extra = wide.up_skip_channels(k);
+        let w = data(w);
+        let (mut moved, mut total) = (0, 0);
+        for out in 0..o {
+            let row = &w[out * i * kh * kw..][..i * kh * kw];
+            moved += row[(i - extra) * kh * kw..]
+                .iter()
+                .filter(|&&v| v != 0.0)
+                .count();
+            total += extra * kh * kw;
+        }
+        assert!(
+            moved > total / 2,
+            "stage {k}: {moved} of {total} skip weights moved"
+        );
+    }
+    // A network built with the skips, at an input size not divisible by 8
+    // (the skips are resampled onto the upsampled grid), and with three
+    // stages (the image itself joins the last) runs and gives probabilities.
+    for (w, h, stages) in [(100, 76, 2), (64, 48, 3)] {
+        let mut s = wide.clone();
+        s.image_width = w;
+        s.image_height = h;
+        s.up_channels = vec![16; stages];
+        assert_eq!(s.up_skip_channels(2), 3);
+        let net = FakpNet::new(&s, &default_device()).unwrap();
+        let p = FakpModel::new(s.clone(), &net, default_device())
+            .predict(&input)
+            .unwrap();
+        for row in p.probabilities.rows() {
+            assert!((row.sum() - 1.0).abs() < 1e-4);
+        }
+    }
+    // Grafting twice, or without the RGB branch, is refused.
+    assert!(matches!(
+        grafted.graft_up_skips(&expect),
+        Err(ModelError::InvalidConfig(_))
+    ));
+    let mut geo_only = c.clone();
+    geo_only.rgb = false;
+    let n = FakpNet::new(&geo_only, &default_device()).unwrap();
+    assert!(matches!(
+        n.graft_up_skips(&geo_only),
+        Err(ModelError::InvalidConfig(_))
+    ));
+    geo_only.up_skips = Some(true);
+    assert!(geo_only.validate().is_err());
+}
+
+#[test]
 fn heads_on_the_fused_feature_match_the_materialised_feature() {
     use affkp_model::burn::nn::LinearConfig;
     use affkp_model::burn::tensor::{Distribution, Tensor};
