@@ -52,10 +52,10 @@ pub fn offset_loss(pred: Tensor<3>, target: Tensor<3>, in_region: Tensor<1>) -> 
 }
 
 /// [`offset_loss`] with a choice of its denominator (see
-/// [`OffsetNormalisation`]). `in_region` may hold any per-point weights
-/// >= 0 in place of 1.0 / 0.0: each point's L1 error is multiplied by its
-/// weight, and [`OffsetNormalisation::RegionPoints`] divides by the sum of
-/// the weights (+ 1e-3).
+/// [`OffsetNormalisation`]). `in_region` may hold any non-negative
+/// per-point weights in place of 1.0 / 0.0: each point's L1 error is
+/// multiplied by its weight, and [`OffsetNormalisation::RegionPoints`]
+/// divides by the sum of the weights (+ 1e-3).
 pub fn offset_loss_normalised(
     pred: Tensor<3>,
     target: Tensor<3>,
