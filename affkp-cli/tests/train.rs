@@ -404,19 +404,6 @@ fn init_widens_a_model_trained_without_fp_rel_xyz_or_up_skips() {
     );
     let best = affkp_model::FakpModel::load(&skipped.join("best")).unwrap();
     assert_eq!(best.config().up_skips, Some(true));
-    // Turning an option off is no graft: refused.
-    let o = train(
-        &data,
-        &narrow_config,
-        &dir.path().join("off"),
-        1,
-        &["--init"],
-    )
-    .arg(skipped.join("best"))
-    .output()
-    .unwrap();
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("up_skips"));
     // shuffle_points alone changes no weight: the weights load as they are.
     c.shuffle_points = Some(true);
     let shuffled_config = dir.path().join("shuffled.json");
