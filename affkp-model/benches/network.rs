@@ -1,6 +1,7 @@
 //! FAKP-Net speed: forward per 640x480 frame (points + RGB resize + both
 //! branches + fusion + heads) and one training step per sample, for the
-//! `small` and `paper` configs and the shipped model (`models/fakp-small`),
+//! `small` and `paper` configs and the shipped model (`models/fakp-small`,
+//! also with `up_skips` grafted on),
 //! on the CPU (Flex backend, all cores).
 //!
 //! `cargo bench -p affkp-model --bench network`
@@ -79,6 +80,16 @@ fn bench(c: &mut Criterion) {
         g.bench_function(
             format!(
                 "forward_shipped_{}pts_{}x{}",
+                shipped.num_points, shipped.image_width, shipped.image_height
+            ),
+            |b| b.iter(|| model.predict(&input).unwrap()),
+        );
+        // The same with `up_skips` grafted on: what the skips cost.
+        let (net, skips) = model.net().clone().graft_up_skips(&shipped).unwrap();
+        let model = FakpModel::new(skips, &net, default_device());
+        g.bench_function(
+            format!(
+                "forward_shipped_up_skips_{}pts_{}x{}",
                 shipped.num_points, shipped.image_width, shipped.image_height
             ),
             |b| b.iter(|| model.predict(&input).unwrap()),
