@@ -97,6 +97,27 @@ pub fn vote_config(vote: Option<&Path>, model_dir: Option<&Path>) -> Result<Vote
     Ok(config)
 }
 
+/// Test-time mirror averaging (`--mirrors`, affkp_model::Mirrors).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MirrorsArg {
+    /// The image and its left-right mirror (2 runs).
+    LeftRight,
+    /// The image and its up-down mirror (2 runs).
+    UpDown,
+    /// The image, both mirrors and the half turn (4 runs).
+    All,
+}
+
+impl From<MirrorsArg> for affkp_model::Mirrors {
+    fn from(m: MirrorsArg) -> Self {
+        match m {
+            MirrorsArg::LeftRight => affkp_model::Mirrors::LeftRight,
+            MirrorsArg::UpDown => affkp_model::Mirrors::UpDown,
+            MirrorsArg::All => affkp_model::Mirrors::All,
+        }
+    }
+}
+
 /// The chunk size a model runs in (`DetectConfig::chunk_points`):
 /// `--chunk`, else the model's own `num_points`; `None` where it would not
 /// split a cloud of `points` (0 turns chunks off).

@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use affkp_metrics::{PckRule, write_pck_curves_png};
-use affkp_model::{AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MixedNetwork};
+use affkp_model::{
+    AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MirroredNetwork, MixedNetwork,
+};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -65,6 +67,11 @@ pub struct Args {
     /// defaults (always, for `--network ground-truth`).
     #[arg(long)]
     vote: Option<PathBuf>,
+    /// Test-time mirror averaging: the model also runs on the image's
+    /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
+    /// 2 or 4 runs per image).
+    #[arg(long, value_enum)]
+    mirrors: Option<crate::detect::MirrorsArg>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
@@ -138,6 +145,14 @@ pub fn run(args: Args) -> Result<()> {
             Some(c) => {
                 chunked = ChunkedNetwork::new(net, c, 0)?;
                 &chunked as &dyn AffordanceNetwork
+            }
+            None => net,
+        };
+        let mirrored;
+        let net = match args.mirrors.filter(|_| model.is_some()) {
+            Some(m) => {
+                mirrored = MirroredNetwork::new(net, m.into());
+                &mirrored as &dyn AffordanceNetwork
             }
             None => net,
         };

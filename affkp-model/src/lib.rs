@@ -90,7 +90,10 @@ pub use fakp::{
 };
 pub use input::{NUM_CLASSES, NetworkInput, Prediction, class_names};
 pub use loss::{LossConfig, OffsetNormalisation, OffsetSymmetry};
-pub use network::{AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MixedNetwork};
+pub use network::{
+    AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MirroredNetwork, Mirrors,
+    MixedNetwork, mirror_input, mirrored_pairs,
+};
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp, shuffled_order};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
 pub use store::{

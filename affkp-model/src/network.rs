@@ -7,6 +7,8 @@ use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 
+use affkp_core::{Affordance, Symmetry};
+
 use crate::error::{ModelError, Result};
 use crate::input::{NUM_CLASSES, NetworkInput, Prediction};
 
@@ -330,5 +332,231 @@ impl AffordanceNetwork for ChunkedNetwork<'_> {
 
     fn name(&self) -> String {
         format!("{} in chunks of {} points", self.base.name(), self.chunk)
+    }
+}
+
+/// The in-plane mirrors a [`MirroredNetwork`] averages over, besides the
+/// image as it is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mirrors {
+    /// The image and its left-right mirror (2 runs).
+    LeftRight,
+    /// The image and its up-down mirror (2 runs).
+    UpDown,
+    /// The image, both mirrors and the two together, a half turn (4 runs):
+    /// the four views `affkp_data::Augment::training` trains on.
+    All,
+}
+
+impl Mirrors {
+    /// The mirrored runs, as (left-right, up-down) flags.
+    pub const fn flips(self) -> &'static [(bool, bool)] {
+        match self {
+            Mirrors::LeftRight => &[(true, false)],
+            Mirrors::UpDown => &[(false, true)],
+            Mirrors::All => &[(true, false), (false, true), (true, true)],
+        }
+    }
+}
+
+/// The keypoint pairs of a class that the synthetic data's conventions
+/// order by handedness (see `affkp_data`'s augmentations), so that a mirror
+/// exchanges them: the contacts across a handle or a scoop's bowl (kp3 /
+/// kp4), a rim's two diameters (both pairs), a cylinder's ends across the
+/// line of sight (kp1 / kp2), and a two-faced head (a mallet's, kp1 / kp2;
+/// a hammer's back and face are named, but which a head has is not known
+/// at prediction time). Cut's spine / edge and blade ends are all named.
+pub const fn mirrored_pairs(affordance: Affordance) -> Symmetry {
+    match affordance {
+        Affordance::Grasp | Affordance::Scoop => Symmetry::Swap34,
+        Affordance::Contain => Symmetry::Both,
+        Affordance::Pound | Affordance::WrapGrasp => Symmetry::Swap12,
+        Affordance::Background | Affordance::Cut => Symmetry::None,
+    }
+}
+
+/// Test-time mirror averaging: `base` on the input and on its in-plane
+/// mirrors, with the answers mapped back and averaged point by point.
+///
+/// A left-right mirror flips the RGB image's columns, moves each pixel to
+/// `(W - 1 - u, v)` and each point and normal to `(-x, y, z)` (the camera
+/// of `affkp_data`'s flip augmentation, whose principal point moves to
+/// `W - 1 - cx`); an up-down mirror does the same to rows and `y`. Each
+/// run's points are put in the mirrored image's raster order (row by row,
+/// left to right, as a cloud sampled from that image comes: PointNet++'s
+/// ball query groups a ball's first points in index order, so a network
+/// trained on raster-ordered clouds expects it), and its answers are put
+/// back in the input's order with their offsets mirrored back. A keypoint pair that the data orders
+/// by handedness comes back exchanged: for each point, the pairs that
+/// [`mirrored_pairs`] names for the class the unmirrored run gives it are
+/// put in whichever order lies nearer to the unmirrored run's. Then the
+/// probabilities and the offsets of all runs are averaged. A network
+/// trained with flip augmentation answers every view alike in
+/// expectation; the average lowers the variance of its answers, as PVN3D
+/// and most segmentation networks do with flips at test time. It costs
+/// one run of `base` per view.
+///
+/// ```
+/// use affkp_model::{AffordanceNetwork, GroundTruthNetwork, Mirrors, MirroredNetwork, NetworkInput};
+/// use affkp_core::{CloudConfig, PointCloud};
+/// let sample = affkp_data::generate(&affkp_data::SceneConfig::with_size(80, 60)?, 3)?;
+/// let cloud = PointCloud::from_depth(&sample.depth, Some(&sample.rgb), &sample.camera,
+///     &CloudConfig { num_points: Some(300), min_valid: 50, ..CloudConfig::default() })?;
+/// let input = NetworkInput::from_cloud(&cloud, &sample.rgb)?;
+/// let truth = GroundTruthNetwork::new(sample);
+/// let averaged = MirroredNetwork::new(&truth, Mirrors::All).predict(&input)?;
+/// assert_eq!(averaged.probabilities.dim(), (300, 7));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct MirroredNetwork<'a> {
+    base: &'a dyn AffordanceNetwork,
+    mirrors: Mirrors,
+}
+
+impl<'a> MirroredNetwork<'a> {
+    /// `base` averaged over the views of `mirrors`.
+    pub fn new(base: &'a dyn AffordanceNetwork, mirrors: Mirrors) -> Self {
+        MirroredNetwork { base, mirrors }
+    }
+}
+
+/// `input` mirrored left-right and / or up-down (pixels must lie in the
+/// image: [`NetworkInput::validate`]).
+pub fn mirror_input(input: &NetworkInput, left_right: bool, up_down: bool) -> NetworkInput {
+    let (w, h) = input.rgb.size();
+    let mut rgb = input.rgb.as_array().view();
+    if left_right {
+        rgb.invert_axis(ndarray::Axis(1));
+    }
+    if up_down {
+        rgb.invert_axis(ndarray::Axis(0));
+    }
+    let rgb = affkp_core::RgbImage::from_array(rgb.as_standard_layout().into_owned())
+        .expect("a view of an RGB image keeps its three channels");
+    let mut points = input.points.clone();
+    let mut normals = input.normals.clone();
+    let mut pixels = input.pixels.clone();
+    for (flip, axis, size) in [(left_right, 0, w), (up_down, 1, h)] {
+        if flip {
+            points.column_mut(axis).mapv_inplace(|x| -x);
+            normals.column_mut(axis).mapv_inplace(|x| -x);
+            pixels
+                .column_mut(axis)
+                .mapv_inplace(|p| (size as u32 - 1).saturating_sub(p));
+        }
+    }
+    NetworkInput {
+        rgb,
+        points,
+        normals,
+        colors: input.colors.clone(),
+        pixels,
+    }
+}
+
+/// The squared distance between two offset rows.
+fn dist2(a: ndarray::ArrayView1<'_, f32>, b: ndarray::ArrayView1<'_, f32>) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+impl AffordanceNetwork for MirroredNetwork<'_> {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+        input.validate()?;
+        let n = input.len();
+        let reference = self.base.predict(input)?;
+        reference.validate(n)?;
+        let classes: Vec<Affordance> = reference
+            .probabilities
+            .axis_iter(ndarray::Axis(0))
+            .map(|row| {
+                let best = row
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, f32::NEG_INFINITY),
+                        |b, (k, &p)| if p > b.1 { (k, p) } else { b },
+                    )
+                    .0;
+                Affordance::ALL[best]
+            })
+            .collect();
+        let mut probabilities = reference.probabilities.clone();
+        let mut offsets = reference.offsets.clone();
+        for &(left_right, up_down) in self.mirrors.flips() {
+            let view = mirror_input(input, left_right, up_down);
+            // The mirrored view's points in its own raster order, as a
+            // cloud sampled from the mirrored image would come, then the
+            // answers back in the input's order.
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by_key(|&i| (view.pixels[[i, 1]], view.pixels[[i, 0]], i));
+            let view = NetworkInput {
+                rgb: view.rgb,
+                points: view.points.select(ndarray::Axis(0), &order),
+                normals: view.normals.select(ndarray::Axis(0), &order),
+                colors: view.colors.select(ndarray::Axis(0), &order),
+                pixels: view.pixels.select(ndarray::Axis(0), &order),
+            };
+            let q = self.base.predict(&view)?;
+            q.validate(n)?;
+            let mut p = Prediction {
+                probabilities: Array2::zeros((n, NUM_CLASSES)),
+                offsets: Array3::zeros((n, 4, 3)),
+            };
+            for (k, &i) in order.iter().enumerate() {
+                p.probabilities.row_mut(i).assign(&q.probabilities.row(k));
+                p.offsets
+                    .index_axis_mut(ndarray::Axis(0), i)
+                    .assign(&q.offsets.index_axis(ndarray::Axis(0), k));
+            }
+            for (flip, axis) in [(left_right, 0), (up_down, 1)] {
+                if flip {
+                    p.offsets
+                        .index_axis_mut(ndarray::Axis(2), axis)
+                        .mapv_inplace(|x| -x);
+                }
+            }
+            for ((want, mut got), &class) in reference
+                .offsets
+                .outer_iter()
+                .zip(p.offsets.outer_iter_mut())
+                .zip(&classes)
+            {
+                let pairs = mirrored_pairs(class);
+                for (a, b, allowed) in [
+                    (0, 1, matches!(pairs, Symmetry::Swap12 | Symmetry::Both)),
+                    (2, 3, matches!(pairs, Symmetry::Swap34 | Symmetry::Both)),
+                ] {
+                    if !allowed {
+                        continue;
+                    }
+                    let kept = dist2(want.row(a), got.row(a)) + dist2(want.row(b), got.row(b));
+                    let swapped = dist2(want.row(a), got.row(b)) + dist2(want.row(b), got.row(a));
+                    if swapped < kept {
+                        for c in 0..3 {
+                            got.swap([a, c], [b, c]);
+                        }
+                    }
+                }
+            }
+            probabilities += &p.probabilities;
+            offsets += &p.offsets;
+        }
+        let runs = (self.mirrors.flips().len() + 1) as f32;
+        probabilities /= runs;
+        offsets /= runs;
+        Ok(Prediction {
+            probabilities,
+            offsets,
+        })
+    }
+
+    fn name(&self) -> String {
+        let views = match self.mirrors {
+            Mirrors::LeftRight => "its left-right mirror",
+            Mirrors::UpDown => "its up-down mirror",
+            Mirrors::All => "its three mirrors",
+        };
+        format!("{} averaged with {views}", self.base.name())
     }
 }

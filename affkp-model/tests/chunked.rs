@@ -1,12 +1,14 @@
-//! `ChunkedNetwork`: a large cloud in disjoint chunks of a network's own
-//! size, answers stitched back in the input's order.
+//! The wrappers of a network: `ChunkedNetwork` (a large cloud in disjoint
+//! chunks of a network's own size, answers stitched back in the input's
+//! order) and `MirroredNetwork` (test-time mirror averaging).
 
 mod common;
 
 use std::sync::Mutex;
 
 use affkp_model::{
-    AffordanceNetwork, ChunkedNetwork, GroundTruthNetwork, ModelError, NetworkInput, Prediction,
+    AffordanceNetwork, ChunkedNetwork, GroundTruthNetwork, MirroredNetwork, Mirrors, ModelError,
+    NetworkInput, Prediction, mirror_input,
 };
 use ndarray::{Array2, Array3};
 use proptest::prelude::*;
@@ -136,5 +138,215 @@ proptest! {
         for c in &chunks {
             prop_assert!(c.windows(2).all(|w| w[0] < w[1]));
         }
+    }
+}
+
+// ---- MirroredNetwork: test-time mirror averaging ----
+
+/// Fixed keypoints (camera frame) that the two mirrors map onto the set:
+/// kp1, kp2 on the optical axis (each its own mirror image), kp3 and kp4
+/// at `(+-a, 0, z)` (the left-right mirror exchanges them, the up-down one
+/// keeps them).
+const KEYPOINTS: [[f32; 3]; 4] = [
+    [0.0, 0.0, 1.0],
+    [0.0, 0.0, 1.2],
+    [0.05, 0.0, 1.1],
+    [-0.05, 0.0, 1.1],
+];
+
+/// A mirror-equivariant network of one class: every point, in whatever view
+/// it is given, offsets to the fixed [`KEYPOINTS`].
+struct Fixed {
+    class: usize,
+}
+
+impl AffordanceNetwork for Fixed {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction, ModelError> {
+        let n = input.len();
+        let mut probabilities = Array2::zeros((n, 7));
+        probabilities.column_mut(self.class).fill(1.0);
+        let offsets = Array3::from_shape_fn((n, 4, 3), |(i, j, a)| {
+            KEYPOINTS[j][a] - input.points[[i, a]]
+        });
+        Ok(Prediction {
+            probabilities,
+            offsets,
+        })
+    }
+}
+
+#[test]
+fn a_mirror_moves_each_point_with_its_pixel_and_twice_is_the_identity() {
+    let x = input(500);
+    let (w, h) = x.rgb.size();
+    for (lr, ud) in [(true, false), (false, true), (true, true)] {
+        let m = mirror_input(&x, lr, ud);
+        for i in 0..x.len() {
+            let (u, v) = (x.pixels[[i, 0]], x.pixels[[i, 1]]);
+            let (u2, v2) = (m.pixels[[i, 0]], m.pixels[[i, 1]]);
+            assert_eq!(u2, if lr { w as u32 - 1 - u } else { u });
+            assert_eq!(v2, if ud { h as u32 - 1 - v } else { v });
+            // The colour under the point travels with it.
+            assert_eq!(
+                m.rgb.get(u2 as usize, v2 as usize),
+                x.rgb.get(u as usize, v as usize)
+            );
+            let sign = [
+                if lr { -1.0 } else { 1.0 },
+                if ud { -1.0 } else { 1.0 },
+                1.0,
+            ];
+            for (a, s) in sign.into_iter().enumerate() {
+                assert_eq!(m.points[[i, a]], s * x.points[[i, a]]);
+                assert_eq!(m.normals[[i, a]], s * x.normals[[i, a]]);
+                assert_eq!(m.colors[[i, a]], x.colors[[i, a]]);
+            }
+        }
+        assert_eq!(mirror_input(&m, lr, ud), x);
+    }
+}
+
+#[test]
+fn an_equivariant_network_answers_alike_once_the_handed_pair_is_put_back() {
+    // Grasp: kp3 / kp4 are ordered by handedness, so the left-right run's
+    // answer comes back with them exchanged and is put back in order.
+    let x = input(400);
+    let net = Fixed { class: 1 };
+    let plain = net.predict(&x).unwrap();
+    for mirrors in [Mirrors::LeftRight, Mirrors::UpDown, Mirrors::All] {
+        let avg = MirroredNetwork::new(&net, mirrors).predict(&x).unwrap();
+        assert_eq!(avg.probabilities, plain.probabilities);
+        for (a, b) in avg.offsets.iter().zip(&plain.offsets) {
+            assert!((a - b).abs() < 1e-6, "{mirrors:?}: {a} against {b}");
+        }
+    }
+}
+
+#[test]
+fn named_keypoints_are_averaged_as_they_come_back() {
+    // Cut names all four keypoints, so nothing is reordered: the left-right
+    // run's kp3 slot holds kp4, and the average of the two runs points at
+    // their midpoint (0, 0, 1.1); kp1, kp2 (on the axis) are unchanged.
+    let x = input(300);
+    let net = Fixed { class: 2 };
+    let avg = MirroredNetwork::new(&net, Mirrors::LeftRight)
+        .predict(&x)
+        .unwrap();
+    for i in 0..x.len() {
+        for (j, kp) in KEYPOINTS.into_iter().enumerate() {
+            let want = match j {
+                2 | 3 => [0.0, 0.0, 1.1],
+                _ => kp,
+            };
+            for (a, w) in want.into_iter().enumerate() {
+                let got = x.points[[i, a]] + avg.offsets[[i, j, a]];
+                assert!(
+                    (got - w).abs() < 1e-5,
+                    "point {i} kp{} axis {a}: {got}",
+                    j + 1
+                );
+            }
+        }
+    }
+}
+
+/// Grasp where a point lies right of the optical axis (x > 0), cut where
+/// it lies left: a network that is not mirror-equivariant.
+struct Sided;
+
+impl AffordanceNetwork for Sided {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction, ModelError> {
+        let n = input.len();
+        let mut probabilities = Array2::zeros((n, 7));
+        for i in 0..n {
+            probabilities[[i, if input.points[[i, 0]] > 0.0 { 1 } else { 2 }]] = 1.0;
+        }
+        Ok(Prediction {
+            probabilities,
+            offsets: Array3::zeros((n, 4, 3)),
+        })
+    }
+}
+
+#[test]
+fn probabilities_are_the_mean_of_the_views() {
+    let x = input(300);
+    let lr = MirroredNetwork::new(&Sided, Mirrors::LeftRight)
+        .predict(&x)
+        .unwrap();
+    // Up-down keeps each point's side: the average is the plain answer.
+    let ud = MirroredNetwork::new(&Sided, Mirrors::UpDown)
+        .predict(&x)
+        .unwrap();
+    let all = MirroredNetwork::new(&Sided, Mirrors::All)
+        .predict(&x)
+        .unwrap();
+    let plain = Sided.predict(&x).unwrap();
+    assert_eq!(ud.probabilities, plain.probabilities);
+    for i in 0..x.len() {
+        if x.points[[i, 0]] == 0.0 {
+            continue;
+        }
+        // Half the views see the point on each side.
+        for p in [&lr, &all] {
+            assert_eq!(p.probabilities[[i, 1]], 0.5);
+            assert_eq!(p.probabilities[[i, 2]], 0.5);
+        }
+    }
+}
+
+#[test]
+fn mirrored_inputs_are_checked_first() {
+    let mut x = input(100);
+    x.pixels[[7, 0]] = 10_000;
+    let err = MirroredNetwork::new(&Fixed { class: 1 }, Mirrors::All)
+        .predict(&x)
+        .unwrap_err();
+    assert!(
+        matches!(err, ModelError::PixelOutOfImage { index: 7, .. }),
+        "{err}"
+    );
+}
+
+/// Records whether every input it was given came in raster order (row by
+/// row, left to right).
+struct RasterCheck {
+    orders: Mutex<Vec<bool>>,
+}
+
+impl AffordanceNetwork for RasterCheck {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction, ModelError> {
+        let keys: Vec<(u32, u32)> = (0..input.len())
+            .map(|i| (input.pixels[[i, 1]], input.pixels[[i, 0]]))
+            .collect();
+        self.orders
+            .lock()
+            .unwrap()
+            .push(keys.windows(2).all(|w| w[0] <= w[1]));
+        Fixed { class: 1 }.predict(input)
+    }
+}
+
+#[test]
+fn each_view_reaches_the_network_in_its_own_raster_order() {
+    let x = input(400);
+    let keys: Vec<(u32, u32)> = (0..x.len())
+        .map(|i| (x.pixels[[i, 1]], x.pixels[[i, 0]]))
+        .collect();
+    assert!(
+        keys.windows(2).all(|w| w[0] <= w[1]),
+        "a depth image's cloud comes in raster order"
+    );
+    let net = RasterCheck {
+        orders: Mutex::new(Vec::new()),
+    };
+    let avg = MirroredNetwork::new(&net, Mirrors::All)
+        .predict(&x)
+        .unwrap();
+    assert_eq!(*net.orders.lock().unwrap(), vec![true; 4]);
+    // The answers went back to their points (offsets depend on the point).
+    let plain = Fixed { class: 1 }.predict(&x).unwrap();
+    for (a, b) in avg.offsets.iter().zip(&plain.offsets) {
+        assert!((a - b).abs() < 1e-6);
     }
 }
