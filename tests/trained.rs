@@ -179,3 +179,28 @@ fn the_shipped_model_runs_on_more_points_in_chunks_of_its_own() {
         assert!(r.points >= config.vote.min_points, "{r:?}");
     }
 }
+
+#[test]
+fn detect_with_mirrors_averages_the_model_over_the_views() {
+    use affkp::model::{AffordanceNetwork, MirroredNetwork, Mirrors};
+    use affkp::pipeline::model_vote_config;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/fakp-small");
+    let model = FakpModel::load(&dir).unwrap();
+    let config = DetectConfig {
+        num_points: model.config().num_points,
+        seed: 3,
+        vote: model_vote_config(&dir).unwrap(),
+        mirrors: Some(Mirrors::LeftRight),
+        ..DetectConfig::default()
+    };
+    let sample = scene(90_005);
+    let d = detect(&model, &sample.rgb, &sample.depth, &sample.camera, &config).unwrap();
+    let by_hand = MirroredNetwork::new(&model, Mirrors::LeftRight)
+        .predict(&d.input)
+        .unwrap();
+    assert_eq!(d.prediction, by_hand);
+    // The mirrored view is a second, different look: the average is not
+    // the plain answer.
+    assert_ne!(d.prediction, model.predict(&d.input).unwrap());
+    assert!(!d.regions.is_empty(), "no region on a fresh scene");
+}

@@ -55,6 +55,11 @@ pub struct Args {
     /// `num_points`; 0: the whole cloud at once).
     #[arg(long)]
     chunk: Option<usize>,
+    /// Test-time mirror averaging: the model also runs on the image's
+    /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
+    /// 2 or 4 runs).
+    #[arg(long, value_enum)]
+    mirrors: Option<MirrorsArg>,
 }
 
 /// The shipped model folder: `$AFFKP_MODEL`, else `models/fakp-small` of
@@ -160,6 +165,7 @@ pub fn run(args: Args) -> Result<()> {
     let config = DetectConfig {
         num_points,
         chunk_points: chunk_points(args.chunk, model.config().num_points, num_points),
+        mirrors: args.mirrors.map(Into::into),
         seed: args.seed,
         vote: vote_config(
             args.vote.as_deref(),

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use crate::detect::MirrorsArg;
 use affkp_metrics::{PckRule, write_pck_curves_png};
 use affkp_model::{
     AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MirroredNetwork, MixedNetwork,
@@ -69,9 +70,10 @@ pub struct Args {
     vote: Option<PathBuf>,
     /// Test-time mirror averaging: the model also runs on the image's
     /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
-    /// 2 or 4 runs per image).
-    #[arg(long, value_enum)]
-    mirrors: Option<crate::detect::MirrorsArg>,
+    /// 2 or 4 runs per image). Not with the ground truth, which answers
+    /// from the unmirrored sample's pixels.
+    #[arg(long, value_enum, conflicts_with = "network")]
+    mirrors: Option<MirrorsArg>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
@@ -149,7 +151,7 @@ pub fn run(args: Args) -> Result<()> {
             None => net,
         };
         let mirrored;
-        let net = match args.mirrors.filter(|_| model.is_some()) {
+        let net = match args.mirrors {
             Some(m) => {
                 mirrored = MirroredNetwork::new(net, m.into());
                 &mirrored as &dyn AffordanceNetwork
@@ -170,8 +172,14 @@ pub fn run(args: Args) -> Result<()> {
     affkp_core::write_json(args.out.join("report.json"), &report.to_json())?;
     affkp_core::write_bytes(args.out.join("report.md"), markdown.as_bytes())?;
     write_pck_curves_png(&kp, PckRule::Mean, &args.out.join("pck.png"))?;
+    let views = match args.mirrors {
+        None => "",
+        Some(MirrorsArg::LeftRight) => ", averaged with its left-right mirror",
+        Some(MirrorsArg::UpDown) => ", averaged with its up-down mirror",
+        Some(MirrorsArg::All) => ", averaged with its three mirrors",
+    };
     crate::output::print(format!(
-        "{} samples scored ({} skipped) with {}\n\n{markdown}",
+        "{} samples scored ({} skipped) with {}{views}\n\n{markdown}",
         eval.gt.len(),
         eval.skipped.len(),
         match (&model, args.oracle) {

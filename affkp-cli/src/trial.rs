@@ -50,7 +50,7 @@ use affkp_sim::{
     hand_waypoints, run_trial, save_trial_png,
 };
 use affkp_vote::VoteConfig;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 use crate::eval::NetworkArg;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -111,6 +111,11 @@ pub struct Args {
     /// `num_points`; 0: the whole cloud at once).
     #[arg(long)]
     chunk: Option<usize>,
+    /// Test-time mirror averaging: the model also runs on the image's
+    /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
+    /// 2 or 4 runs; not with `--network ground-truth`).
+    #[arg(long, value_enum)]
+    mirrors: Option<crate::detect::MirrorsArg>,
     /// Output folder (created): trials.jsonl, summary.md, trial-K.png.
     #[arg(long)]
     out: PathBuf,
@@ -238,6 +243,7 @@ fn one_trial(
                     m.config().num_points,
                     args.points,
                 ),
+                mirrors: args.mirrors.map(Into::into),
                 ..DetectConfig::default()
             };
             let d = detect(m, &sample.rgb, &sample.depth, &sample.camera, &config)?;
@@ -343,6 +349,9 @@ pub fn run(args: Args) -> Result<()> {
         "a run of trials stays bounded",
     )?;
     crate::output::check_points(args.points)?;
+    if args.network == NetworkArg::GroundTruth && args.mirrors.is_some() {
+        bail!("--mirrors averages a model's views; the ground truth has none to average");
+    }
     let net = match args.network {
         NetworkArg::GroundTruth => None,
         NetworkArg::Fakp => Some(crate::detect::load(args.model.as_deref())?),

@@ -270,6 +270,59 @@ fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--points"));
 }
 
+/// `--mirrors`: the model's answers averaged over the image's mirrors
+/// differ from its plain answers and name the views; the ground truth
+/// cannot be mirrored.
+#[test]
+fn eval_averages_the_model_over_mirrors() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = test_set(dir.path(), 1, 80);
+    let run = |extra: &[&str], name: &str| {
+        let out = dir.path().join(name);
+        let o = affkp()
+            .args(["eval", "--data"])
+            .arg(&data)
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let r = o.status.success().then(|| {
+            serde_json::from_str::<serde_json::Value>(
+                &std::fs::read_to_string(out.join("report.json")).unwrap(),
+            )
+            .unwrap()
+        });
+        (r, o)
+    };
+    let (plain, _) = run(&[], "plain");
+    let (mirrored, o) = run(&["--mirrors", "left-right"], "mirrored");
+    let (plain, mirrored) = (plain.unwrap(), mirrored.unwrap());
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("left-right mirror"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // Same points, same truth: the same number of offset pairs, other
+    // predicted lengths.
+    let lengths = |r: &serde_json::Value, key: &str| -> Vec<f64> {
+        r["offset_lengths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b[key].as_f64().unwrap_or(f64::NAN))
+            .collect()
+    };
+    assert_eq!(lengths(&plain, "count"), lengths(&mirrored, "count"));
+    assert_ne!(
+        lengths(&plain, "predicted_mean_m"),
+        lengths(&mirrored, "predicted_mean_m")
+    );
+    let (none, o) = run(&["--network", "ground-truth", "--mirrors", "all"], "gt");
+    assert!(none.is_none());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--mirrors"));
+}
+
 /// `--oracle`: the true labels with the model's offsets score the true
 /// labels' wFb; the model's labels with the true offsets keep the model's
 /// wFb; with `--network ground-truth` it is refused.

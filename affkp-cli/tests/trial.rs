@@ -121,6 +121,23 @@ fn bad_trial_arguments_fail_clearly() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--trials"));
+    // Mirror averaging needs a model: the truth has no views to average.
+    let o = affkp()
+        .args([
+            "trial",
+            "--task",
+            "cut",
+            "--trials",
+            "1",
+            "--mirrors",
+            "all",
+        ])
+        .args(["--network", "ground-truth", "--out"])
+        .arg(dir.path().join("o4"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--mirrors"));
     for points in ["0", "4194305"] {
         let o = affkp()
             .args([
