@@ -398,15 +398,35 @@ pub const fn mirrored_pairs(affordance: Affordance) -> Symmetry {
 /// one run of `base` per view.
 ///
 /// ```
-/// use affkp_model::{AffordanceNetwork, GroundTruthNetwork, Mirrors, MirroredNetwork, NetworkInput};
+/// use affkp_model::{AffordanceNetwork, MirroredNetwork, Mirrors, ModelError, NetworkInput, Prediction};
 /// use affkp_core::{CloudConfig, PointCloud};
+/// use ndarray::{Array2, Array3};
+///
+/// /// Every point grasp, its four keypoints at (0, 0, 1) on the optical
+/// /// axis: an answer that every mirror maps onto itself.
+/// struct OnAxis;
+///
+/// impl AffordanceNetwork for OnAxis {
+///     fn predict(&self, x: &NetworkInput) -> Result<Prediction, ModelError> {
+///         let n = x.len();
+///         let mut probabilities = Array2::zeros((n, 7));
+///         probabilities.column_mut(1).fill(1.0);
+///         let offsets = Array3::from_shape_fn((n, 4, 3), |(i, _, a)| {
+///             [0.0, 0.0, 1.0][a] - x.points[[i, a]]
+///         });
+///         Ok(Prediction { probabilities, offsets })
+///     }
+/// }
+///
 /// let sample = affkp_data::generate(&affkp_data::SceneConfig::with_size(80, 60)?, 3)?;
 /// let cloud = PointCloud::from_depth(&sample.depth, Some(&sample.rgb), &sample.camera,
 ///     &CloudConfig { num_points: Some(300), min_valid: 50, ..CloudConfig::default() })?;
 /// let input = NetworkInput::from_cloud(&cloud, &sample.rgb)?;
-/// let truth = GroundTruthNetwork::new(sample);
-/// let averaged = MirroredNetwork::new(&truth, Mirrors::All).predict(&input)?;
-/// assert_eq!(averaged.probabilities.dim(), (300, 7));
+/// let plain = OnAxis.predict(&input)?;
+/// // Four runs (the image, both mirrors, the half turn), averaged.
+/// let averaged = MirroredNetwork::new(&OnAxis, Mirrors::All).predict(&input)?;
+/// assert_eq!(averaged.probabilities, plain.probabilities);
+/// assert!(averaged.offsets.iter().zip(&plain.offsets).all(|(a, b)| (a - b).abs() < 1e-6));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct MirroredNetwork<'a> {
