@@ -28,6 +28,12 @@
 //! structure sized for a 2-core CPU). `geometry: false` and `rgb: false`
 //! are the fusion ablations.
 //!
+//! Wrappers of any [`AffordanceNetwork`]: [`ChunkedNetwork`] runs a cloud
+//! larger than the network was trained on in chunks of its own size,
+//! [`MirroredNetwork`] averages it over the image's mirrors (test-time
+//! augmentation), and [`MixedNetwork`] swaps one of its outputs for
+//! another network's (oracle ablations).
+//!
 //! # Example
 //!
 //! A small network predicts for a synthetic scene, and the ground-truth
