@@ -1,7 +1,7 @@
 //! FAKP-Net speed: forward per 640x480 frame (points + RGB resize + both
 //! branches + fusion + heads) and one training step per sample, for the
 //! `small` and `paper` configs and the shipped model (`models/fakp-small`,
-//! also with `up_skips` grafted on),
+//! also with `up_skips` grafted on, and averaged over its mirrors),
 //! on the CPU (Flex backend, all cores).
 //!
 //! `cargo bench -p affkp-model --bench network`
@@ -9,9 +9,25 @@
 use affkp_core::CloudConfig;
 use affkp_data::{ExampleConfig, SceneConfig, generate, training_example};
 use affkp_model::{
-    AffordanceNetwork, ChunkedNetwork, FakpConfig, FakpModel, FakpNet, NetworkInput, Trainer,
-    default_device,
+    AffordanceNetwork, ChunkedNetwork, FakpConfig, FakpModel, FakpNet, MirroredNetwork, Mirrors,
+    ModelError, NetworkInput, Prediction, Trainer, default_device,
 };
+use ndarray::{Array2, Array3};
+
+/// A network that costs nothing: what [`MirroredNetwork`] adds around one.
+struct Free;
+
+impl AffordanceNetwork for Free {
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction, ModelError> {
+        let n = input.len();
+        let mut probabilities = Array2::zeros((n, 7));
+        probabilities.column_mut(1).fill(1.0);
+        Ok(Prediction {
+            probabilities,
+            offsets: Array3::zeros((n, 4, 3)),
+        })
+    }
+}
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn example(n: usize) -> affkp_data::TrainingExample {
@@ -83,6 +99,22 @@ fn bench(c: &mut Criterion) {
                 shipped.num_points, shipped.image_width, shipped.image_height
             ),
             |b| b.iter(|| model.predict(&input).unwrap()),
+        );
+        // Averaged over the image and its three mirrors (`--mirrors all`):
+        // four forwards, plus the mirroring, reordering and averaging that
+        // `mirror_overhead` measures alone.
+        let mirrored = MirroredNetwork::new(&model, Mirrors::All);
+        g.bench_function(
+            format!(
+                "forward_shipped_mirrors_all_{}pts_{}x{}",
+                shipped.num_points, shipped.image_width, shipped.image_height
+            ),
+            |b| b.iter(|| mirrored.predict(&input).unwrap()),
+        );
+        let free = MirroredNetwork::new(&Free, Mirrors::All);
+        g.bench_function(
+            format!("mirror_overhead_all_{}pts_640x480", shipped.num_points),
+            |b| b.iter(|| free.predict(&input).unwrap()),
         );
         // The same with `up_skips` grafted on: what the skips cost.
         let (net, skips) = model.net().clone().graft_up_skips(&shipped).unwrap();
