@@ -393,9 +393,10 @@ pub const fn mirrored_pairs(affordance: Affordance) -> Symmetry {
 /// put in whichever order lies nearer to the unmirrored run's. Then the
 /// probabilities and the offsets of all runs are averaged. A network
 /// trained with flip augmentation answers every view alike in
-/// expectation; the average lowers the variance of its answers, as PVN3D
-/// and most segmentation networks do with flips at test time. It costs
-/// one run of `base` per view.
+/// expectation; the average lowers the variance of its answers (flip
+/// test-time augmentation, common with segmentation networks; PVN3D and
+/// the FAKP-Net paper report single views). It costs one run of `base`
+/// per view.
 ///
 /// ```
 /// use affkp_model::{AffordanceNetwork, MirroredNetwork, Mirrors, ModelError, NetworkInput, Prediction};
@@ -441,9 +442,13 @@ impl<'a> MirroredNetwork<'a> {
     }
 }
 
-/// `input` mirrored left-right and / or up-down (pixels must lie in the
-/// image: [`NetworkInput::validate`]).
-pub fn mirror_input(input: &NetworkInput, left_right: bool, up_down: bool) -> NetworkInput {
+/// `input` mirrored left-right and / or up-down, its points in the same
+/// order.
+///
+/// # Errors
+/// Those of [`NetworkInput::validate`] (a pixel outside the image, say).
+pub fn mirror_input(input: &NetworkInput, left_right: bool, up_down: bool) -> Result<NetworkInput> {
+    input.validate()?;
     let (w, h) = input.rgb.size();
     let mut rgb = input.rgb.as_array().view();
     if left_right {
@@ -453,7 +458,7 @@ pub fn mirror_input(input: &NetworkInput, left_right: bool, up_down: bool) -> Ne
         rgb.invert_axis(ndarray::Axis(0));
     }
     let rgb = affkp_core::RgbImage::from_array(rgb.as_standard_layout().into_owned())
-        .expect("a view of an RGB image keeps its three channels");
+        .map_err(|e| ModelError::InvalidConfig(format!("mirroring the RGB image: {e}")))?;
     let mut points = input.points.clone();
     let mut normals = input.normals.clone();
     let mut pixels = input.pixels.clone();
@@ -463,16 +468,16 @@ pub fn mirror_input(input: &NetworkInput, left_right: bool, up_down: bool) -> Ne
             normals.column_mut(axis).mapv_inplace(|x| -x);
             pixels
                 .column_mut(axis)
-                .mapv_inplace(|p| (size as u32 - 1).saturating_sub(p));
+                .mapv_inplace(|p| (size as u32).saturating_sub(1).saturating_sub(p));
         }
     }
-    NetworkInput {
+    Ok(NetworkInput {
         rgb,
         points,
         normals,
         colors: input.colors.clone(),
         pixels,
-    }
+    })
 }
 
 /// The squared distance between two offset rows.
@@ -504,7 +509,7 @@ impl AffordanceNetwork for MirroredNetwork<'_> {
         let mut probabilities = reference.probabilities.clone();
         let mut offsets = reference.offsets.clone();
         for &(left_right, up_down) in self.mirrors.flips() {
-            let view = mirror_input(input, left_right, up_down);
+            let view = mirror_input(input, left_right, up_down)?;
             // The mirrored view's points in its own raster order, as a
             // cloud sampled from the mirrored image would come, then the
             // answers back in the input's order.

@@ -180,7 +180,7 @@ fn a_mirror_moves_each_point_with_its_pixel_and_twice_is_the_identity() {
     let x = input(500);
     let (w, h) = x.rgb.size();
     for (lr, ud) in [(true, false), (false, true), (true, true)] {
-        let m = mirror_input(&x, lr, ud);
+        let m = mirror_input(&x, lr, ud).unwrap();
         for i in 0..x.len() {
             let (u, v) = (x.pixels[[i, 0]], x.pixels[[i, 1]]);
             let (u2, v2) = (m.pixels[[i, 0]], m.pixels[[i, 1]]);
@@ -202,7 +202,7 @@ fn a_mirror_moves_each_point_with_its_pixel_and_twice_is_the_identity() {
                 assert_eq!(m.colors[[i, a]], x.colors[[i, a]]);
             }
         }
-        assert_eq!(mirror_input(&m, lr, ud), x);
+        assert_eq!(mirror_input(&m, lr, ud).unwrap(), x);
     }
 }
 
