@@ -3,7 +3,7 @@
 //! ```text
 //! cargo run --release --example pipeline [-- [--seed S] [--out DIR] [--model DIR]
 //!     [--network fakp|ground-truth] [--timings] [--extrinsic T.json]
-//!     [--rgb RGB --depth DEPTH --camera CAMERA.json]]
+//!     [--rgb RGB --depth DEPTH --camera CAMERA.json] [--mirrors left-right|up-down|all]]
 //! ```
 //!
 //! 1. **Scene** (affkp-data): by default a seeded table-top scene (a knife,
@@ -47,7 +47,7 @@ use affkp::franka::{
     Perceived, PlanConfig, Q_READY, Robot, Scene as CollisionScene, Task, plan_task_in_scene,
 };
 use affkp::metrics::{GtImage, PckRule, PredImage, Report, WfbAccumulator, evaluate_keypoints};
-use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork};
+use affkp::model::{AffordanceNetwork, FakpModel, GroundTruthNetwork, Mirrors};
 use affkp::nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use affkp::pipeline::{
     DetectConfig, detect, draw_overlay, frames_in_base, labelled_cloud, model_vote_config,
@@ -77,7 +77,8 @@ fn default_base_from_camera() -> Isometry3<f64> {
 }
 
 const USAGE: &str = "usage: pipeline [--seed S] [--out DIR] [--model DIR] [--network fakp|ground-truth] \
-[--timings] [--extrinsic T.json] [--rgb RGB --depth DEPTH --camera CAMERA.json [--depth-scale-m S]]";
+[--timings] [--extrinsic T.json] [--rgb RGB --depth DEPTH --camera CAMERA.json [--depth-scale-m S]] \
+[--mirrors left-right|up-down|all]";
 
 #[derive(Default)]
 struct Options {
@@ -91,6 +92,7 @@ struct Options {
     depth: Option<PathBuf>,
     depth_scale_m: Option<f64>,
     camera: Option<PathBuf>,
+    mirrors: Option<Mirrors>,
 }
 
 fn options() -> Result<Options, String> {
@@ -123,6 +125,18 @@ fn options() -> Result<Options, String> {
                         .map_err(|e| format!("--depth-scale-m: {e}"))?,
                 )
             }
+            "--mirrors" => {
+                o.mirrors = Some(match value()?.as_str() {
+                    "left-right" => Mirrors::LeftRight,
+                    "up-down" => Mirrors::UpDown,
+                    "all" => Mirrors::All,
+                    other => {
+                        return Err(format!(
+                            "--mirrors {other:?}: allowed: left-right, up-down, all"
+                        ));
+                    }
+                })
+            }
             "-h" | "--help" => return Err(USAGE.into()),
             other => return Err(format!("unknown argument {other:?}; {USAGE}")),
         }
@@ -133,6 +147,9 @@ fn options() -> Result<Options, String> {
         .count();
     if user != 0 && user != 3 {
         return Err("--rgb, --depth and --camera go together".into());
+    }
+    if o.ground_truth && o.mirrors.is_some() {
+        return Err("--mirrors averages a model's views; the ground truth has none".into());
     }
     if user == 3 && o.ground_truth {
         return Err(
@@ -258,6 +275,7 @@ fn run() -> Result<(), Box<dyn std::error::Error>> {
         num_points: points,
         seed: opt.seed,
         vote,
+        mirrors: opt.mirrors,
         ..DetectConfig::default()
     };
     let d = detect(
