@@ -270,6 +270,27 @@ fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--points"));
 }
 
+/// `affkp eval --data DATA EXTRA --out OUT`: its report.json (when it
+/// succeeded) and its output.
+fn eval(
+    data: &Path,
+    extra: &[&str],
+    out: &Path,
+) -> (Option<serde_json::Value>, std::process::Output) {
+    let o = affkp()
+        .args(["eval", "--data"])
+        .arg(data)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let r = o.status.success().then(|| {
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+    });
+    (r, o)
+}
+
 /// `--mirrors`: the model's answers averaged over the image's mirrors
 /// differ from its plain answers and name the views; the ground truth
 /// cannot be mirrored.
@@ -277,24 +298,7 @@ fn eval_runs_a_model_on_more_points_than_it_was_trained_with() {
 fn eval_averages_the_model_over_mirrors() {
     let dir = tempfile::tempdir().unwrap();
     let data = test_set(dir.path(), 1, 80);
-    let run = |extra: &[&str], name: &str| {
-        let out = dir.path().join(name);
-        let o = affkp()
-            .args(["eval", "--data"])
-            .arg(&data)
-            .args(extra)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let r = o.status.success().then(|| {
-            serde_json::from_str::<serde_json::Value>(
-                &std::fs::read_to_string(out.join("report.json")).unwrap(),
-            )
-            .unwrap()
-        });
-        (r, o)
-    };
+    let run = |extra: &[&str], name: &str| eval(&data, extra, &dir.path().join(name));
     let (plain, _) = run(&[], "plain");
     let (mirrored, o) = run(&["--mirrors", "left-right"], "mirrored");
     let (plain, mirrored) = (plain.unwrap(), mirrored.unwrap());
@@ -331,19 +335,9 @@ fn eval_oracle_swaps_one_output_for_the_truth() {
     let dir = tempfile::tempdir().unwrap();
     let data = test_set(dir.path(), 1, 79);
     let report = |extra: &[&str], name: &str| {
-        let out = dir.path().join(name);
-        let o = affkp()
-            .args(["eval", "--data"])
-            .arg(&data)
-            .args(extra)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
+        let (r, o) = eval(&data, extra, &dir.path().join(name));
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let r: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap())
-                .unwrap();
+        let r = r.unwrap();
         (
             r["wfb"]["mean"].as_f64().unwrap(),
             String::from_utf8_lossy(&o.stdout).into_owned(),
