@@ -70,9 +70,9 @@ pub struct Args {
     vote: Option<PathBuf>,
     /// Test-time mirror averaging: the model also runs on the image's
     /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
-    /// 2 or 4 runs per image). Not with the ground truth, which answers
-    /// from the unmirrored sample's pixels.
-    #[arg(long, value_enum, conflicts_with = "network")]
+    /// 2 or 4 runs per image). Not with the ground truth or an oracle,
+    /// whose truth answers from the unmirrored sample's pixels.
+    #[arg(long, value_enum, conflicts_with_all = ["network", "oracle"])]
     mirrors: Option<MirrorsArg>,
     /// Score at most this many samples (0 = all).
     #[arg(long, default_value_t = 0)]

@@ -292,8 +292,8 @@ fn eval(
 }
 
 /// `--mirrors`: the model's answers averaged over the image's mirrors
-/// differ from its plain answers and name the views; the ground truth
-/// cannot be mirrored.
+/// differ from its plain answers and name the views; the ground truth and
+/// the oracles cannot be mirrored.
 #[test]
 fn eval_averages_the_model_over_mirrors() {
     let dir = tempfile::tempdir().unwrap();
@@ -323,6 +323,9 @@ fn eval_averages_the_model_over_mirrors() {
         lengths(&mirrored, "predicted_mean_m")
     );
     let (none, o) = run(&["--network", "ground-truth", "--mirrors", "all"], "gt");
+    assert!(none.is_none());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--mirrors"));
+    let (none, o) = run(&["--oracle", "labels", "--mirrors", "all"], "oracle");
     assert!(none.is_none());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--mirrors"));
 }
