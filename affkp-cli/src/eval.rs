@@ -172,12 +172,9 @@ pub fn run(args: Args) -> Result<()> {
     affkp_core::write_json(args.out.join("report.json"), &report.to_json())?;
     affkp_core::write_bytes(args.out.join("report.md"), markdown.as_bytes())?;
     write_pck_curves_png(&kp, PckRule::Mean, &args.out.join("pck.png"))?;
-    let views = match args.mirrors {
-        None => "",
-        Some(MirrorsArg::LeftRight) => ", averaged with its left-right mirror",
-        Some(MirrorsArg::UpDown) => ", averaged with its up-down mirror",
-        Some(MirrorsArg::All) => ", averaged with its three mirrors",
-    };
+    let views = args.mirrors.map_or(String::new(), |m| {
+        format!(", averaged with {}", affkp_model::Mirrors::from(m).views())
+    });
     crate::output::print(format!(
         "{} samples scored ({} skipped) with {}{views}\n\n{markdown}",
         eval.gt.len(),

@@ -350,6 +350,16 @@ pub enum Mirrors {
 }
 
 impl Mirrors {
+    /// The views besides the image, for reports: "its left-right mirror",
+    /// "its up-down mirror" or "its three mirrors".
+    pub const fn views(self) -> &'static str {
+        match self {
+            Mirrors::LeftRight => "its left-right mirror",
+            Mirrors::UpDown => "its up-down mirror",
+            Mirrors::All => "its three mirrors",
+        }
+    }
+
     /// The mirrored runs, as (left-right, up-down) flags.
     pub const fn flips(self) -> &'static [(bool, bool)] {
         match self {
@@ -577,11 +587,10 @@ impl AffordanceNetwork for MirroredNetwork<'_> {
     }
 
     fn name(&self) -> String {
-        let views = match self.mirrors {
-            Mirrors::LeftRight => "its left-right mirror",
-            Mirrors::UpDown => "its up-down mirror",
-            Mirrors::All => "its three mirrors",
-        };
-        format!("{} averaged with {views}", self.base.name())
+        format!(
+            "{} averaged with {}",
+            self.base.name(),
+            self.mirrors.views()
+        )
     }
 }
