@@ -27,7 +27,7 @@ use affkp_core::{Affordance, CloudConfig};
 use affkp_data::{Augment, ExampleConfig, TrainingExample, mix, training_example};
 use affkp_model::{
     FakpConfig, FakpModel, FakpNet, LossConfig, LrSchedule, NUM_CLASSES, OffsetNormalisation,
-    OffsetSymmetry, Trainer, default_device, parse_config, prior_correction, save_model,
+    OffsetSymmetry, SideTally, Trainer, default_device, parse_config, prior_correction, save_model,
 };
 use affkp_vote::VoteConfig;
 use anyhow::{Context, Result, bail};
@@ -142,6 +142,12 @@ pub struct Args {
     /// without it).
     #[arg(long)]
     foreground_share: Option<f64>,
+    /// The weight of the side head's loss (a binary cross-entropy per
+    /// keypoint pair, `affkp_model::loss::side_loss`) in the total; only
+    /// for a --config with `side_head` (which --init grafts, freshly
+    /// initialised, onto a model trained without one).
+    #[arg(long, default_value_t = affkp_model::loss::SIDE_WEIGHT)]
+    side_weight: f32,
 }
 
 /// `--offset-norm`.
@@ -181,6 +187,7 @@ impl Args {
                 }
                 w
             },
+            side_weight: self.side_weight,
         }
     }
 }
@@ -507,11 +514,18 @@ pub fn run(args: Args) -> Result<()> {
                         dir.display()
                     );
                 }
+                if let Some(widths) = &grafts.side_head {
+                    (net, now) = net.graft_side_head(&now, widths, trainer.device())?;
+                    eprintln!(
+                        "--init {}: side head {widths:?} added (fresh weights; the other outputs start as they were)",
+                        dir.display()
+                    );
+                }
                 debug_assert_eq!(now, weightless_as(&config, &init_config));
                 *trainer.net_mut() = net;
             } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz or up_skips turned on, shuffle_points and the image size)",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz or up_skips turned on, a side_head added, shuffle_points, orient_by_sides and the image size)",
                     dir.display(),
                     init_config.name,
                     config.name,
@@ -594,6 +608,7 @@ pub fn run(args: Args) -> Result<()> {
         );
         bar.set_prefix(format!("{epoch}/{}", args.epochs));
         let (mut sum, mut sum_sem, mut sum_kp, mut count) = (0.0, 0.0, 0.0, 0usize);
+        let mut sum_side = 0.0;
         let mut prior = PriorCounts::default();
         let mut skipped = 0usize;
         let mut lr = schedule.at(state.step);
@@ -642,9 +657,15 @@ pub fn run(args: Args) -> Result<()> {
             sum += l.total * nb as f64;
             sum_sem += l.semantic * nb as f64;
             sum_kp += l.keypoints * nb as f64;
+            sum_side += l.sides * nb as f64;
             count += nb;
+            let side = if config.side_head.is_some() {
+                format!(", side {:.4}", sum_side / count as f64)
+            } else {
+                String::new()
+            };
             bar.set_message(format!(
-                "loss {:.4} (sem {:.5}, kp {:.4}) lr {lr:.1e}",
+                "loss {:.4} (sem {:.5}, kp {:.4}{side}) lr {lr:.1e}",
                 sum / count as f64,
                 sum_sem / count as f64,
                 sum_kp / count as f64
@@ -662,6 +683,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         let model = FakpModel::new(infer_config.clone(), trainer.net(), default_device());
         let mut eval = Evaluation::new();
+        let mut sides = SideTally::default();
         let vote_config = VoteConfig::default();
         let vbar = ProgressBar::new(val_idx.len() as u64);
         vbar.set_style(
@@ -672,7 +694,13 @@ pub fn run(args: Args) -> Result<()> {
             let item: &Item = &sources.items[i];
             let name = sources.name(item);
             match sources.read(item) {
-                Ok(s) => eval.add(&name, &s, &model, config.num_points, &vote_config)?,
+                Ok(s) => {
+                    eval.add(&name, &s, &model, config.num_points, &vote_config)?;
+                    if config.side_head.is_some() {
+                        tally_sides(&mut sides, &s, &model, config.num_points, i as u64)
+                            .with_context(|| format!("validation sample {name}"))?;
+                    }
+                }
                 Err(e) => vbar.suspend(|| eprintln!("skipping validation sample {name}: {e:#}")),
             }
             vbar.inc(1);
@@ -723,6 +751,8 @@ pub fn run(args: Args) -> Result<()> {
             "train_loss": sum / count.max(1) as f64,
             "train_loss_sem": sum_sem / count.max(1) as f64,
             "train_loss_kp": sum_kp / count.max(1) as f64,
+            "train_loss_side": config.side_head.as_ref().map(|_| sum_side / count.max(1) as f64),
+            "val_side": config.side_head.as_ref().map(|_| side_json(&sides)),
             "val_wfb_mean": report.wfb.mean(),
             "val_pck_mean": pck,
             "val_nmse_mean": report.nmse.mean(),
@@ -775,6 +805,61 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
+/// Adds the side head's answers on one validation sample (its points
+/// sampled as validation samples them, no augmentation) to `tally`.
+fn tally_sides(
+    tally: &mut SideTally,
+    sample: &affkp_data::Sample,
+    model: &FakpModel,
+    num_points: usize,
+    seed: u64,
+) -> Result<()> {
+    let cfg = ExampleConfig {
+        cloud: CloudConfig {
+            num_points: Some(num_points),
+            ..CloudConfig::default()
+        },
+        augment: Augment::default(),
+        foreground_share: None,
+    };
+    let e = training_example(sample, &cfg, seed)?;
+    let input = affkp_model::NetworkInput::from_example(&e);
+    let (_, Some(p)) = model.predict_with_sides(&input)? else {
+        return Ok(());
+    };
+    let offsets: Vec<f32> = e.offsets.iter().copied().collect();
+    for (i, &r) in e.region.iter().enumerate() {
+        let Some(g) = usize::try_from(r)
+            .ok()
+            .and_then(|k| e.sample.regions.get(k))
+        else {
+            continue;
+        };
+        tally.add(
+            [p[[i, 0]], p[[i, 1]]],
+            &offsets[i * 12..i * 12 + 12],
+            e.labels[i],
+            g.symmetry,
+        );
+    }
+    Ok(())
+}
+
+/// The side head's validation accuracy per class (per cent, `null` where
+/// no pair was counted) and its mean over the classes counted.
+fn side_json(t: &SideTally) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    let mut acc = Vec::new();
+    for a in Affordance::FOREGROUND {
+        let v = t.percent(a.index());
+        acc.extend(v);
+        m.insert(a.name().to_string(), serde_json::json!(v));
+    }
+    let mean = (!acc.is_empty()).then(|| acc.iter().sum::<f64>() / acc.len() as f64);
+    m.insert("mean".into(), serde_json::json!(mean));
+    serde_json::Value::Object(m)
+}
+
 fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:.digits$}"))
 }
@@ -792,6 +877,7 @@ fn same_weights(a: &FakpConfig, b: &FakpConfig) -> bool {
 fn weightless_as(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
     FakpConfig {
         shuffle_points: like.shuffle_points,
+        orient_by_sides: like.orient_by_sides,
         image_width: like.image_width,
         image_height: like.image_height,
         ..c.clone()
@@ -799,12 +885,14 @@ fn weightless_as(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
 }
 
 /// Which options `--init` turns on to make `from` into `to`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 struct Grafts {
     /// [`FakpConfig::fp_rel_xyz`].
     fp_rel_xyz: bool,
     /// [`FakpConfig::up_skips`].
     up_skips: bool,
+    /// [`FakpConfig::side_head`]: the widths of the head to add.
+    side_head: Option<Vec<usize>>,
 }
 
 /// `Some` when `to` is `from` with [`FakpConfig::fp_rel_xyz`] and / or
@@ -815,6 +903,11 @@ fn grafts(from: &FakpConfig, to: &FakpConfig) -> Option<Grafts> {
     let g = Grafts {
         fp_rel_xyz: !on(from.fp_rel_xyz) && on(to.fp_rel_xyz),
         up_skips: !on(from.up_skips) && on(to.up_skips),
+        side_head: from
+            .side_head
+            .is_none()
+            .then(|| to.side_head.clone())
+            .flatten(),
     };
     let mut widened = from.clone();
     if g.fp_rel_xyz {
@@ -823,5 +916,8 @@ fn grafts(from: &FakpConfig, to: &FakpConfig) -> Option<Grafts> {
     if g.up_skips {
         widened.up_skips = to.up_skips;
     }
-    ((g.fp_rel_xyz || g.up_skips) && widened == *to).then_some(g)
+    if g.side_head.is_some() {
+        widened.side_head.clone_from(&to.side_head);
+    }
+    ((g.fp_rel_xyz || g.up_skips || g.side_head.is_some()) && widened == *to).then_some(g)
 }

@@ -356,7 +356,7 @@ fn a_corrupt_sample_is_skipped_and_named() {
 }
 
 #[test]
-fn init_widens_a_model_trained_without_fp_rel_xyz_or_up_skips() {
+fn init_widens_a_model_trained_without_fp_rel_xyz_up_skips_or_a_side_head() {
     let dir = tempfile::tempdir().unwrap();
     let (data, wide_config) = setup(dir.path());
     let mut c = affkp_model::read_config(&wide_config).unwrap();
@@ -404,6 +404,38 @@ fn init_widens_a_model_trained_without_fp_rel_xyz_or_up_skips() {
     );
     let best = affkp_model::FakpModel::load(&skipped.join("best")).unwrap();
     assert_eq!(best.config().up_skips, Some(true));
+    // A side head added to the trained model, freshly initialised; its
+    // loss and validation accuracy go into metrics.jsonl.
+    let mut sided = affkp_model::read_config(&wide_config).unwrap();
+    sided.side_head = Some(vec![16]);
+    let sided_config = dir.path().join("sided.json");
+    std::fs::write(&sided_config, serde_json::to_string(&sided).unwrap()).unwrap();
+    let sided_out = dir.path().join("sided");
+    let o = train(
+        &data,
+        &sided_config,
+        &sided_out,
+        1,
+        &["--side-weight", "0.3", "--init"],
+    )
+    .arg(wide.join("best"))
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("side head [16] added"), "{err}");
+    let m = metrics(&sided_out);
+    let side = m[0]["train_loss_side"].as_f64().unwrap();
+    assert!(side.is_finite() && side > 0.0, "{}", m[0]);
+    assert!(m[0]["val_side"].is_object(), "{}", m[0]);
+    assert!(
+        m[0]["val_side"]["contain"].is_null(),
+        "contain has no sided pair"
+    );
+    let best = affkp_model::FakpModel::load(&sided_out.join("best")).unwrap();
+    assert_eq!(best.config().side_head, Some(vec![16]));
+    // Without a side head the metrics have none.
+    assert!(metrics(&wide)[0]["train_loss_side"].is_null());
     // shuffle_points alone changes no weight: the weights load as they are.
     c.shuffle_points = Some(true);
     let shuffled_config = dir.path().join("shuffled.json");

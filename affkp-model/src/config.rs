@@ -178,6 +178,21 @@ pub struct FakpConfig {
     /// `ln(pi_infer(c) / pi_train(c))` for the class shares `pi` of the
     /// points (`None`: no shift).
     pub class_logit_bias: Option<Vec<f32>>,
+    /// Hidden widths of the side head (not in the paper; `None`: no side
+    /// head, as in models written before this field). For every point it
+    /// gives two logits: that the point lies nearer kp2 than kp1, and
+    /// nearer kp4 than kp3. Which end of a pair is which is what the
+    /// offsets learn last: a blade's edge from its spine, a hammer's face
+    /// from its claw, whose cue (a bevel, a thinner claw) lies inside one
+    /// label, while an L1 loss on 12 offsets gives a centimetre's side
+    /// little of its gradient. The side head is trained with a binary
+    /// cross-entropy per pair ([`crate::loss::side_loss`]); at inference
+    /// [`crate::orient_pairs`] puts each point's two offsets of a pair in
+    /// the order the head is confident of.
+    pub side_head: Option<Vec<usize>>,
+    /// Whether inference reorders offset pairs by the side head
+    /// ([`crate::orient_pairs`]; `None`: yes, when there is a side head).
+    pub orient_by_sides: Option<bool>,
 }
 
 impl FakpConfig {
@@ -231,6 +246,8 @@ impl FakpConfig {
             up_skips: None,
             shuffle_points: Some(true),
             class_logit_bias: None,
+            side_head: None,
+            orient_by_sides: None,
         }
     }
 
@@ -305,6 +322,8 @@ impl FakpConfig {
             up_skips: None,
             shuffle_points: Some(true),
             class_logit_bias: None,
+            side_head: None,
+            orient_by_sides: None,
         }
     }
 
@@ -463,6 +482,9 @@ impl FakpConfig {
         }
         if self.seg_head.contains(&0) || self.kp_head.contains(&0) {
             return bad("seg_head/kp_head", "widths must be >= 1");
+        }
+        if self.side_head.as_ref().is_some_and(|w| w.contains(&0)) {
+            return bad("side_head", "widths must be >= 1");
         }
         if let Some(s) = self.offset_scale_m
             && !(s.is_finite() && s > 0.0)

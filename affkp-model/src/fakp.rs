@@ -4,7 +4,7 @@
 
 use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::activation::{relu, softmax};
+use burn::tensor::activation::{relu, sigmoid, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 use ndarray::{Array2, Array3};
 use rayon::prelude::*;
@@ -205,6 +205,10 @@ pub struct FakpNet {
     pub seg: Head,
     /// Keypoint-offset head: 4 x 3 offsets per point.
     pub kp: Head,
+    /// Side head: 2 logits per point, that the point lies nearer kp2 than
+    /// kp1 and nearer kp4 than kp3 (present when
+    /// [`FakpConfig::side_head`] is set).
+    pub side: Option<Head>,
     /// [`FakpConfig::offset_scale_m`]: the head's outputs times this are
     /// the offsets in metres.
     #[module(skip)]
@@ -218,6 +222,9 @@ pub struct Output {
     pub logits: Tensor<2>,
     /// Offsets `[B * N, 4, 3]`, metres (`kp_j - x_i`).
     pub offsets: Tensor<3>,
+    /// Side logits `[B * N, 2]` (with a side head): that the point lies
+    /// nearer kp2 than kp1, and nearer kp4 than kp3.
+    pub sides: Option<Tensor<2>>,
 }
 
 impl FakpNet {
@@ -235,6 +242,10 @@ impl FakpNet {
             fusion: config.fuses().then(|| DenseFusion::new(config, device)),
             seg: Head::new(width, &config.seg_head, NUM_CLASSES, device),
             kp: Head::new(width, &config.kp_head, 12, device),
+            side: config
+                .side_head
+                .as_ref()
+                .map(|w| Head::new(width, w, 2, device)),
             offset_scale_m: config.offset_scale_m,
         })
     }
@@ -317,6 +328,32 @@ impl FakpNet {
         Ok((self, widened))
     }
 
+    /// Adds a side head ([`FakpConfig::side_head`], hidden widths `widths`)
+    /// with fresh weights to a network trained without one; everything
+    /// else it computes is unchanged. `config` is the network's present
+    /// config; returns the network and its config with the head.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] when the network has a side head
+    /// already, or for a zero width.
+    pub fn graft_side_head(
+        mut self,
+        config: &FakpConfig,
+        widths: &[usize],
+        device: &Device,
+    ) -> Result<(Self, FakpConfig)> {
+        if config.side_head.is_some() || self.side.is_some() {
+            return Err(ModelError::InvalidConfig(
+                "side_head is there already: nothing to graft".into(),
+            ));
+        }
+        let mut widened = config.clone();
+        widened.side_head = Some(widths.to_vec());
+        widened.validate()?;
+        self.side = Some(Head::new(config.point_feature_width(), widths, 2, device));
+        Ok((self, widened))
+    }
+
     /// Runs the network on a prepared batch.
     pub fn forward(&self, batch: &Batch) -> Output {
         let (b, n) = (batch.b, batch.n);
@@ -351,7 +388,12 @@ impl FakpNet {
             raw = raw.mul_scalar(s);
         }
         let offsets = raw.reshape([b * n, 4, 3]);
-        Output { logits, offsets }
+        let sides = self.side.as_ref().map(|h| h.forward_fused(&feat));
+        Output {
+            logits,
+            offsets,
+            sides,
+        }
     }
 }
 
@@ -539,8 +581,19 @@ fn resize_normalise(x: &NetworkInput, w: usize, h: usize, imagenet: bool) -> Vec
     out
 }
 
-/// Turns the outputs of a batch of one into a [`Prediction`].
-pub(crate) fn to_prediction(out: Output, n: usize) -> Result<Prediction> {
+/// Turns the outputs of a batch of one into a [`Prediction`] and, with a
+/// side head, the side probabilities `[N, 2]` (sigmoid of its logits).
+pub(crate) fn to_prediction(out: Output, n: usize) -> Result<(Prediction, Option<Array2<f32>>)> {
+    let sides = match out.sides {
+        Some(logits) => {
+            let v = sigmoid(logits)
+                .into_data()
+                .try_to_vec::<f32>()
+                .map_err(|e| ModelError::Batch(format!("sides: {e:?}")))?;
+            Some(Array2::from_shape_vec((n, 2), v).map_err(|e| ModelError::Batch(e.to_string()))?)
+        }
+        None => None,
+    };
     let probs = softmax(out.logits, 1).into_data();
     let offs = out.offsets.into_data();
     let probs = probs
@@ -556,5 +609,5 @@ pub(crate) fn to_prediction(out: Output, n: usize) -> Result<Prediction> {
             .map_err(|e| ModelError::Batch(e.to_string()))?,
     };
     p.validate(n)?;
-    Ok(p)
+    Ok((p, sides))
 }

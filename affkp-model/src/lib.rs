@@ -85,6 +85,7 @@ pub mod loss;
 mod network;
 mod pointnet;
 mod rgb;
+mod sides;
 mod store;
 mod train;
 
@@ -102,6 +103,7 @@ pub use network::{
 };
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp, shuffled_order};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
+pub use sides::{SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, orient_pairs, side_targets, sided_pairs};
 pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,
     load_weights, parse_config, read_config, save_model,

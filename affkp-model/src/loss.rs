@@ -226,6 +226,26 @@ pub fn align_to_symmetry(
     Ok(chosen)
 }
 
+/// The side head's loss: the binary cross-entropy of its logits against
+/// the targets of [`crate::side_targets`], each pair weighted by its
+/// weight (0 or 1), averaged over the weighted pairs:
+/// `sum w (softplus(x) - t x) / (sum w + 1e-3)`, computed stably as
+/// `max(x, 0) - t x + ln(1 + e^-|x|)`.
+///
+/// `logits`, `targets`, `weights` `[M, 2]`; returns a one-element tensor.
+pub fn side_loss(logits: Tensor<2>, targets: Tensor<2>, weights: Tensor<2>) -> Tensor<1> {
+    let bce = logits.clone().clamp_min(0.0) - logits.clone() * targets
+        + (logits.abs().neg().exp() + 1.0).log();
+    (bce * weights.clone()).sum() / (weights.sum() + 1e-3)
+}
+
+/// The side loss's weight when a config does not give one.
+pub const SIDE_WEIGHT: f32 = 0.2;
+
+fn default_side_weight() -> f32 {
+    SIDE_WEIGHT
+}
+
 /// The weights of the multi-task loss `L = L_kp + lambda L_sem`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -252,6 +272,11 @@ pub struct LossConfig {
     /// ([`LossConfig::validate`]).
     #[serde(default = "unit_class_weights")]
     pub offset_class_weights: [f32; NUM_CLASSES],
+    /// The weight of [`side_loss`] in the total, for a network with a side
+    /// head (`FakpConfig::side_head`; unused without one). Configs written
+    /// before this field: [`SIDE_WEIGHT`].
+    #[serde(default = "default_side_weight")]
+    pub side_weight: f32,
 }
 
 fn unit_class_weights() -> [f32; NUM_CLASSES] {
@@ -274,6 +299,12 @@ impl LossConfig {
     /// ```
     pub fn validate(&self) -> Result<()> {
         let ok = |w: f32| w.is_finite() && w >= 0.0;
+        if !ok(self.side_weight) {
+            return Err(ModelError::InvalidConfig(format!(
+                "loss: side weight {} must be finite and >= 0",
+                self.side_weight
+            )));
+        }
         if !ok(self.semantic_weight) {
             return Err(ModelError::InvalidConfig(format!(
                 "loss: semantic weight {} must be finite and >= 0",
@@ -302,6 +333,7 @@ impl Default for LossConfig {
             offset_normalisation: OffsetNormalisation::AllPoints,
             offset_symmetry: OffsetSymmetry::Fixed,
             offset_class_weights: unit_class_weights(),
+            side_weight: SIDE_WEIGHT,
         }
     }
 }
@@ -315,6 +347,9 @@ pub struct LossValues {
     pub semantic: f64,
     /// The offset loss.
     pub keypoints: f64,
+    /// The side loss (0 without a side head); `total` includes it times
+    /// [`LossConfig::side_weight`].
+    pub sides: f64,
 }
 
 /// Training targets of a batch, as tensors.
@@ -326,6 +361,8 @@ pub struct Targets {
     pub offsets: Tensor<3>,
     /// 1.0 for points inside a region, else 0.0, `[M]`.
     pub in_region: Tensor<1>,
+    /// The side targets and weights `[M, 2]` each ([`crate::side_targets`]).
+    pub sides: Option<(Tensor<2>, Tensor<2>)>,
 }
 
 impl Targets {
@@ -339,7 +376,19 @@ impl Targets {
             labels: Tensor::<1, Int>::from_data(TensorData::new(l, [m]), device),
             offsets: Tensor::<3>::from_data(TensorData::new(offsets, [m, 4, 3]), device),
             in_region: Tensor::<1>::from_data(TensorData::new(r, [m]), device),
+            sides: None,
         }
+    }
+
+    /// These targets with side targets and weights, `[M, 2]` each, flat
+    /// row-major.
+    pub fn with_sides(mut self, targets: Vec<f32>, weights: Vec<f32>, device: &Device) -> Self {
+        let m = targets.len() / 2;
+        self.sides = Some((
+            Tensor::<2>::from_data(TensorData::new(targets, [m, 2]), device),
+            Tensor::<2>::from_data(TensorData::new(weights, [m, 2]), device),
+        ));
+        self
     }
 }
 

@@ -13,12 +13,14 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::store::{BurnpackStore, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore};
 use burn::tensor::{Device, Tensor, TensorData};
+use ndarray::Array2;
 
 use crate::config::{FORMAT_VERSION, FakpConfig};
 use crate::error::{ModelError, Result};
 use crate::fakp::{Batch, FakpNet, to_prediction};
 use crate::input::{NetworkInput, Prediction};
 use crate::network::AffordanceNetwork;
+use crate::sides::orient_pairs;
 
 /// The config file of a model folder.
 pub const CONFIG_FILE: &str = "config.json";
@@ -289,8 +291,18 @@ impl FakpModel {
     }
 }
 
-impl AffordanceNetwork for FakpModel {
-    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+impl FakpModel {
+    /// The prediction as the network gives it, before [`orient_pairs`],
+    /// and the side head's probabilities `[N, 2]` (`None` without a side
+    /// head): that each point lies nearer kp2 than kp1, and nearer kp4
+    /// than kp3.
+    ///
+    /// # Errors
+    /// As [`AffordanceNetwork::predict`].
+    pub fn predict_with_sides(
+        &self,
+        input: &NetworkInput,
+    ) -> Result<(Prediction, Option<Array2<f32>>)> {
         let batch = Batch::new(&self.config, &[input], &self.device)?;
         let mut out = self.net.forward(&batch);
         if let Some(b) = &self.config.class_logit_bias {
@@ -299,6 +311,21 @@ impl AffordanceNetwork for FakpModel {
             out.logits = out.logits + bias;
         }
         to_prediction(out, input.len())
+    }
+}
+
+impl AffordanceNetwork for FakpModel {
+    /// The network's prediction; with a side head (and
+    /// [`FakpConfig::orient_by_sides`] not `false`), each point's sided
+    /// pairs put in the order the head is confident of ([`orient_pairs`]).
+    fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
+        let (mut p, sides) = self.predict_with_sides(input)?;
+        if let Some(s) = sides
+            && self.config.orient_by_sides != Some(false)
+        {
+            orient_pairs(&mut p, &s)?;
+        }
+        Ok(p)
     }
 
     fn name(&self) -> String {

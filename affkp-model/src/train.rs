@@ -18,7 +18,9 @@ use crate::fakp::{Batch, FakpNet};
 use crate::input::NetworkInput;
 use crate::loss::{
     LossConfig, LossValues, OffsetSymmetry, Targets, align_to_symmetry, multi_task_loss_with,
+    side_loss,
 };
+use crate::sides::side_targets;
 use crate::store::{FakpModel, WEIGHTS_FILE, default_device, load_weights, temp_path};
 
 /// The learning rate over training.
@@ -178,11 +180,12 @@ impl Trainer {
         let (batch, raw) = prepare(&self.config, examples, &inner)?;
         let out = net.forward(&batch);
         let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &inner)?;
-        let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
+        let (total, sem, kp, side) = total_loss(out, &targets, &self.loss);
         Ok(LossValues {
             total: scalar(total)?,
             semantic: scalar(sem)?,
             keypoints: scalar(kp)?,
+            sides: side.map(scalar).transpose()?.unwrap_or(0.0),
         })
     }
 
@@ -199,11 +202,12 @@ impl Trainer {
         let (batch, raw) = prepare(&self.config, examples, &self.device)?;
         let out = self.net.forward(&batch);
         let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &self.device)?;
-        let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, &targets, &self.loss);
+        let (total, sem, kp, side) = total_loss(out, &targets, &self.loss);
         let values = LossValues {
             total: scalar(total.clone())?,
             semantic: scalar(sem)?,
             keypoints: scalar(kp)?,
+            sides: side.map(scalar).transpose()?.unwrap_or(0.0),
         };
         if !values.total.is_finite() {
             return Err(ModelError::Batch(format!(
@@ -289,6 +293,34 @@ impl Trainer {
     }
 }
 
+/// The multi-task loss of `out` and, with a side head, its side loss
+/// added at [`LossConfig::side_weight`]: `(total, semantic, keypoints,
+/// sides)`.
+fn total_loss(
+    out: crate::fakp::Output,
+    t: &Targets,
+    config: &LossConfig,
+) -> (
+    burn::tensor::Tensor<1>,
+    burn::tensor::Tensor<1>,
+    burn::tensor::Tensor<1>,
+    Option<burn::tensor::Tensor<1>>,
+) {
+    let (total, sem, kp) = multi_task_loss_with(out.logits, out.offsets, t, config);
+    match (out.sides, &t.sides) {
+        (Some(logits), Some((target, weight))) => {
+            let side = side_loss(logits, target.clone(), weight.clone());
+            (
+                total + side.clone().mul_scalar(config.side_weight),
+                sem,
+                kp,
+                Some(side),
+            )
+        }
+        _ => (total, sem, kp, None),
+    }
+}
+
 /// The optimiser-state file of a training checkpoint.
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
@@ -322,7 +354,19 @@ impl RawTargets {
             align_to_symmetry(&p, &mut self.offsets, &self.region, &self.symmetry)?;
         }
         let in_region: Vec<bool> = self.region.iter().map(|&r| r >= 0).collect();
-        Ok(Targets::new(&self.labels, self.offsets, &in_region, device))
+        let m = self.labels.len();
+        let mut side_t = Vec::with_capacity(2 * m);
+        let mut side_w = Vec::with_capacity(2 * m);
+        for (i, (&r, &label)) in self.region.iter().zip(&self.labels).enumerate() {
+            let (t, w) = match usize::try_from(r).ok().and_then(|k| self.symmetry.get(k)) {
+                Some(&sym) => side_targets(&self.offsets[i * 12..i * 12 + 12], label, sym),
+                None => ([0.0; 2], [0.0; 2]),
+            };
+            side_t.extend(t);
+            side_w.extend(w);
+        }
+        Ok(Targets::new(&self.labels, self.offsets, &in_region, device)
+            .with_sides(side_t, side_w, device))
     }
 }
 

@@ -1,13 +1,17 @@
 //! The paper's losses against values computed by hand.
 
-use affkp_core::Symmetry;
-use affkp_model::ModelError;
+use affkp_core::{Affordance, Symmetry};
 use affkp_model::burn::tensor::{Int, Tensor, TensorData};
 use affkp_model::loss::{
     FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, OffsetSymmetry, Targets,
     align_to_symmetry, focal_loss, multi_task_loss, multi_task_loss_with, offset_loss,
-    offset_loss_normalised,
+    offset_loss_normalised, side_loss,
 };
+use affkp_model::{
+    ModelError, Prediction, SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, orient_pairs, side_targets,
+    sided_pairs,
+};
+use ndarray::{Array2, Array3};
 use proptest::prelude::*;
 
 fn value(t: Tensor<1>) -> f64 {
@@ -276,6 +280,49 @@ fn symmetry() -> impl Strategy<Value = Symmetry> {
 }
 
 proptest! {
+    /// After orient_pairs, every sided pair where the head is confident
+    /// agrees with it (or is a tie), and a second pass changes nothing.
+    #[test]
+    fn oriented_pairs_agree_with_a_confident_head(
+        pts in prop::collection::vec(
+            (0usize..7, prop::collection::vec(-0.2f32..0.2, 12), 0.0f32..1.0, 0.0f32..1.0),
+            1..20,
+        ),
+    ) {
+        let n = pts.len();
+        let mut probabilities = Array2::zeros((n, 7));
+        let mut off = Vec::new();
+        let mut sides = Array2::zeros((n, 2));
+        for (i, (c, o, a, b)) in pts.iter().enumerate() {
+            probabilities[[i, *c]] = 1.0;
+            off.extend(o);
+            sides[[i, 0]] = *a;
+            sides[[i, 1]] = *b;
+        }
+        let before = Array3::from_shape_vec((n, 4, 3), off).unwrap();
+        let mut p = Prediction { probabilities, offsets: before.clone() };
+        orient_pairs(&mut p, &sides).unwrap();
+        let len = |o: &Array3<f32>, i: usize, j: usize| (0..3).map(|x| o[[i, j, x]].powi(2)).sum::<f32>().sqrt();
+        for (i, (c, ..)) in pts.iter().enumerate() {
+            let sided = sided_pairs(Affordance::from_id(*c as u8).unwrap());
+            for k in 0..2 {
+                let (a, b) = (2 * k, 2 * k + 1);
+                let pk = sides[[i, k]];
+                let (da, db) = (len(&p.offsets, i, a), len(&p.offsets, i, b));
+                if sided[k] && (pk - 0.5).abs() >= SIDE_CONFIDENCE && da != db {
+                    prop_assert_eq!(pk > 0.5, db < da);
+                }
+                // Each pair holds the same two offsets as before.
+                let same = (0..3).all(|x| p.offsets[[i, a, x]] == before[[i, a, x]] && p.offsets[[i, b, x]] == before[[i, b, x]]);
+                let crossed = (0..3).all(|x| p.offsets[[i, a, x]] == before[[i, b, x]] && p.offsets[[i, b, x]] == before[[i, a, x]]);
+                prop_assert!(same || (sided[k] && crossed));
+            }
+        }
+        let once = p.offsets.clone();
+        prop_assert_eq!(orient_pairs(&mut p, &sides).unwrap(), 0);
+        prop_assert_eq!(p.offsets, once);
+    }
+
     /// Against a brute force over the orderings of every region: each
     /// region ends in an allowed ordering of its stored targets, the same
     /// one for all its points, at the least summed cost.
@@ -315,4 +362,205 @@ proptest! {
             }
         }
     }
+}
+
+/// One point's true offsets `[4, 3]` from the point at `x` to the
+/// keypoints `kp`.
+fn offsets_to(x: [f32; 3], kp: [[f32; 3]; 4]) -> Vec<f32> {
+    kp.iter()
+        .flat_map(|k| (0..3).map(move |a| k[a] - x[a]))
+        .collect()
+}
+
+#[test]
+fn side_targets_name_the_nearer_end_of_each_sided_pair() {
+    // A blade: spine kp1 at y = -1 cm, edge kp2 at y = +1 cm, handle end
+    // kp3 at x = 0, tip kp4 at x = 10 cm.
+    let kp = [
+        [0.05, -0.01, 0.0],
+        [0.05, 0.01, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.10, 0.0, 0.0],
+    ];
+    let cut = Affordance::Cut.id();
+    // Near the edge and the tip: nearer kp2 and kp4.
+    let (t, w) = side_targets(&offsets_to([0.08, 0.006, 0.0], kp), cut, Symmetry::None);
+    assert_eq!((t, w), ([1.0, 1.0], [1.0, 1.0]));
+    // Near the spine and the handle end.
+    let (t, w) = side_targets(&offsets_to([0.02, -0.006, 0.0], kp), cut, Symmetry::None);
+    assert_eq!((t, w), ([0.0, 0.0], [1.0, 1.0]));
+    // Within SIDE_MARGIN of the middle (distances 3.19 vs 3.14 cm to kp1
+    // and kp2, 0.05 cm apart < 0.1 x the 2 cm pair): left out; kp3 / kp4
+    // (2 vs 8 cm) counted.
+    let x = [0.02, 0.0008, 0.0];
+    let (t, w) = side_targets(&offsets_to(x, kp), cut, Symmetry::None);
+    assert_eq!((t, w), ([0.0, 0.0], [0.0, 1.0]));
+    const { assert!(SIDE_MARGIN > 0.08 && SIDE_MARGIN < 0.5) };
+    // A region whose symmetry lets kp1 / kp2 swap (a mallet's two faces):
+    // that pair is left out, the other counted.
+    let pound = Affordance::Pound.id();
+    let (_, w) = side_targets(&offsets_to([0.08, 0.006, 0.0], kp), pound, Symmetry::Swap12);
+    assert_eq!(w, [0.0, 1.0]);
+    let (_, w) = side_targets(&offsets_to([0.08, 0.006, 0.0], kp), pound, Symmetry::Both);
+    assert_eq!(w, [0.0, 0.0]);
+    // Pairs named by handedness are never sided: grasp's kp3 / kp4,
+    // contain's both, wrap-grasp's kp1 / kp2.
+    let off = offsets_to([0.08, 0.006, 0.0], kp);
+    assert_eq!(
+        side_targets(&off, Affordance::Grasp.id(), Symmetry::None).1,
+        [1.0, 0.0]
+    );
+    assert_eq!(
+        side_targets(&off, Affordance::Contain.id(), Symmetry::None).1,
+        [0.0, 0.0]
+    );
+    assert_eq!(
+        side_targets(&off, Affordance::WrapGrasp.id(), Symmetry::None).1,
+        [0.0, 1.0]
+    );
+    // Background, an unknown label, a wrong length or a NaN: nothing.
+    for (off, label) in [
+        (off.clone(), 0),
+        (off.clone(), 9),
+        (off[..9].to_vec(), cut),
+        (
+            {
+                let mut o = off.clone();
+                o[4] = f32::NAN;
+                o
+            },
+            cut,
+        ),
+    ] {
+        assert_eq!(
+            side_targets(&off, label, Symmetry::None),
+            ([0.0; 2], [0.0; 2])
+        );
+    }
+    // The table agrees with the handedness table of the mirrors, except
+    // for pound's kp1 / kp2 (a hammer's back and face are named; a
+    // mallet's two faces are left out by their region's symmetry).
+    for a in Affordance::FOREGROUND {
+        let handed = affkp_model::mirrored_pairs(a);
+        let mut want = [
+            !matches!(handed, Symmetry::Swap12 | Symmetry::Both),
+            !matches!(handed, Symmetry::Swap34 | Symmetry::Both),
+        ];
+        if a == Affordance::Pound {
+            want[0] = true;
+        }
+        assert_eq!(sided_pairs(a), want, "{a}");
+    }
+    assert_eq!(sided_pairs(Affordance::Background), [false, false]);
+}
+
+/// A one-class prediction of `n` points with the given offsets.
+fn prediction(class: usize, offsets: Vec<f32>) -> Prediction {
+    let n = offsets.len() / 12;
+    let mut probabilities = Array2::zeros((n, 7));
+    probabilities.column_mut(class).fill(1.0);
+    Prediction {
+        probabilities,
+        offsets: Array3::from_shape_vec((n, 4, 3), offsets).unwrap(),
+    }
+}
+
+#[test]
+fn orient_pairs_follows_a_confident_head_and_only_then() {
+    // kp1 1 cm away, kp2 3 cm; kp3 2 cm, kp4 4 cm.
+    let off = vec![
+        0.01, 0.0, 0.0, -0.03, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, -0.04, 0.0,
+    ];
+    let swapped12 = vec![
+        -0.03, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, -0.04, 0.0,
+    ];
+    let sides = |a: f32, b: f32| Array2::from_shape_vec((1, 2), vec![a, b]).unwrap();
+    let cut = Affordance::Cut.index();
+    // Confident that the point is nearer kp2 (against the offsets): swap;
+    // nearer kp3 (as the offsets say): keep.
+    let mut p = prediction(cut, off.clone());
+    assert_eq!(orient_pairs(&mut p, &sides(0.9, 0.1)).unwrap(), 1);
+    assert_eq!(p.offsets.as_slice().unwrap(), &swapped12[..]);
+    // Not confident enough: nothing moves.
+    let mut p = prediction(cut, off.clone());
+    let weak = 0.5 + SIDE_CONFIDENCE * 0.9;
+    assert_eq!(orient_pairs(&mut p, &sides(weak, 1.0 - weak)).unwrap(), 0);
+    assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
+    // Both pairs against the offsets: both swap.
+    let mut p = prediction(cut, off.clone());
+    assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 2);
+    // A class without sided pairs (contain) and background: untouched.
+    for class in [Affordance::Contain.index(), 0] {
+        let mut p = prediction(class, off.clone());
+        assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 0);
+        assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
+    }
+    // Grasp orients kp1 / kp2 only.
+    let mut p = prediction(Affordance::Grasp.index(), off.clone());
+    assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 1);
+    assert_eq!(p.offsets.as_slice().unwrap(), &swapped12[..]);
+    // A NaN side is no answer; a wrong shape is an error.
+    let mut p = prediction(cut, off.clone());
+    assert_eq!(orient_pairs(&mut p, &sides(f32::NAN, 0.5)).unwrap(), 0);
+    let e = orient_pairs(&mut p, &Array2::zeros((2, 2))).unwrap_err();
+    assert!(
+        matches!(e, ModelError::ShapeMismatch { what: "sides", .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn side_loss_is_the_weighted_binary_cross_entropy() {
+    let d = affkp_model::default_device();
+    let t2 = |v: Vec<f32>| Tensor::<2>::from_data(TensorData::new(v, [2, 2]), &d);
+    // Logits 0 (p = 1/2, loss ln 2), ln 3 with target 1 (p = 3/4, loss
+    // ln 4/3), -ln 3 with target 1 (p = 1/4, loss ln 4), 40 with target 0
+    // (weight 0: left out).
+    let logits = t2(vec![0.0, 3f32.ln(), -(3f32.ln()), 40.0]);
+    let targets = t2(vec![0.0, 1.0, 1.0, 0.0]);
+    let weights = t2(vec![1.0, 1.0, 1.0, 0.0]);
+    let got = value(side_loss(logits.clone(), targets.clone(), weights));
+    let want = (2f64.ln() + (4.0f64 / 3.0).ln() + 4f64.ln()) / 3.001;
+    assert!((got - want).abs() < 1e-5, "{got} vs {want}");
+    // A large logit on the wrong side costs about the logit (stably: no
+    // overflow at 40).
+    let got = value(side_loss(logits, targets, t2(vec![0.0, 0.0, 0.0, 1.0])));
+    assert!((got - 40.0 / 1.001).abs() < 1e-3, "{got}");
+    // No weighted pair: 0, not NaN.
+    let got = value(side_loss(
+        t2(vec![1.0; 4]),
+        t2(vec![1.0; 4]),
+        t2(vec![0.0; 4]),
+    ));
+    assert_eq!(got, 0.0);
+    // Weights are validated with the others; configs before the field
+    // take the default.
+    let c = LossConfig {
+        side_weight: f32::NAN,
+        ..LossConfig::default()
+    };
+    assert!(c.validate().is_err());
+    let old: LossConfig = serde_json::from_str(r#"{"semantic_weight": 100.0}"#).unwrap();
+    assert_eq!(old.side_weight, affkp_model::loss::SIDE_WEIGHT);
+}
+
+#[test]
+fn side_tally_counts_the_weighted_pairs_per_class() {
+    let kp = [
+        [0.05, -0.01, 0.0],
+        [0.05, 0.01, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.10, 0.0, 0.0],
+    ];
+    let off = offsets_to([0.08, 0.006, 0.0], kp); // nearer kp2 and kp4
+    let mut t = SideTally::default();
+    let cut = Affordance::Cut.id();
+    t.add([0.9, 0.2], &off, cut, Symmetry::None); // kp2 right, kp4 wrong
+    t.add([0.7, 0.6], &off, cut, Symmetry::None); // both right
+    t.add([0.9, 0.9], &off, Affordance::Contain.id(), Symmetry::Both); // nothing counted
+    assert_eq!(t.counted[2], 4);
+    assert_eq!(t.right[2], 3);
+    assert_eq!(t.percent(2), Some(75.0));
+    assert_eq!(t.percent(4), None);
+    assert_eq!(t.percent(99), None);
 }

@@ -855,3 +855,80 @@ fn heads_on_the_fused_feature_match_the_materialised_feature() {
         data(net.kp.forward(full))
     );
 }
+
+#[test]
+fn a_grafted_side_head_keeps_the_other_outputs_and_learns_the_sides() {
+    let c = tiny(512);
+    assert_eq!(c.side_head, None);
+    let exs = [example(5, 160, 120, 512), example(6, 160, 120, 512)];
+    let input = NetworkInput::from_example(&exs[0]);
+    let mut tr = Trainer::new(&c, 5).unwrap();
+    tr.step(&[&exs[0]], 1e-3).unwrap();
+    assert_eq!(
+        tr.loss(&[&exs[0]]).unwrap().sides,
+        0.0,
+        "no head, no side loss"
+    );
+    let dev = tr.device().clone();
+    let before = FakpModel::new(c.clone(), tr.net(), default_device())
+        .predict_with_sides(&input)
+        .unwrap();
+    assert!(before.1.is_none());
+    let (grafted, wide) = tr.net().clone().graft_side_head(&c, &[32], &dev).unwrap();
+    assert_eq!(wide.side_head, Some(vec![32]));
+    let (after, sides) = FakpModel::new(wide.clone(), &grafted, default_device())
+        .predict_with_sides(&input)
+        .unwrap();
+    // The head adds outputs and changes none: the trunk and the other
+    // heads are the same weights.
+    assert_eq!(after, before.0);
+    let sides = sides.unwrap();
+    assert_eq!(sides.dim(), (512, 2));
+    assert!(sides.iter().all(|p| (0.0..=1.0).contains(p)));
+    // Grafting twice is refused, as is a zero width.
+    assert!(grafted.clone().graft_side_head(&wide, &[8], &dev).is_err());
+    assert!(tr.net().clone().graft_side_head(&c, &[0], &dev).is_err());
+    // The side loss falls clearly when the network trains with it.
+    let mut tr = Trainer::from_net(wide.clone(), grafted, dev, 10.0);
+    let mut side = Vec::new();
+    for k in 0..40 {
+        side.push(tr.step(&[&exs[k % 2]], 2e-3).unwrap().sides);
+    }
+    let first = (side[0] + side[1]) / 2.0;
+    let last = side[36..].iter().sum::<f64>() / 4.0;
+    assert!(
+        first > 0.3 && last < first / 2.0,
+        "side loss {first:.4} -> {last:.4}: {side:?}"
+    );
+    // A model folder with a side head loads with it, bit for bit.
+    let dir = tempfile::tempdir().unwrap();
+    tr.save_model(dir.path()).unwrap();
+    let saved = tr.model().predict_with_sides(&input).unwrap();
+    let loaded = FakpModel::load(dir.path()).unwrap();
+    assert_eq!(loaded.config().side_head, Some(vec![32]));
+    assert_eq!(loaded.predict_with_sides(&input).unwrap(), saved);
+    // predict orients the sided pairs by the head (orient_by_sides unset),
+    // and not with orient_by_sides: false.
+    let mut oriented = saved.0.clone();
+    affkp_model::orient_pairs(&mut oriented, saved.1.as_ref().unwrap()).unwrap();
+    assert_eq!(loaded.predict(&input).unwrap(), oriented);
+    let mut off = wide.clone();
+    off.orient_by_sides = Some(false);
+    let plain = FakpModel::new(off, tr.net(), default_device());
+    assert_eq!(plain.predict(&input).unwrap(), saved.0);
+    // Configs written before the fields have no side head.
+    let mut v = serde_json::to_value(&wide).unwrap();
+    for f in ["side_head", "orient_by_sides"] {
+        v.as_object_mut().unwrap().remove(f);
+    }
+    let old = affkp_model::parse_config(&v.to_string(), std::path::Path::new("c.json")).unwrap();
+    assert_eq!((old.side_head, old.orient_by_sides), (None, None));
+    let mut bad = wide;
+    bad.side_head = Some(vec![16, 0]);
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("side_head")
+    );
+}

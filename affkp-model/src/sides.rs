@@ -1,0 +1,225 @@
+//! The side head's targets and its use at inference: which end of a
+//! keypoint pair a point lies nearer ([`FakpConfig::side_head`]).
+//!
+//! A region's four keypoints form two pairs, kp1 / kp2 and kp3 / kp4. For
+//! some classes both ends of a pair are named by the part (a blade's spine
+//! kp1 and edge kp2, a hammer's back kp1 and face kp2, a handle's free end
+//! kp1 and junction kp2), and getting them the wrong way round moves two
+//! keypoints by the whole pair's length. The offsets learn that order
+//! last where the cue lies inside one label (a blade's bevel, a hammer's
+//! claw): the side head learns it as a per-point classification, "is this
+//! point nearer the pair's second keypoint?", which is what a segmentation
+//! network learns well, and [`orient_pairs`] puts each point's two offsets
+//! of a pair in the order the head is confident of, before voting.
+//!
+//! [`FakpConfig::side_head`]: crate::FakpConfig::side_head
+
+use affkp_core::{Affordance, Symmetry};
+use ndarray::{Array2, ArrayView3};
+
+use crate::error::{ModelError, Result};
+use crate::input::{NUM_CLASSES, Prediction};
+
+/// How far from 1/2 the side head's probability must be for
+/// [`orient_pairs`] to reorder a point's offsets: at 0.25 it acts where the
+/// head says 75 % or more. Points near a pair's middle (where either end is
+/// about as near) stay as the offset head put them.
+pub const SIDE_CONFIDENCE: f32 = 0.25;
+
+/// Points whose distances to a pair's two keypoints differ by less than
+/// this share of the pair's length are left out of the side loss: on a
+/// pair's perpendicular bisector neither answer is right.
+pub const SIDE_MARGIN: f32 = 0.1;
+
+/// The pairs of a class, `[kp1 / kp2, kp3 / kp4]`, whose two ends the
+/// keypoint conventions name by the part (see `affkp_core::Keypoints`):
+/// grasp's free end and junction, cut's spine and edge and its blade's two
+/// ends, scoop's handle end of the long diameter, pound's back and face and
+/// its handle side, wrap-grasp's top and base. The other pairs are ordered
+/// by handedness (contacts across a handle or a bowl, a rim's diameters, a
+/// body's width across the line of sight), which a mirror exchanges: no
+/// side there.
+///
+/// ```
+/// use affkp_core::Affordance;
+/// use affkp_model::sided_pairs;
+/// assert_eq!(sided_pairs(Affordance::Cut), [true, true]);
+/// assert_eq!(sided_pairs(Affordance::Contain), [false, false]);
+/// ```
+pub const fn sided_pairs(affordance: Affordance) -> [bool; 2] {
+    match affordance {
+        Affordance::Grasp | Affordance::Scoop => [true, false],
+        Affordance::Cut | Affordance::Pound => [true, true],
+        Affordance::WrapGrasp => [false, true],
+        Affordance::Contain | Affordance::Background => [false, false],
+    }
+}
+
+/// The side head's targets for one point: `(targets, weights)` per pair,
+/// target 1 when the point is nearer the pair's second keypoint, weight 1
+/// where the pair is sided for the point's class ([`sided_pairs`]), the
+/// region's symmetry does not let the pair swap (a mallet's two faces),
+/// and the point is not within [`SIDE_MARGIN`] of the pair's middle.
+///
+/// `offsets` is the point's `[4, 3]` true offsets (`kp_j - x`), row-major;
+/// `label` its class id.
+///
+/// ```
+/// use affkp_core::{Affordance, Symmetry};
+/// use affkp_model::side_targets;
+///
+/// // A cut point 1 cm from kp2 and 3 cm from kp1; kp3 / kp4 equidistant.
+/// let off = [-0.03, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.05, 0.0, 0.0, -0.05, 0.0_f32];
+/// let (t, w) = side_targets(&off, Affordance::Cut.id(), Symmetry::None);
+/// assert_eq!(t, [1.0, 0.0]);
+/// assert_eq!(w, [1.0, 0.0]); // kp3 / kp4: on the pair's middle
+/// ```
+pub fn side_targets(offsets: &[f32], label: u8, symmetry: Symmetry) -> ([f32; 2], [f32; 2]) {
+    let mut t = [0.0; 2];
+    let mut w = [0.0; 2];
+    let Ok(class) = Affordance::from_id(label) else {
+        return (t, w);
+    };
+    if offsets.len() != 12 || offsets.iter().any(|v| !v.is_finite()) {
+        return (t, w);
+    }
+    let sided = sided_pairs(class);
+    let swaps = match symmetry {
+        Symmetry::None => [false, false],
+        Symmetry::Swap12 => [true, false],
+        Symmetry::Swap34 => [false, true],
+        Symmetry::Both => [true, true],
+    };
+    let norm = |j: usize| {
+        let v = &offsets[j * 3..j * 3 + 3];
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    };
+    for k in 0..2 {
+        if !sided[k] || swaps[k] {
+            continue;
+        }
+        let (a, b) = (2 * k, 2 * k + 1);
+        let length = (0..3)
+            .map(|x| (offsets[a * 3 + x] - offsets[b * 3 + x]).powi(2))
+            .sum::<f32>()
+            .sqrt();
+        let (da, db) = (norm(a), norm(b));
+        if length > 0.0 && (da - db).abs() > SIDE_MARGIN * length {
+            t[k] = if db < da { 1.0 } else { 0.0 };
+            w[k] = 1.0;
+        }
+    }
+    (t, w)
+}
+
+/// Puts each point's two offsets of a sided pair ([`sided_pairs`] of the
+/// point's most probable class) in the order its side head is confident
+/// of: where the head says the point is nearer the pair's second keypoint
+/// with probability at least `1/2 + SIDE_CONFIDENCE` (or at most
+/// `1/2 - SIDE_CONFIDENCE` for the first) and the offsets say the other
+/// (the offset to the second keypoint is the longer), the pair's two
+/// offsets are exchanged. Voting then sees every confident point's votes
+/// on the side the head chose; a region's points that the head cannot
+/// decide keep the offset head's order. Returns how many pairs were
+/// exchanged.
+///
+/// `sides` is `[N, 2]`: the probabilities, per point, of being nearer kp2
+/// than kp1 and nearer kp4 than kp3.
+///
+/// # Errors
+/// [`ModelError::ShapeMismatch`] when `sides` is not `[N, 2]` for the
+/// prediction's N points.
+///
+/// ```
+/// use affkp_model::{Prediction, orient_pairs};
+/// use ndarray::{Array2, Array3};
+///
+/// // One cut point whose offsets put kp1 1 cm away and kp2 3 cm away,
+/// // while the side head is sure it is nearer kp2.
+/// let mut probabilities = Array2::zeros((1, 7));
+/// probabilities[[0, 2]] = 1.0;
+/// let mut offsets = Array3::zeros((1, 4, 3));
+/// offsets[[0, 0, 0]] = 0.01;
+/// offsets[[0, 1, 0]] = -0.03;
+/// let mut p = Prediction { probabilities, offsets };
+/// let sides = Array2::from_shape_vec((1, 2), vec![0.9, 0.5]).unwrap();
+/// assert_eq!(orient_pairs(&mut p, &sides)?, 1);
+/// assert_eq!((p.offsets[[0, 0, 0]], p.offsets[[0, 1, 0]]), (-0.03, 0.01));
+/// # Ok::<(), affkp_model::ModelError>(())
+/// ```
+pub fn orient_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize> {
+    let n = pred.probabilities.nrows();
+    if sides.dim() != (n, 2) {
+        return Err(ModelError::ShapeMismatch {
+            what: "sides",
+            actual: sides.shape().to_vec(),
+            expected: format!("[{n}, 2]"),
+        });
+    }
+    let labels = pred.labels();
+    let mut swapped = 0;
+    for (i, &label) in labels.iter().enumerate() {
+        let Ok(class) = Affordance::from_id(label) else {
+            continue;
+        };
+        let sided = sided_pairs(class);
+        for k in 0..2 {
+            let p = sides[[i, k]];
+            if !sided[k] || !p.is_finite() || (p - 0.5).abs() < SIDE_CONFIDENCE {
+                continue;
+            }
+            let (a, b) = (2 * k, 2 * k + 1);
+            let off = pred.offsets.view();
+            let (da, db) = (length(off, i, a), length(off, i, b));
+            let head_second = p > 0.5;
+            let offsets_second = db < da;
+            if head_second != offsets_second && da != db {
+                for x in 0..3 {
+                    pred.offsets.swap([i, a, x], [i, b, x]);
+                }
+                swapped += 1;
+            }
+        }
+    }
+    Ok(swapped)
+}
+
+fn length(off: ArrayView3<'_, f32>, i: usize, j: usize) -> f32 {
+    (0..3).map(|x| off[[i, j, x]].powi(2)).sum::<f32>().sqrt()
+}
+
+/// How often a side head is right, per class (label order): over the
+/// points and pairs where [`side_targets`] gives a weight, the pairs whose
+/// probability is on the side of the truth (a validation figure).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SideTally {
+    /// Per class: pairs the head got right.
+    pub right: [u64; NUM_CLASSES],
+    /// Per class: pairs counted.
+    pub counted: [u64; NUM_CLASSES],
+}
+
+impl SideTally {
+    /// Adds one point's pairs: `sides` its two probabilities, `offsets`
+    /// its true `[4, 3]` offsets row-major, `label` its true class id,
+    /// `symmetry` its region's.
+    pub fn add(&mut self, sides: [f32; 2], offsets: &[f32], label: u8, symmetry: Symmetry) {
+        let (t, w) = side_targets(offsets, label, symmetry);
+        let c = usize::from(label).min(NUM_CLASSES - 1);
+        for k in 0..2 {
+            if w[k] > 0.0 {
+                self.counted[c] += 1;
+                if (sides[k] > 0.5) == (t[k] > 0.5) {
+                    self.right[c] += 1;
+                }
+            }
+        }
+    }
+
+    /// The share (per cent) right for class `c`, `None` where nothing was
+    /// counted.
+    pub fn percent(&self, c: usize) -> Option<f64> {
+        let n = *self.counted.get(c)?;
+        (n > 0).then(|| 100.0 * self.right[c] as f64 / n as f64)
+    }
+}
