@@ -525,7 +525,7 @@ pub fn run(args: Args) -> Result<()> {
                 *trainer.net_mut() = net;
             } else {
                 bail!(
-                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz or up_skips turned on, a side_head added, shuffle_points, orient_by_sides and the image size)",
+                    "--init {}: its config {:?} is not the {:?} given by --config {} (they may differ only by fp_rel_xyz or up_skips turned on, a side_head added, shuffle_points, side_decoding and the image size)",
                     dir.display(),
                     init_config.name,
                     config.name,
@@ -877,7 +877,7 @@ fn same_weights(a: &FakpConfig, b: &FakpConfig) -> bool {
 fn weightless_as(c: &FakpConfig, like: &FakpConfig) -> FakpConfig {
     FakpConfig {
         shuffle_points: like.shuffle_points,
-        orient_by_sides: like.orient_by_sides,
+        side_decoding: like.side_decoding,
         image_width: like.image_width,
         image_height: like.image_height,
         ..c.clone()

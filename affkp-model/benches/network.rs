@@ -127,6 +127,36 @@ fn bench(c: &mut Criterion) {
             |b| b.iter(|| model.predict(&input).unwrap()),
         );
     }
+    // The shipped model with a side head grafted on (what the head costs a
+    // forward, orientation included), and orient_pairs alone.
+    {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small");
+        let model = FakpModel::load(&dir).unwrap();
+        let shipped = model.config().clone();
+        let input = NetworkInput::from_example(&example(shipped.num_points));
+        let (net, sided) = model
+            .net()
+            .clone()
+            .graft_side_head(&shipped, &[128, 64], &default_device())
+            .unwrap();
+        let model = FakpModel::new(sided, &net, default_device());
+        g.bench_function(
+            format!(
+                "forward_shipped_side_head_{}pts_{}x{}",
+                shipped.num_points, shipped.image_width, shipped.image_height
+            ),
+            |b| b.iter(|| model.predict(&input).unwrap()),
+        );
+        let (pred, sides) = model.predict_with_sides(&input).unwrap();
+        let sides = sides.unwrap().mapv(|p| if p > 0.5 { 0.9 } else { 0.1 });
+        g.bench_function(format!("orient_pairs_{}pts", shipped.num_points), |b| {
+            b.iter_batched(
+                || pred.clone(),
+                |mut p| affkp_model::orient_pairs(&mut p, &sides).unwrap(),
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
     let xyz: Vec<[f32; 3]> = ex
         .points
         .rows()

@@ -17,6 +17,27 @@ pub const FORMAT_VERSION: u32 = 1;
 /// steps.
 pub const SMALL_OFFSET_SCALE_M: f32 = 0.05;
 
+/// How a network with a side head ([`FakpConfig::side_head`]) gives and
+/// reads the offsets of sided keypoint pairs ([`crate::sided_pairs`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SideDecoding {
+    /// The offset head gives the pairs in their named order (kp1, kp2);
+    /// inference exchanges a point's two where the side head is confident
+    /// of the other order ([`crate::orient_pairs`]). The default.
+    Orient,
+    /// The offsets as the offset head gives them, the side head unused.
+    Raw,
+    /// The offset head gives each sided pair's nearer end first and its
+    /// farther end second, which the local geometry decides (the nearer
+    /// long side of a blade, whatever it is); the side head names them:
+    /// where it says the point is nearer the pair's second keypoint, the
+    /// two are exchanged ([`crate::name_pairs`]). Training orders the
+    /// targets so ([`crate::near_far_targets`]). A blade's edge is then a
+    /// classification, not a centimetre of a regression.
+    NearFar,
+}
+
 /// One set-abstraction level of PointNet++ MSG (multi-scale grouping).
 ///
 /// `npoint` centres are drawn by farthest point sampling from the previous
@@ -190,9 +211,9 @@ pub struct FakpConfig {
     /// [`crate::orient_pairs`] puts each point's two offsets of a pair in
     /// the order the head is confident of.
     pub side_head: Option<Vec<usize>>,
-    /// Whether inference reorders offset pairs by the side head
-    /// ([`crate::orient_pairs`]; `None`: yes, when there is a side head).
-    pub orient_by_sides: Option<bool>,
+    /// How the offsets of sided pairs relate to the side head (`None`:
+    /// [`SideDecoding::Orient`] with a side head; unused without one).
+    pub side_decoding: Option<SideDecoding>,
 }
 
 impl FakpConfig {
@@ -247,7 +268,7 @@ impl FakpConfig {
             shuffle_points: Some(true),
             class_logit_bias: None,
             side_head: None,
-            orient_by_sides: None,
+            side_decoding: None,
         }
     }
 
@@ -323,7 +344,7 @@ impl FakpConfig {
             shuffle_points: Some(true),
             class_logit_bias: None,
             side_head: None,
-            orient_by_sides: None,
+            side_decoding: None,
         }
     }
 
@@ -485,6 +506,12 @@ impl FakpConfig {
         }
         if self.side_head.as_ref().is_some_and(|w| w.contains(&0)) {
             return bad("side_head", "widths must be >= 1");
+        }
+        if self.side_head.is_none() && self.side_decoding == Some(SideDecoding::NearFar) {
+            return bad(
+                "side_decoding",
+                "near-far offsets need a side head to name them (side_head)",
+            );
         }
         if let Some(s) = self.offset_scale_m
             && !(s.is_finite() && s > 0.0)

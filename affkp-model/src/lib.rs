@@ -23,6 +23,14 @@
 //! 0.17, 0.2, 0.1)), L1 offset loss over points inside regions divided by
 //! all N points, and `L = L_kp + 100 L_sem`.
 //!
+//! Beyond the paper, an optional side head ([`FakpConfig::side_head`])
+//! classifies each point by which end of its region's sided keypoint
+//! pairs it lies nearer (a blade's edge or spine, a hammer's face or
+//! back: [`sided_pairs`]), trained with a binary cross-entropy
+//! ([`loss::side_loss`] on [`side_targets`]); at inference [`orient_pairs`]
+//! puts each point's two offsets of such a pair in the order the head is
+//! confident of.
+//!
 //! Two presets: [`FakpConfig::paper`] (PVN3D's exact sizes: ResNet34,
 //! 12,288 points, 1792-d fused feature) and [`FakpConfig::small`] (the same
 //! structure sized for a 2-core CPU). `geometry: false` and `rgb: false`
@@ -89,7 +97,9 @@ mod sides;
 mod store;
 mod train;
 
-pub use config::{FORMAT_VERSION, FakpConfig, SMALL_OFFSET_SCALE_M, SaConfig, prior_correction};
+pub use config::{
+    FORMAT_VERSION, FakpConfig, SMALL_OFFSET_SCALE_M, SaConfig, SideDecoding, prior_correction,
+};
 pub use error::{ModelError, Result};
 pub use fakp::{
     Batch, DenseFusion, FakpNet, Fused, Head, IMAGENET_MEAN, IMAGENET_STD, Output, Taps,
@@ -103,7 +113,10 @@ pub use network::{
 };
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp, shuffled_order};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
-pub use sides::{SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, orient_pairs, side_targets, sided_pairs};
+pub use sides::{
+    SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_pairs,
+    side_targets, sided_pairs,
+};
 pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,
     load_weights, parse_config, read_config, save_model,

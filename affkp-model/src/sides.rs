@@ -184,6 +184,104 @@ pub fn orient_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize>
     Ok(swapped)
 }
 
+/// Names each point's near / far offsets of its sided pairs
+/// ([`crate::SideDecoding::NearFar`]): the offset head gives a sided pair
+/// ([`sided_pairs`] of the point's most probable class) nearer end first;
+/// where the side head says the point is nearer the pair's second keypoint
+/// (probability above 1/2), the two offsets are exchanged, so that the
+/// nearer end becomes the second keypoint. Returns how many pairs were
+/// exchanged.
+///
+/// `sides` is `[N, 2]` as for [`orient_pairs`]; a NaN is read as "the
+/// first".
+///
+/// # Errors
+/// [`ModelError::ShapeMismatch`] when `sides` is not `[N, 2]`.
+///
+/// ```
+/// use affkp_model::{Prediction, name_pairs};
+/// use ndarray::{Array2, Array3};
+///
+/// // A cut point 1 cm from the pair's nearer end, 3 cm from its farther,
+/// // and a side head that says it lies nearer kp2 (the edge).
+/// let mut probabilities = Array2::zeros((1, 7));
+/// probabilities[[0, 2]] = 1.0;
+/// let mut offsets = Array3::zeros((1, 4, 3));
+/// offsets[[0, 0, 1]] = 0.01;
+/// offsets[[0, 1, 1]] = -0.03;
+/// let mut p = Prediction { probabilities, offsets };
+/// let sides = Array2::from_shape_vec((1, 2), vec![0.7, 0.2]).unwrap();
+/// assert_eq!(name_pairs(&mut p, &sides)?, 1);
+/// assert_eq!((p.offsets[[0, 0, 1]], p.offsets[[0, 1, 1]]), (-0.03, 0.01));
+/// # Ok::<(), affkp_model::ModelError>(())
+/// ```
+pub fn name_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize> {
+    let n = pred.probabilities.nrows();
+    if sides.dim() != (n, 2) {
+        return Err(ModelError::ShapeMismatch {
+            what: "sides",
+            actual: sides.shape().to_vec(),
+            expected: format!("[{n}, 2]"),
+        });
+    }
+    let labels = pred.labels();
+    let mut swapped = 0;
+    for (i, &label) in labels.iter().enumerate() {
+        let Ok(class) = Affordance::from_id(label) else {
+            continue;
+        };
+        let sided = sided_pairs(class);
+        for k in 0..2 {
+            if sided[k] && sides[[i, k]] > 0.5 {
+                for x in 0..3 {
+                    pred.offsets.swap([i, 2 * k, x], [i, 2 * k + 1, x]);
+                }
+                swapped += 1;
+            }
+        }
+    }
+    Ok(swapped)
+}
+
+/// Puts one point's true offsets of its sided pairs ([`sided_pairs`] of
+/// `label`) in near / far order ([`crate::SideDecoding::NearFar`]): the
+/// nearer end first. Ties and other pairs keep their order; a region's
+/// symmetry does not matter (near / far is the same for either naming of
+/// a pair). `offsets` is the point's `[4, 3]` offsets, row-major; any
+/// other length, or an unknown label, is left alone. Returns which pairs
+/// were exchanged.
+///
+/// ```
+/// use affkp_core::Affordance;
+/// use affkp_model::near_far_targets;
+///
+/// // Nearer kp2 (1 cm) than kp1 (3 cm): exchanged; kp3 / kp4 in order.
+/// let mut off = [-0.03, 0.0, 0.0, 0.01, 0.0, 0.0, 0.02, 0.0, 0.0, 0.05, 0.0, 0.0_f32];
+/// assert_eq!(near_far_targets(&mut off, Affordance::Cut.id()), [true, false]);
+/// assert_eq!(&off[..6], &[0.01, 0.0, 0.0, -0.03, 0.0, 0.0]);
+/// ```
+pub fn near_far_targets(offsets: &mut [f32], label: u8) -> [bool; 2] {
+    let mut swapped = [false; 2];
+    let Ok(class) = Affordance::from_id(label) else {
+        return swapped;
+    };
+    if offsets.len() != 12 {
+        return swapped;
+    }
+    let sided = sided_pairs(class);
+    let sq = |o: &[f32], j: usize| (0..3).map(|x| o[j * 3 + x].powi(2)).sum::<f32>();
+    for k in 0..2 {
+        let (a, b) = (2 * k, 2 * k + 1);
+        if sided[k] && sq(offsets, b) < sq(offsets, a) {
+            for x in 0..3 {
+                offsets.swap(a * 3 + x, b * 3 + x);
+            }
+            swapped[k] = true;
+        }
+    }
+    swapped
+}
+
 fn length(off: ArrayView3<'_, f32>, i: usize, j: usize) -> f32 {
     (0..3).map(|x| off[[i, j, x]].powi(2)).sum::<f32>().sqrt()
 }

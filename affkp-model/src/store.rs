@@ -15,12 +15,12 @@ use burn::store::{BurnpackStore, ModuleSnapshot, PyTorchToBurnAdapter, Safetenso
 use burn::tensor::{Device, Tensor, TensorData};
 use ndarray::Array2;
 
-use crate::config::{FORMAT_VERSION, FakpConfig};
+use crate::config::{FORMAT_VERSION, FakpConfig, SideDecoding};
 use crate::error::{ModelError, Result};
 use crate::fakp::{Batch, FakpNet, to_prediction};
 use crate::input::{NetworkInput, Prediction};
 use crate::network::AffordanceNetwork;
-use crate::sides::orient_pairs;
+use crate::sides::{name_pairs, orient_pairs};
 
 /// The config file of a model folder.
 pub const CONFIG_FILE: &str = "config.json";
@@ -315,15 +315,22 @@ impl FakpModel {
 }
 
 impl AffordanceNetwork for FakpModel {
-    /// The network's prediction; with a side head (and
-    /// [`FakpConfig::orient_by_sides`] not `false`), each point's sided
-    /// pairs put in the order the head is confident of ([`orient_pairs`]).
+    /// The network's prediction; with a side head, the sided pairs' offsets
+    /// read as [`FakpConfig::side_decoding`] says: oriented by the
+    /// confident head ([`orient_pairs`], the default), named from near /
+    /// far by the head ([`name_pairs`]), or raw.
     fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
         let (mut p, sides) = self.predict_with_sides(input)?;
-        if let Some(s) = sides
-            && self.config.orient_by_sides != Some(false)
-        {
-            orient_pairs(&mut p, &s)?;
+        if let Some(s) = sides {
+            match self.config.side_decoding.unwrap_or(SideDecoding::Orient) {
+                SideDecoding::Orient => {
+                    orient_pairs(&mut p, &s)?;
+                }
+                SideDecoding::NearFar => {
+                    name_pairs(&mut p, &s)?;
+                }
+                SideDecoding::Raw => {}
+            }
         }
         Ok(p)
     }

@@ -20,7 +20,7 @@ use crate::loss::{
     LossConfig, LossValues, OffsetSymmetry, Targets, align_to_symmetry, multi_task_loss_with,
     side_loss,
 };
-use crate::sides::side_targets;
+use crate::sides::{near_far_targets, side_targets};
 use crate::store::{FakpModel, WEIGHTS_FILE, default_device, load_weights, temp_path};
 
 /// The learning rate over training.
@@ -179,7 +179,12 @@ impl Trainer {
         let net = self.net.valid();
         let (batch, raw) = prepare(&self.config, examples, &inner)?;
         let out = net.forward(&batch);
-        let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &inner)?;
+        let targets = raw.targets(
+            &out.offsets,
+            self.loss.offset_symmetry,
+            self.near_far(),
+            &inner,
+        )?;
         let (total, sem, kp, side) = total_loss(out, &targets, &self.loss);
         Ok(LossValues {
             total: scalar(total)?,
@@ -201,7 +206,12 @@ impl Trainer {
         self.loss.validate()?;
         let (batch, raw) = prepare(&self.config, examples, &self.device)?;
         let out = self.net.forward(&batch);
-        let targets = raw.targets(&out.offsets, self.loss.offset_symmetry, &self.device)?;
+        let targets = raw.targets(
+            &out.offsets,
+            self.loss.offset_symmetry,
+            self.near_far(),
+            &self.device,
+        )?;
         let (total, sem, kp, side) = total_loss(out, &targets, &self.loss);
         let values = LossValues {
             total: scalar(total.clone())?,
@@ -218,6 +228,13 @@ impl Trainer {
         let grads = GradientsParams::from_grads(total.backward(), &self.net);
         self.net = self.optim.step(lr, self.net.clone(), grads);
         Ok(values)
+    }
+
+    /// Whether the offset targets of sided pairs are in near / far order
+    /// ([`crate::SideDecoding::NearFar`]).
+    fn near_far(&self) -> bool {
+        self.config.side_head.is_some()
+            && self.config.side_decoding == Some(crate::SideDecoding::NearFar)
     }
 
     /// An inference copy of the current weights.
@@ -338,11 +355,14 @@ struct RawTargets {
 impl RawTargets {
     /// The target tensors; with [`OffsetSymmetry::BestOrdering`] each
     /// region's keypoints are first reordered to match `pred` (its values
-    /// only: the reordering is not differentiated).
+    /// only: the reordering is not differentiated). The side targets come
+    /// from the named order; with `near_far` the offsets of sided pairs are
+    /// then put in near / far order ([`near_far_targets`]).
     fn targets(
         mut self,
         pred: &burn::tensor::Tensor<3>,
         symmetry: OffsetSymmetry,
+        near_far: bool,
         device: &Device,
     ) -> Result<Targets> {
         if symmetry == OffsetSymmetry::BestOrdering {
@@ -364,6 +384,9 @@ impl RawTargets {
             };
             side_t.extend(t);
             side_w.extend(w);
+            if near_far && r >= 0 {
+                near_far_targets(&mut self.offsets[i * 12..i * 12 + 12], label);
+            }
         }
         Ok(Targets::new(&self.labels, self.offsets, &in_region, device)
             .with_sides(side_t, side_w, device))

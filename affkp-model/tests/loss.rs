@@ -8,8 +8,8 @@ use affkp_model::loss::{
     offset_loss_normalised, side_loss,
 };
 use affkp_model::{
-    ModelError, Prediction, SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, orient_pairs, side_targets,
-    sided_pairs,
+    ModelError, Prediction, SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, name_pairs, near_far_targets,
+    orient_pairs, side_targets, sided_pairs,
 };
 use ndarray::{Array2, Array3};
 use proptest::prelude::*;
@@ -280,6 +280,29 @@ fn symmetry() -> impl Strategy<Value = Symmetry> {
 }
 
 proptest! {
+    /// Near / far order puts the nearer end first; with a head that knows
+    /// each point's side, name_pairs gives the named offsets back.
+    #[test]
+    fn near_far_round_trips_through_a_truthful_head(
+        class in 1u8..7,
+        off in prop::collection::vec(-0.2f32..0.2, 12),
+    ) {
+        let mut nf = off.clone();
+        near_far_targets(&mut nf, class);
+        let sided = sided_pairs(Affordance::from_id(class).unwrap());
+        let sq = |o: &[f32], j: usize| (0..3).map(|x| o[j * 3 + x].powi(2)).sum::<f32>();
+        let mut truth = [0.0f32; 2];
+        for k in 0..2 {
+            if sided[k] {
+                prop_assert!(sq(&nf, 2 * k) <= sq(&nf, 2 * k + 1));
+                truth[k] = if sq(&off, 2 * k + 1) < sq(&off, 2 * k) { 1.0 } else { 0.0 };
+            }
+        }
+        let mut p = prediction(usize::from(class), nf);
+        name_pairs(&mut p, &Array2::from_shape_vec((1, 2), truth.to_vec()).unwrap()).unwrap();
+        prop_assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
+    }
+
     /// After orient_pairs, every sided pair where the head is confident
     /// agrees with it (or is a tie), and a second pass changes nothing.
     #[test]
@@ -563,4 +586,51 @@ fn side_tally_counts_the_weighted_pairs_per_class() {
     assert_eq!(t.percent(2), Some(75.0));
     assert_eq!(t.percent(4), None);
     assert_eq!(t.percent(99), None);
+}
+
+#[test]
+fn near_far_targets_put_the_nearer_end_first_and_the_head_names_them_back() {
+    let kp = [
+        [0.05, -0.01, 0.0],
+        [0.05, 0.01, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.10, 0.0, 0.0],
+    ];
+    let named = offsets_to([0.08, 0.006, 0.0], kp); // nearer kp2 and kp4
+    let cut = Affordance::Cut.id();
+    let mut nf = named.clone();
+    assert_eq!(near_far_targets(&mut nf, cut), [true, true]);
+    assert_eq!(&nf[..3], &named[3..6]);
+    assert_eq!(&nf[3..6], &named[..3]);
+    assert_eq!(&nf[6..9], &named[9..12]);
+    // Grasp's kp3 / kp4 (handed) and contain's pairs keep their order.
+    let mut g = named.clone();
+    assert_eq!(
+        near_far_targets(&mut g, Affordance::Grasp.id()),
+        [true, false]
+    );
+    assert_eq!(&g[6..], &named[6..]);
+    let mut c = named.clone();
+    assert_eq!(
+        near_far_targets(&mut c, Affordance::Contain.id()),
+        [false, false]
+    );
+    assert_eq!(c, named);
+    // Bad lengths and labels: untouched.
+    let mut short = named[..9].to_vec();
+    assert_eq!(near_far_targets(&mut short, cut), [false, false]);
+    let mut bg = named.clone();
+    assert_eq!(near_far_targets(&mut bg, 0), [false, false]);
+    // A head that knows the truth names the near / far offsets back.
+    let mut p = prediction(Affordance::Cut.index(), nf);
+    let truth = Array2::from_shape_vec((1, 2), vec![1.0, 1.0]).unwrap();
+    assert_eq!(name_pairs(&mut p, &truth).unwrap(), 2);
+    assert_eq!(p.offsets.as_slice().unwrap(), &named[..]);
+    // Below 1/2 (and NaN) nothing moves; contain never; a wrong shape errs.
+    let mut p = prediction(Affordance::Cut.index(), named.clone());
+    let low = Array2::from_shape_vec((1, 2), vec![0.5, f32::NAN]).unwrap();
+    assert_eq!(name_pairs(&mut p, &low).unwrap(), 0);
+    let mut p = prediction(Affordance::Contain.index(), named.clone());
+    assert_eq!(name_pairs(&mut p, &truth).unwrap(), 0);
+    assert!(name_pairs(&mut p, &Array2::zeros((3, 2))).is_err());
 }

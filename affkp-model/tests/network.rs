@@ -907,22 +907,22 @@ fn a_grafted_side_head_keeps_the_other_outputs_and_learns_the_sides() {
     let loaded = FakpModel::load(dir.path()).unwrap();
     assert_eq!(loaded.config().side_head, Some(vec![32]));
     assert_eq!(loaded.predict_with_sides(&input).unwrap(), saved);
-    // predict orients the sided pairs by the head (orient_by_sides unset),
-    // and not with orient_by_sides: false.
+    // predict orients the sided pairs by the head (side_decoding unset),
+    // and not with side_decoding raw.
     let mut oriented = saved.0.clone();
     affkp_model::orient_pairs(&mut oriented, saved.1.as_ref().unwrap()).unwrap();
     assert_eq!(loaded.predict(&input).unwrap(), oriented);
     let mut off = wide.clone();
-    off.orient_by_sides = Some(false);
+    off.side_decoding = Some(affkp_model::SideDecoding::Raw);
     let plain = FakpModel::new(off, tr.net(), default_device());
     assert_eq!(plain.predict(&input).unwrap(), saved.0);
     // Configs written before the fields have no side head.
     let mut v = serde_json::to_value(&wide).unwrap();
-    for f in ["side_head", "orient_by_sides"] {
+    for f in ["side_head", "side_decoding"] {
         v.as_object_mut().unwrap().remove(f);
     }
     let old = affkp_model::parse_config(&v.to_string(), std::path::Path::new("c.json")).unwrap();
-    assert_eq!((old.side_head, old.orient_by_sides), (None, None));
+    assert_eq!((old.side_head, old.side_decoding), (None, None));
     let mut bad = wide;
     bad.side_head = Some(vec![16, 0]);
     assert!(
@@ -931,4 +931,55 @@ fn a_grafted_side_head_keeps_the_other_outputs_and_learns_the_sides() {
             .to_string()
             .contains("side_head")
     );
+}
+
+#[test]
+fn near_far_training_reorders_the_targets_of_sided_pairs_only() {
+    let mut c = tiny(512);
+    c.side_head = Some(vec![16]);
+    let ex = example(5, 160, 120, 512);
+    let has_sided = ex.labels.iter().any(|&l| {
+        affkp_core::Affordance::from_id(l)
+            .map(|a| affkp_model::sided_pairs(a).contains(&true))
+            .unwrap_or(false)
+    });
+    assert!(
+        has_sided,
+        "the example has grasp / cut / scoop / pound / wrap points"
+    );
+    let tr = Trainer::new(&c, 9).unwrap();
+    let named = tr.loss(&[&ex]).unwrap();
+    let mut nf = c.clone();
+    nf.side_decoding = Some(affkp_model::SideDecoding::NearFar);
+    let tr_nf = Trainer::from_net(nf, tr.net().clone(), tr.device().clone(), 10.0);
+    let near_far = tr_nf.loss(&[&ex]).unwrap();
+    // Same network, same side loss and semantic loss; the keypoint loss
+    // differs because the targets of sided pairs were put near / far.
+    assert_eq!(named.semantic, near_far.semantic);
+    assert_eq!(named.sides, near_far.sides);
+    assert_ne!(named.keypoints, near_far.keypoints);
+    // An example whose regions are all contain (no sided pair): the same.
+    let mut only_contain = ex.clone();
+    for (l, r) in only_contain
+        .labels
+        .iter_mut()
+        .zip(only_contain.region.iter_mut())
+    {
+        if *l != affkp_core::Affordance::Contain.id() {
+            *l = 0;
+            *r = -1;
+        }
+    }
+    only_contain
+        .offsets
+        .outer_iter_mut()
+        .zip(&only_contain.region)
+        .for_each(|(mut o, &r)| {
+            if r < 0 {
+                o.fill(0.0);
+            }
+        });
+    let a = tr.loss(&[&only_contain]).unwrap();
+    let b = tr_nf.loss(&[&only_contain]).unwrap();
+    assert_eq!(a.keypoints, b.keypoints);
 }
