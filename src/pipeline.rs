@@ -189,12 +189,17 @@ pub fn detect(
     };
     timings.network_ms = ms(t);
     let t = Instant::now();
-    let regions = vote(
+    let mut regions = vote(
         input.points.view(),
         PointClasses::Probabilities(prediction.probabilities.view()),
         prediction.offsets.view(),
         &config.vote,
     )?;
+    // A network with a side head: each region's sided pairs in the order
+    // its points' side head says.
+    if let Some(sides) = &prediction.sides {
+        affkp_model::orient_regions(&mut regions, input.points.view(), sides)?;
+    }
     timings.voting_ms = ms(t);
     let t = Instant::now();
     let mut frames = Vec::new();

@@ -72,13 +72,17 @@ impl Evaluation {
         let p = net
             .predict(&input)
             .with_context(|| format!("{name}: network"))?;
-        let regions = vote(
+        let mut regions = vote(
             input.points.view(),
             PointClasses::Probabilities(p.probabilities.view()),
             p.offsets.view(),
             vote_config,
         )
         .with_context(|| format!("{name}: voting"))?;
+        if let Some(sides) = &p.sides {
+            affkp_model::orient_regions(&mut regions, input.points.view(), sides)
+                .with_context(|| format!("{name}: orienting the regions"))?;
+        }
         offset_pairs(sample, &input, &p, &mut self.offsets, &mut self.pairs)
             .with_context(|| format!("{name}: offsets"))?;
         let (w, h) = sample.rgb.size();

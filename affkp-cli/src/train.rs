@@ -824,7 +824,7 @@ fn tally_sides(
     };
     let e = training_example(sample, &cfg, seed)?;
     let input = affkp_model::NetworkInput::from_example(&e);
-    let (_, Some(p)) = model.predict_with_sides(&input)? else {
+    let Some(p) = model.predict_raw(&input)?.sides else {
         return Ok(());
     };
     let offsets: Vec<f32> = e.offsets.iter().copied().collect();

@@ -25,6 +25,7 @@ impl AffordanceNetwork for Free {
         Ok(Prediction {
             probabilities,
             offsets: Array3::zeros((n, 4, 3)),
+            sides: None,
         })
     }
 }
@@ -128,7 +129,7 @@ fn bench(c: &mut Criterion) {
         );
     }
     // The shipped model with a side head grafted on (what the head costs a
-    // forward, orientation included), and orient_pairs alone.
+    // forward), and orient_regions alone on the regions voted from it.
     {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small");
         let model = FakpModel::load(&dir).unwrap();
@@ -147,12 +148,19 @@ fn bench(c: &mut Criterion) {
             ),
             |b| b.iter(|| model.predict(&input).unwrap()),
         );
-        let (pred, sides) = model.predict_with_sides(&input).unwrap();
-        let sides = sides.unwrap().mapv(|p| if p > 0.5 { 0.9 } else { 0.1 });
-        g.bench_function(format!("orient_pairs_{}pts", shipped.num_points), |b| {
+        let pred = model.predict(&input).unwrap();
+        let sides = pred.sides.clone().unwrap();
+        let regions = affkp_vote::vote(
+            input.points.view(),
+            affkp_vote::PointClasses::Probabilities(pred.probabilities.view()),
+            pred.offsets.view(),
+            &affkp_vote::VoteConfig::default(),
+        )
+        .unwrap();
+        g.bench_function(format!("orient_regions_{}pts", shipped.num_points), |b| {
             b.iter_batched(
-                || pred.clone(),
-                |mut p| affkp_model::orient_pairs(&mut p, &sides).unwrap(),
+                || regions.clone(),
+                |mut r| affkp_model::orient_regions(&mut r, input.points.view(), &sides).unwrap(),
                 criterion::BatchSize::SmallInput,
             )
         });

@@ -23,18 +23,21 @@ pub const SMALL_OFFSET_SCALE_M: f32 = 0.05;
 #[serde(rename_all = "kebab-case")]
 pub enum SideDecoding {
     /// The offset head gives the pairs in their named order (kp1, kp2);
-    /// inference exchanges a point's two where the side head is confident
-    /// of the other order ([`crate::orient_pairs`]). The default.
+    /// the side probabilities go with the prediction
+    /// ([`crate::Prediction::sides`]), and after voting each region's
+    /// sided pairs are put in the order its points' side head says
+    /// ([`crate::orient_regions`]). The default.
     Orient,
-    /// The offsets as the offset head gives them, the side head unused.
+    /// The offsets as the offset head gives them, the side head unused
+    /// (no sides in the prediction).
     Raw,
     /// The offset head gives each sided pair's nearer end first and its
     /// farther end second, which the local geometry decides (the nearer
     /// long side of a blade, whatever it is); the side head names them:
     /// where it says the point is nearer the pair's second keypoint, the
-    /// two are exchanged ([`crate::name_pairs`]). Training orders the
-    /// targets so ([`crate::near_far_targets`]). A blade's edge is then a
-    /// classification, not a centimetre of a regression.
+    /// two are exchanged ([`crate::name_pairs`]); the sides go on with the
+    /// prediction for [`crate::orient_regions`] as with `Orient`. Training
+    /// orders the targets so ([`crate::near_far_targets`]).
     NearFar,
 }
 
@@ -208,8 +211,9 @@ pub struct FakpConfig {
     /// label, while an L1 loss on 12 offsets gives a centimetre's side
     /// little of its gradient. The side head is trained with a binary
     /// cross-entropy per pair ([`crate::loss::side_loss`]); at inference
-    /// [`crate::orient_pairs`] puts each point's two offsets of a pair in
-    /// the order the head is confident of.
+    /// its probabilities go with the prediction and
+    /// [`crate::orient_regions`] orders each voted region's pairs by them
+    /// ([`FakpConfig::side_decoding`]).
     pub side_head: Option<Vec<usize>>,
     /// How the offsets of sided pairs relate to the side head (`None`:
     /// [`SideDecoding::Orient`] with a side head; unused without one).

@@ -581,9 +581,9 @@ fn resize_normalise(x: &NetworkInput, w: usize, h: usize, imagenet: bool) -> Vec
     out
 }
 
-/// Turns the outputs of a batch of one into a [`Prediction`] and, with a
-/// side head, the side probabilities `[N, 2]` (sigmoid of its logits).
-pub(crate) fn to_prediction(out: Output, n: usize) -> Result<(Prediction, Option<Array2<f32>>)> {
+/// Turns the outputs of a batch of one into a [`Prediction`], with a side
+/// head's probabilities `[N, 2]` (sigmoid of its logits) in its `sides`.
+pub(crate) fn to_prediction(out: Output, n: usize) -> Result<Prediction> {
     let sides = match out.sides {
         Some(logits) => {
             let v = sigmoid(logits)
@@ -607,7 +607,8 @@ pub(crate) fn to_prediction(out: Output, n: usize) -> Result<(Prediction, Option
             .map_err(|e| ModelError::Batch(e.to_string()))?,
         offsets: Array3::from_shape_vec((n, 4, 3), offs)
             .map_err(|e| ModelError::Batch(e.to_string()))?,
+        sides,
     };
     p.validate(n)?;
-    Ok((p, sides))
+    Ok(p)
 }

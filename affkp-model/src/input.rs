@@ -183,6 +183,11 @@ pub struct Prediction {
     pub probabilities: Array2<f32>,
     /// Offsets `[N, 4, 3]` to the four keypoints of the point's region.
     pub offsets: Array3<f32>,
+    /// With a side head (`FakpConfig::side_head`): per point, the
+    /// probabilities `[N, 2]` that it lies nearer kp2 than kp1 and nearer
+    /// kp4 than kp3, for [`crate::orient_regions`] after voting; `None`
+    /// for networks without one.
+    pub sides: Option<Array2<f32>>,
 }
 
 impl Prediction {
@@ -203,6 +208,15 @@ impl Prediction {
                 what: "offsets",
                 actual: self.offsets.shape().to_vec(),
                 expected: format!("[{n}, 4, 3]"),
+            });
+        }
+        if let Some(sides) = &self.sides
+            && sides.dim() != (n, 2)
+        {
+            return Err(ModelError::ShapeMismatch {
+                what: "sides",
+                actual: sides.shape().to_vec(),
+                expected: format!("[{n}, 2]"),
             });
         }
         if let Some(row) = self

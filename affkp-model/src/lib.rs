@@ -27,9 +27,9 @@
 //! classifies each point by which end of its region's sided keypoint
 //! pairs it lies nearer (a blade's edge or spine, a hammer's face or
 //! back: [`sided_pairs`]), trained with a binary cross-entropy
-//! ([`loss::side_loss`] on [`side_targets`]); at inference [`orient_pairs`]
-//! puts each point's two offsets of such a pair in the order the head is
-//! confident of.
+//! ([`loss::side_loss`] on [`side_targets`]); after voting
+//! [`orient_regions`] puts each region's sided pairs in the order its
+//! points' side head says.
 //!
 //! Two presets: [`FakpConfig::paper`] (PVN3D's exact sizes: ResNet34,
 //! 12,288 points, 1792-d fused feature) and [`FakpConfig::small`] (the same
@@ -114,8 +114,7 @@ pub use network::{
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp, shuffled_order};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
 pub use sides::{
-    SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_pairs,
-    side_targets, sided_pairs,
+    SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_regions, side_targets, sided_pairs,
 };
 pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,

@@ -31,7 +31,7 @@ use crate::input::{NUM_CLASSES, NetworkInput, Prediction};
 ///         let n = input.len();
 ///         let mut probabilities = Array2::zeros((n, 7));
 ///         probabilities.column_mut(0).fill(1.0);
-///         Ok(Prediction { probabilities, offsets: Array3::zeros((n, 4, 3)) })
+///         Ok(Prediction { probabilities, offsets: Array3::zeros((n, 4, 3)), sides: None })
 ///     }
 /// }
 ///
@@ -163,6 +163,7 @@ impl AffordanceNetwork for GroundTruthNetwork {
         Ok(Prediction {
             probabilities,
             offsets,
+            sides: None,
         })
     }
 
@@ -215,7 +216,11 @@ impl AffordanceNetwork for MixedNetwork<'_> {
         o.validate(input.points.nrows())?;
         match self.borrowed {
             Borrowed::Labels => p.probabilities = o.probabilities,
-            Borrowed::Offsets => p.offsets = o.offsets,
+            Borrowed::Offsets => {
+                // The sides describe the pairs of the offsets they come with.
+                p.offsets = o.offsets;
+                p.sides = o.sides;
+            }
         }
         Ok(p)
     }
@@ -307,6 +312,7 @@ impl AffordanceNetwork for ChunkedNetwork<'_> {
         }
         let mut probabilities = Array2::<f32>::zeros((n, NUM_CLASSES));
         let mut offsets = Array3::<f32>::zeros((n, 4, 3));
+        let mut sides = Some(Array2::<f32>::zeros((n, 2)));
         for part in self.chunks(n) {
             let sub = NetworkInput {
                 rgb: input.rgb.clone(),
@@ -323,10 +329,20 @@ impl AffordanceNetwork for ChunkedNetwork<'_> {
                     .index_axis_mut(ndarray::Axis(0), i)
                     .assign(&p.offsets.index_axis(ndarray::Axis(0), k));
             }
+            // Sides only where every chunk has them.
+            match (&mut sides, &p.sides) {
+                (Some(all), Some(part_sides)) => {
+                    for (k, &i) in part.iter().enumerate() {
+                        all.row_mut(i).assign(&part_sides.row(k));
+                    }
+                }
+                _ => sides = None,
+            }
         }
         Ok(Prediction {
             probabilities,
             offsets,
+            sides,
         })
     }
 
@@ -425,7 +441,7 @@ pub const fn mirrored_pairs(affordance: Affordance) -> Symmetry {
 ///         let offsets = Array3::from_shape_fn((n, 4, 3), |(i, _, a)| {
 ///             [0.0, 0.0, 1.0][a] - x.points[[i, a]]
 ///         });
-///         Ok(Prediction { probabilities, offsets })
+///         Ok(Prediction { probabilities, offsets, sides: None })
 ///     }
 /// }
 ///
@@ -518,6 +534,7 @@ impl AffordanceNetwork for MirroredNetwork<'_> {
             .collect();
         let mut probabilities = reference.probabilities.clone();
         let mut offsets = reference.offsets.clone();
+        let mut sides = reference.sides.clone();
         for &(left_right, up_down) in self.mirrors.flips() {
             let view = mirror_input(input, left_right, up_down)?;
             // The mirrored view's points in its own raster order, as a
@@ -537,12 +554,25 @@ impl AffordanceNetwork for MirroredNetwork<'_> {
             let mut p = Prediction {
                 probabilities: Array2::zeros((n, NUM_CLASSES)),
                 offsets: Array3::zeros((n, 4, 3)),
+                sides: None,
             };
             for (k, &i) in order.iter().enumerate() {
                 p.probabilities.row_mut(i).assign(&q.probabilities.row(k));
                 p.offsets
                     .index_axis_mut(ndarray::Axis(0), i)
                     .assign(&q.offsets.index_axis(ndarray::Axis(0), k));
+            }
+            // A point's nearer end of a named pair is the same in every
+            // view: the sides average as they are (where every view has
+            // them).
+            match (&mut sides, &q.sides) {
+                (Some(sum), Some(view_sides)) => {
+                    for (k, &i) in order.iter().enumerate() {
+                        let mut row = sum.row_mut(i);
+                        row += &view_sides.row(k);
+                    }
+                }
+                _ => sides = None,
             }
             for (flip, axis) in [(left_right, 0), (up_down, 1)] {
                 if flip {
@@ -580,9 +610,13 @@ impl AffordanceNetwork for MirroredNetwork<'_> {
         let runs = (self.mirrors.flips().len() + 1) as f32;
         probabilities /= runs;
         offsets /= runs;
+        if let Some(s) = sides.as_mut() {
+            *s /= runs;
+        }
         Ok(Prediction {
             probabilities,
             offsets,
+            sides,
         })
     }
 

@@ -9,22 +9,17 @@
 //! last where the cue lies inside one label (a blade's bevel, a hammer's
 //! claw): the side head learns it as a per-point classification, "is this
 //! point nearer the pair's second keypoint?", which is what a segmentation
-//! network learns well, and [`orient_pairs`] puts each point's two offsets
-//! of a pair in the order the head is confident of, before voting.
+//! network learns well, and [`orient_regions`] orders each voted region's
+//! pairs by the head's verdict over its points.
 //!
 //! [`FakpConfig::side_head`]: crate::FakpConfig::side_head
 
+use affkp_core::Region;
 use affkp_core::{Affordance, Symmetry};
-use ndarray::{Array2, ArrayView3};
+use ndarray::{Array2, ArrayView2};
 
 use crate::error::{ModelError, Result};
 use crate::input::{NUM_CLASSES, Prediction};
-
-/// How far from 1/2 the side head's probability must be for
-/// [`orient_pairs`] to reorder a point's offsets: at 0.25 it acts where the
-/// head says 75 % or more. Points near a pair's middle (where either end is
-/// about as near) stay as the offset head put them.
-pub const SIDE_CONFIDENCE: f32 = 0.25;
 
 /// Points whose distances to a pair's two keypoints differ by less than
 /// this share of the pair's length are left out of the side loss: on a
@@ -112,71 +107,103 @@ pub fn side_targets(offsets: &[f32], label: u8, symmetry: Symmetry) -> ([f32; 2]
     (t, w)
 }
 
-/// Puts each point's two offsets of a sided pair ([`sided_pairs`] of the
-/// point's most probable class) in the order its side head is confident
-/// of: where the head says the point is nearer the pair's second keypoint
-/// with probability at least `1/2 + SIDE_CONFIDENCE` (or at most
-/// `1/2 - SIDE_CONFIDENCE` for the first) and the offsets say the other
-/// (the offset to the second keypoint is the longer), the pair's two
-/// offsets are exchanged. Voting then sees every confident point's votes
-/// on the side the head chose; a region's points that the head cannot
-/// decide keep the offset head's order. Returns how many pairs were
-/// exchanged.
+/// Orients voted regions by the side head: for each region of a class
+/// with sided pairs ([`sided_pairs`]) and each such pair, its member
+/// points vote, weighted by the head's confidence `|p - 1/2|`, on whether
+/// the head's "nearer the pair's second keypoint" agrees with where the
+/// point lies against the voted keypoints; where the weighted majority
+/// disagrees, the region's two keypoints of the pair are exchanged.
+/// Returns how many pairs were exchanged.
 ///
-/// `sides` is `[N, 2]`: the probabilities, per point, of being nearer kp2
-/// than kp1 and nearer kp4 than kp3.
+/// The offset head hedges a pair whose order it cannot tell (a blade's
+/// spine and edge, a centimetre apart across it), and a point's own
+/// offsets then say little about its side; the voted keypoints are the
+/// consensus of a region's points, and each point's position is exact, so
+/// the decision rests on the head and the geometry alone.
+///
+/// `points` `[N, 3]` is the cloud the regions' `members` index into and
+/// `sides` the prediction's `[N, 2]` side probabilities.
 ///
 /// # Errors
-/// [`ModelError::ShapeMismatch`] when `sides` is not `[N, 2]` for the
-/// prediction's N points.
+/// [`ModelError::ShapeMismatch`] when `points` is not `[N, 3]` or `sides`
+/// not `[N, 2]` for the same N, or a member index is out of range.
 ///
 /// ```
-/// use affkp_model::{Prediction, orient_pairs};
-/// use ndarray::{Array2, Array3};
+/// use affkp_core::{Affordance, Keypoints, Region};
+/// use affkp_model::orient_regions;
+/// use nalgebra::Point3;
+/// use ndarray::{Array2, array};
 ///
-/// // One cut point whose offsets put kp1 1 cm away and kp2 3 cm away,
-/// // while the side head is sure it is nearer kp2.
-/// let mut probabilities = Array2::zeros((1, 7));
-/// probabilities[[0, 2]] = 1.0;
-/// let mut offsets = Array3::zeros((1, 4, 3));
-/// offsets[[0, 0, 0]] = 0.01;
-/// offsets[[0, 1, 0]] = -0.03;
-/// let mut p = Prediction { probabilities, offsets };
-/// let sides = Array2::from_shape_vec((1, 2), vec![0.9, 0.5]).unwrap();
-/// assert_eq!(orient_pairs(&mut p, &sides)?, 1);
-/// assert_eq!((p.offsets[[0, 0, 0]], p.offsets[[0, 1, 0]]), (-0.03, 0.01));
+/// // A blade voted with kp1 at y = +1 cm and kp2 at y = -1 cm; its two
+/// // points at y = +0.8 cm are, the head says, nearer kp2 (the edge).
+/// let kp = Keypoints([
+///     Point3::new(0.0, 0.01, 0.5),
+///     Point3::new(0.0, -0.01, 0.5),
+///     Point3::new(-0.05, 0.0, 0.5),
+///     Point3::new(0.05, 0.0, 0.5),
+/// ]);
+/// let mut regions = vec![Region {
+///     affordance: Affordance::Cut,
+///     keypoints: kp,
+///     score: 1.0,
+///     points: 2,
+///     members: vec![0, 1],
+/// }];
+/// let points = array![[0.01_f32, 0.008, 0.5], [-0.01, 0.008, 0.5]];
+/// let sides = Array2::from_shape_vec((2, 2), vec![0.9, 0.5, 0.8, 0.5]).unwrap();
+/// assert_eq!(orient_regions(&mut regions, points.view(), &sides)?, 1);
+/// assert!(regions[0].keypoints.0[1].y > 0.0, "kp2 moved to the edge side");
 /// # Ok::<(), affkp_model::ModelError>(())
 /// ```
-pub fn orient_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize> {
-    let n = pred.probabilities.nrows();
-    if sides.dim() != (n, 2) {
+pub fn orient_regions(
+    regions: &mut [Region],
+    points: ArrayView2<'_, f32>,
+    sides: &Array2<f32>,
+) -> Result<usize> {
+    let n = points.nrows();
+    if points.ncols() != 3 || sides.dim() != (n, 2) {
         return Err(ModelError::ShapeMismatch {
             what: "sides",
-            actual: sides.shape().to_vec(),
-            expected: format!("[{n}, 2]"),
+            actual: vec![points.nrows(), points.ncols(), sides.nrows(), sides.ncols()],
+            expected: format!("points [N, 3] and sides [N, 2] (N = {n})"),
         });
     }
-    let labels = pred.labels();
     let mut swapped = 0;
-    for (i, &label) in labels.iter().enumerate() {
-        let Ok(class) = Affordance::from_id(label) else {
-            continue;
-        };
-        let sided = sided_pairs(class);
+    for region in regions.iter_mut() {
+        let sided = sided_pairs(region.affordance);
         for k in 0..2 {
-            let p = sides[[i, k]];
-            if !sided[k] || !p.is_finite() || (p - 0.5).abs() < SIDE_CONFIDENCE {
+            if !sided[k] {
                 continue;
             }
             let (a, b) = (2 * k, 2 * k + 1);
-            let off = pred.offsets.view();
-            let (da, db) = (length(off, i, a), length(off, i, b));
-            let head_second = p > 0.5;
-            let offsets_second = db < da;
-            if head_second != offsets_second && da != db {
-                for x in 0..3 {
-                    pred.offsets.swap([i, a, x], [i, b, x]);
+            let (ka, kb) = (region.keypoints.0[a], region.keypoints.0[b]);
+            let (mut agree, mut total) = (0.0_f64, 0.0_f64);
+            for &m in &region.members {
+                if m >= n {
+                    return Err(ModelError::ShapeMismatch {
+                        what: "region members",
+                        actual: vec![m],
+                        expected: format!("indices below {n}"),
+                    });
                 }
+                let p = f64::from(sides[[m, k]]);
+                if !p.is_finite() {
+                    continue;
+                }
+                let x = nalgebra::Point3::new(
+                    f64::from(points[[m, 0]]),
+                    f64::from(points[[m, 1]]),
+                    f64::from(points[[m, 2]]),
+                );
+                let nearer_b = (x - kb).norm_squared() < (x - ka).norm_squared();
+                let w = (p - 0.5).abs();
+                total += w;
+                if (p > 0.5) == nearer_b {
+                    agree += w;
+                }
+            }
+            if total > 0.0 && agree < total / 2.0 {
+                region.keypoints.0.swap(a, b);
                 swapped += 1;
             }
         }
@@ -192,8 +219,8 @@ pub fn orient_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize>
 /// nearer end becomes the second keypoint. Returns how many pairs were
 /// exchanged.
 ///
-/// `sides` is `[N, 2]` as for [`orient_pairs`]; a NaN is read as "the
-/// first".
+/// `sides` is `[N, 2]` as in [`Prediction::sides`]; a NaN is read as
+/// "the first".
 ///
 /// # Errors
 /// [`ModelError::ShapeMismatch`] when `sides` is not `[N, 2]`.
@@ -209,7 +236,7 @@ pub fn orient_pairs(pred: &mut Prediction, sides: &Array2<f32>) -> Result<usize>
 /// let mut offsets = Array3::zeros((1, 4, 3));
 /// offsets[[0, 0, 1]] = 0.01;
 /// offsets[[0, 1, 1]] = -0.03;
-/// let mut p = Prediction { probabilities, offsets };
+/// let mut p = Prediction { probabilities, offsets, sides: None };
 /// let sides = Array2::from_shape_vec((1, 2), vec![0.7, 0.2]).unwrap();
 /// assert_eq!(name_pairs(&mut p, &sides)?, 1);
 /// assert_eq!((p.offsets[[0, 0, 1]], p.offsets[[0, 1, 1]]), (-0.03, 0.01));
@@ -280,10 +307,6 @@ pub fn near_far_targets(offsets: &mut [f32], label: u8) -> [bool; 2] {
         }
     }
     swapped
-}
-
-fn length(off: ArrayView3<'_, f32>, i: usize, j: usize) -> f32 {
-    (0..3).map(|x| off[[i, j, x]].powi(2)).sum::<f32>().sqrt()
 }
 
 /// How often a side head is right, per class (label order): over the

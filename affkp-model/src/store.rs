@@ -13,14 +13,13 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use burn::store::{BurnpackStore, ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore};
 use burn::tensor::{Device, Tensor, TensorData};
-use ndarray::Array2;
 
 use crate::config::{FORMAT_VERSION, FakpConfig, SideDecoding};
 use crate::error::{ModelError, Result};
 use crate::fakp::{Batch, FakpNet, to_prediction};
 use crate::input::{NetworkInput, Prediction};
 use crate::network::AffordanceNetwork;
-use crate::sides::{name_pairs, orient_pairs};
+use crate::sides::name_pairs;
 
 /// The config file of a model folder.
 pub const CONFIG_FILE: &str = "config.json";
@@ -292,17 +291,13 @@ impl FakpModel {
 }
 
 impl FakpModel {
-    /// The prediction as the network gives it, before [`orient_pairs`],
-    /// and the side head's probabilities `[N, 2]` (`None` without a side
-    /// head): that each point lies nearer kp2 than kp1, and nearer kp4
-    /// than kp3.
+    /// The prediction as the network gives it, before the side decoding of
+    /// [`AffordanceNetwork::predict`], with the side head's probabilities
+    /// in [`Prediction::sides`] (`None` without a side head).
     ///
     /// # Errors
     /// As [`AffordanceNetwork::predict`].
-    pub fn predict_with_sides(
-        &self,
-        input: &NetworkInput,
-    ) -> Result<(Prediction, Option<Array2<f32>>)> {
+    pub fn predict_raw(&self, input: &NetworkInput) -> Result<Prediction> {
         let batch = Batch::new(&self.config, &[input], &self.device)?;
         let mut out = self.net.forward(&batch);
         if let Some(b) = &self.config.class_logit_bias {
@@ -315,22 +310,22 @@ impl FakpModel {
 }
 
 impl AffordanceNetwork for FakpModel {
-    /// The network's prediction; with a side head, the sided pairs' offsets
-    /// read as [`FakpConfig::side_decoding`] says: oriented by the
-    /// confident head ([`orient_pairs`], the default), named from near /
-    /// far by the head ([`name_pairs`]), or raw.
+    /// The network's prediction; with a side head, read as
+    /// [`FakpConfig::side_decoding`] says: the offsets as given and the
+    /// sides kept for [`crate::orient_regions`] after voting (the
+    /// default), near / far offsets named by the head first
+    /// ([`name_pairs`]), or the side head dropped (`raw`).
     fn predict(&self, input: &NetworkInput) -> Result<Prediction> {
-        let (mut p, sides) = self.predict_with_sides(input)?;
-        if let Some(s) = sides {
-            match self.config.side_decoding.unwrap_or(SideDecoding::Orient) {
-                SideDecoding::Orient => {
-                    orient_pairs(&mut p, &s)?;
-                }
-                SideDecoding::NearFar => {
+        let mut p = self.predict_raw(input)?;
+        match self.config.side_decoding.unwrap_or(SideDecoding::Orient) {
+            SideDecoding::Orient => {}
+            SideDecoding::NearFar => {
+                if let Some(s) = p.sides.take() {
                     name_pairs(&mut p, &s)?;
+                    p.sides = Some(s);
                 }
-                SideDecoding::Raw => {}
             }
+            SideDecoding::Raw => p.sides = None,
         }
         Ok(p)
     }

@@ -34,9 +34,12 @@ impl AffordanceNetwork for Recorder {
             2 => mean_x,
             _ => input.pixels[[i, a.min(1)]] as f32,
         });
+        // Sides that name the point: its pixel, scaled into [0, 1].
+        let sides = Array2::from_shape_fn((n, 2), |(i, a)| input.pixels[[i, a]] as f32 / 1000.0);
         Ok(Prediction {
             probabilities,
             offsets,
+            sides: Some(sides),
         })
     }
 }
@@ -64,6 +67,10 @@ fn chunks_are_disjoint_of_near_equal_size_and_answers_return_to_their_points() {
         assert_eq!(p.offsets[[i, 3, 0]], input.pixels[[i, 0]] as f32);
         assert_eq!(p.offsets[[i, 3, 1]], input.pixels[[i, 1]] as f32);
         assert_eq!(p.offsets[[i, 1, 0]], 250.0);
+        // So did its sides.
+        let sides = p.sides.as_ref().unwrap();
+        assert_eq!(sides[[i, 0]], input.pixels[[i, 0]] as f32 / 1000.0);
+        assert_eq!(sides[[i, 1]], input.pixels[[i, 1]] as f32 / 1000.0);
     }
     // Four chunks: four distinct chunk means, each shared by 250 points.
     let mut means: Vec<f32> = (0..1000).map(|i| p.offsets[[i, 2, 0]]).collect();
@@ -171,6 +178,7 @@ impl AffordanceNetwork for Fixed {
         Ok(Prediction {
             probabilities,
             offsets,
+            sides: None,
         })
     }
 }
@@ -261,9 +269,16 @@ impl AffordanceNetwork for Sided {
         for i in 0..n {
             probabilities[[i, if input.points[[i, 0]] > 0.0 { 1 } else { 2 }]] = 1.0;
         }
+        // Sides too depend on the side of the axis: (1, 0.25) right of
+        // it, (0, 0.25) left.
+        let sides = Array2::from_shape_fn((n, 2), |(i, a)| match a {
+            0 => f32::from(u8::from(input.points[[i, 0]] > 0.0)),
+            _ => 0.25,
+        });
         Ok(Prediction {
             probabilities,
             offsets: Array3::zeros((n, 4, 3)),
+            sides: Some(sides),
         })
     }
 }
@@ -287,11 +302,15 @@ fn probabilities_are_the_mean_of_the_views() {
         if x.points[[i, 0]] == 0.0 {
             continue;
         }
-        // Half the views see the point on each side.
+        // Half the views see the point on each side; so the sides
+        // average too.
         for p in [&lr, &all] {
             assert_eq!(p.probabilities[[i, 1]], 0.5);
             assert_eq!(p.probabilities[[i, 2]], 0.5);
+            let sides = p.sides.as_ref().unwrap();
+            assert_eq!((sides[[i, 0]], sides[[i, 1]]), (0.5, 0.25));
         }
+        assert_eq!(ud.sides, plain.sides);
     }
 }
 

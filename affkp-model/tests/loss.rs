@@ -1,6 +1,6 @@
 //! The paper's losses against values computed by hand.
 
-use affkp_core::{Affordance, Symmetry};
+use affkp_core::{Affordance, Keypoints, Region, Symmetry};
 use affkp_model::burn::tensor::{Int, Tensor, TensorData};
 use affkp_model::loss::{
     FOCAL_ALPHA, FOCAL_GAMMA, LossConfig, OffsetNormalisation, OffsetSymmetry, Targets,
@@ -8,9 +8,10 @@ use affkp_model::loss::{
     offset_loss_normalised, side_loss,
 };
 use affkp_model::{
-    ModelError, Prediction, SIDE_CONFIDENCE, SIDE_MARGIN, SideTally, name_pairs, near_far_targets,
-    orient_pairs, side_targets, sided_pairs,
+    ModelError, Prediction, SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_regions,
+    side_targets, sided_pairs,
 };
+use nalgebra::Point3;
 use ndarray::{Array2, Array3};
 use proptest::prelude::*;
 
@@ -303,49 +304,6 @@ proptest! {
         prop_assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
     }
 
-    /// After orient_pairs, every sided pair where the head is confident
-    /// agrees with it (or is a tie), and a second pass changes nothing.
-    #[test]
-    fn oriented_pairs_agree_with_a_confident_head(
-        pts in prop::collection::vec(
-            (0usize..7, prop::collection::vec(-0.2f32..0.2, 12), 0.0f32..1.0, 0.0f32..1.0),
-            1..20,
-        ),
-    ) {
-        let n = pts.len();
-        let mut probabilities = Array2::zeros((n, 7));
-        let mut off = Vec::new();
-        let mut sides = Array2::zeros((n, 2));
-        for (i, (c, o, a, b)) in pts.iter().enumerate() {
-            probabilities[[i, *c]] = 1.0;
-            off.extend(o);
-            sides[[i, 0]] = *a;
-            sides[[i, 1]] = *b;
-        }
-        let before = Array3::from_shape_vec((n, 4, 3), off).unwrap();
-        let mut p = Prediction { probabilities, offsets: before.clone() };
-        orient_pairs(&mut p, &sides).unwrap();
-        let len = |o: &Array3<f32>, i: usize, j: usize| (0..3).map(|x| o[[i, j, x]].powi(2)).sum::<f32>().sqrt();
-        for (i, (c, ..)) in pts.iter().enumerate() {
-            let sided = sided_pairs(Affordance::from_id(*c as u8).unwrap());
-            for k in 0..2 {
-                let (a, b) = (2 * k, 2 * k + 1);
-                let pk = sides[[i, k]];
-                let (da, db) = (len(&p.offsets, i, a), len(&p.offsets, i, b));
-                if sided[k] && (pk - 0.5).abs() >= SIDE_CONFIDENCE && da != db {
-                    prop_assert_eq!(pk > 0.5, db < da);
-                }
-                // Each pair holds the same two offsets as before.
-                let same = (0..3).all(|x| p.offsets[[i, a, x]] == before[[i, a, x]] && p.offsets[[i, b, x]] == before[[i, b, x]]);
-                let crossed = (0..3).all(|x| p.offsets[[i, a, x]] == before[[i, b, x]] && p.offsets[[i, b, x]] == before[[i, a, x]]);
-                prop_assert!(same || (sided[k] && crossed));
-            }
-        }
-        let once = p.offsets.clone();
-        prop_assert_eq!(orient_pairs(&mut p, &sides).unwrap(), 0);
-        prop_assert_eq!(p.offsets, once);
-    }
-
     /// Against a brute force over the orderings of every region: each
     /// region ends in an allowed ordering of its stored targets, the same
     /// one for all its points, at the least summed cost.
@@ -485,51 +443,84 @@ fn prediction(class: usize, offsets: Vec<f32>) -> Prediction {
     Prediction {
         probabilities,
         offsets: Array3::from_shape_vec((n, 4, 3), offsets).unwrap(),
+        sides: None,
     }
 }
 
+/// A cut region voted with its spine (kp1) and edge (kp2) given, and
+/// `points` (x, y) at z = 1 m as members.
+fn blade(kp1_y: f64, points: &[(f32, f32)]) -> (Vec<Region>, Array2<f32>) {
+    let kp = Keypoints([
+        Point3::new(0.0, kp1_y, 1.0),
+        Point3::new(0.0, -kp1_y, 1.0),
+        Point3::new(-0.05, 0.0, 1.0),
+        Point3::new(0.05, 0.0, 1.0),
+    ]);
+    let region = Region {
+        affordance: Affordance::Cut,
+        keypoints: kp,
+        score: 1.0,
+        points: points.len(),
+        members: (0..points.len()).collect(),
+    };
+    let xyz = Array2::from_shape_fn((points.len(), 3), |(i, a)| match a {
+        0 => points[i].0,
+        1 => points[i].1,
+        _ => 1.0,
+    });
+    (vec![region], xyz)
+}
+
 #[test]
-fn orient_pairs_follows_a_confident_head_and_only_then() {
-    // kp1 1 cm away, kp2 3 cm; kp3 2 cm, kp4 4 cm.
-    let off = vec![
-        0.01, 0.0, 0.0, -0.03, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, -0.04, 0.0,
-    ];
-    let swapped12 = vec![
-        -0.03, 0.0, 0.0, 0.01, 0.0, 0.0, 0.0, 0.02, 0.0, 0.0, -0.04, 0.0,
-    ];
-    let sides = |a: f32, b: f32| Array2::from_shape_vec((1, 2), vec![a, b]).unwrap();
-    let cut = Affordance::Cut.index();
-    // Confident that the point is nearer kp2 (against the offsets): swap;
-    // nearer kp3 (as the offsets say): keep.
-    let mut p = prediction(cut, off.clone());
-    assert_eq!(orient_pairs(&mut p, &sides(0.9, 0.1)).unwrap(), 1);
-    assert_eq!(p.offsets.as_slice().unwrap(), &swapped12[..]);
-    // Not confident enough: nothing moves.
-    let mut p = prediction(cut, off.clone());
-    let weak = 0.5 + SIDE_CONFIDENCE * 0.9;
-    assert_eq!(orient_pairs(&mut p, &sides(weak, 1.0 - weak)).unwrap(), 0);
-    assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
-    // Both pairs against the offsets: both swap.
-    let mut p = prediction(cut, off.clone());
-    assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 2);
-    // A class without sided pairs (contain) and background: untouched.
-    for class in [Affordance::Contain.index(), 0] {
-        let mut p = prediction(class, off.clone());
-        assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 0);
-        assert_eq!(p.offsets.as_slice().unwrap(), &off[..]);
+fn orient_regions_follows_the_weighted_majority_of_the_members() {
+    // Voted: kp1 at y = +1 cm, kp2 at y = -1 cm. Three points at y = +0.8
+    // cm, whom the head puts nearer kp2 (0.9, 0.8, 0.7); one at -0.8 cm
+    // it puts nearer kp1 (0.2). All four disagree with the vote: swap.
+    let pts = [(0.01, 0.008), (0.0, 0.008), (-0.01, 0.008), (0.0, -0.008)];
+    let (mut r, xyz) = blade(0.01, &pts);
+    let sides =
+        Array2::from_shape_vec((4, 2), vec![0.9, 0.5, 0.8, 0.5, 0.7, 0.5, 0.2, 0.5]).unwrap();
+    assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 1);
+    assert!(r[0].keypoints.0[0].y < 0.0 && r[0].keypoints.0[1].y > 0.0);
+    // Once oriented, a second pass agrees and changes nothing.
+    assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 0);
+    // A confident minority against a hesitant majority: weights 0.45
+    // against 3 x 0.05 -> the confident point wins.
+    let (mut r, xyz) = blade(0.01, &pts);
+    let sides =
+        Array2::from_shape_vec((4, 2), vec![0.45, 0.5, 0.45, 0.5, 0.45, 0.5, 0.05, 0.5]).unwrap();
+    assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 1);
+    // A head that agrees with the vote, or has no opinion (all 1/2, or
+    // NaN): nothing moves.
+    for v in [
+        vec![0.1, 0.5, 0.2, 0.5, 0.3, 0.5, 0.9, 0.5],
+        vec![0.5; 8],
+        vec![f32::NAN; 8],
+    ] {
+        let (mut r, xyz) = blade(0.01, &pts);
+        let before = r.clone();
+        let sides = Array2::from_shape_vec((4, 2), v).unwrap();
+        assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 0);
+        assert_eq!(r, before);
     }
-    // Grasp orients kp1 / kp2 only.
-    let mut p = prediction(Affordance::Grasp.index(), off.clone());
-    assert_eq!(orient_pairs(&mut p, &sides(0.95, 0.95)).unwrap(), 1);
-    assert_eq!(p.offsets.as_slice().unwrap(), &swapped12[..]);
-    // A NaN side is no answer; a wrong shape is an error.
-    let mut p = prediction(cut, off.clone());
-    assert_eq!(orient_pairs(&mut p, &sides(f32::NAN, 0.5)).unwrap(), 0);
-    let e = orient_pairs(&mut p, &Array2::zeros((2, 2))).unwrap_err();
-    assert!(
-        matches!(e, ModelError::ShapeMismatch { what: "sides", .. }),
-        "{e}"
-    );
+    // kp3 / kp4 of a cut are sided too: points near the tip (x = +4 cm)
+    // that the head puts nearer kp3 swap the blade's ends.
+    let (mut r, xyz) = blade(0.01, &[(0.04, 0.0), (0.045, 0.0)]);
+    let sides = Array2::from_shape_vec((2, 2), vec![0.5, 0.1, 0.5, 0.2]).unwrap();
+    assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 1);
+    assert!(r[0].keypoints.0[2].x > 0.0);
+    // A contain region is never oriented.
+    let (mut r, xyz) = blade(0.01, &pts);
+    r[0].affordance = Affordance::Contain;
+    let sides = Array2::from_elem((4, 2), 0.99);
+    assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 0);
+    // Shapes and member indices are checked.
+    let (mut r, xyz) = blade(0.01, &pts);
+    assert!(orient_regions(&mut r, xyz.view(), &Array2::zeros((3, 2))).is_err());
+    r[0].members.push(17);
+    let sides = Array2::from_elem((4, 2), 0.9);
+    let e = orient_regions(&mut r, xyz.view(), &sides).unwrap_err();
+    assert!(matches!(e, ModelError::ShapeMismatch { .. }), "{e}");
 }
 
 #[test]

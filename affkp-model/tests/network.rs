@@ -871,18 +871,18 @@ fn a_grafted_side_head_keeps_the_other_outputs_and_learns_the_sides() {
     );
     let dev = tr.device().clone();
     let before = FakpModel::new(c.clone(), tr.net(), default_device())
-        .predict_with_sides(&input)
+        .predict(&input)
         .unwrap();
-    assert!(before.1.is_none());
+    assert!(before.sides.is_none());
     let (grafted, wide) = tr.net().clone().graft_side_head(&c, &[32], &dev).unwrap();
     assert_eq!(wide.side_head, Some(vec![32]));
-    let (after, sides) = FakpModel::new(wide.clone(), &grafted, default_device())
-        .predict_with_sides(&input)
+    let mut after = FakpModel::new(wide.clone(), &grafted, default_device())
+        .predict(&input)
         .unwrap();
     // The head adds outputs and changes none: the trunk and the other
     // heads are the same weights.
-    assert_eq!(after, before.0);
-    let sides = sides.unwrap();
+    let sides = after.sides.take().unwrap();
+    assert_eq!(after, before);
     assert_eq!(sides.dim(), (512, 2));
     assert!(sides.iter().all(|p| (0.0..=1.0).contains(p)));
     // Grafting twice is refused, as is a zero width.
@@ -903,19 +903,28 @@ fn a_grafted_side_head_keeps_the_other_outputs_and_learns_the_sides() {
     // A model folder with a side head loads with it, bit for bit.
     let dir = tempfile::tempdir().unwrap();
     tr.save_model(dir.path()).unwrap();
-    let saved = tr.model().predict_with_sides(&input).unwrap();
+    let saved = tr.model().predict_raw(&input).unwrap();
     let loaded = FakpModel::load(dir.path()).unwrap();
     assert_eq!(loaded.config().side_head, Some(vec![32]));
-    assert_eq!(loaded.predict_with_sides(&input).unwrap(), saved);
-    // predict orients the sided pairs by the head (side_decoding unset),
-    // and not with side_decoding raw.
-    let mut oriented = saved.0.clone();
-    affkp_model::orient_pairs(&mut oriented, saved.1.as_ref().unwrap()).unwrap();
-    assert_eq!(loaded.predict(&input).unwrap(), oriented);
-    let mut off = wide.clone();
-    off.side_decoding = Some(affkp_model::SideDecoding::Raw);
-    let plain = FakpModel::new(off, tr.net(), default_device());
-    assert_eq!(plain.predict(&input).unwrap(), saved.0);
+    assert_eq!(loaded.predict_raw(&input).unwrap(), saved);
+    // predict keeps the offsets and the sides (side_decoding unset:
+    // orient after voting); `raw` drops the sides; `near-far` names the
+    // pairs by the sides.
+    assert_eq!(loaded.predict(&input).unwrap(), saved);
+    let mut raw = wide.clone();
+    raw.side_decoding = Some(affkp_model::SideDecoding::Raw);
+    let plain = FakpModel::new(raw, tr.net(), default_device());
+    let p = plain.predict(&input).unwrap();
+    assert!(p.sides.is_none());
+    assert_eq!(p.offsets, saved.offsets);
+    let mut nf = wide.clone();
+    nf.side_decoding = Some(affkp_model::SideDecoding::NearFar);
+    let named = FakpModel::new(nf, tr.net(), default_device())
+        .predict(&input)
+        .unwrap();
+    let mut want = saved.clone();
+    affkp_model::name_pairs(&mut want, saved.sides.as_ref().unwrap()).unwrap();
+    assert_eq!(named, want);
     // Configs written before the fields have no side head.
     let mut v = serde_json::to_value(&wide).unwrap();
     for f in ["side_head", "side_decoding"] {
