@@ -259,3 +259,91 @@ fn a_grasp_frames_width_is_measured_from_its_handles_points() {
         "measured widths off by {mean} m on average: {errors:?}"
     );
 }
+
+/// The truth with every blade's spine and edge exchanged in the offsets
+/// (a network that gets the side wrong everywhere), and, optionally, a side
+/// head that knows each point's side.
+struct BackwardsBlades {
+    truth: affkp::model::GroundTruthNetwork,
+    with_sides: bool,
+}
+
+impl affkp::model::AffordanceNetwork for BackwardsBlades {
+    fn predict(
+        &self,
+        input: &affkp::model::NetworkInput,
+    ) -> Result<affkp::model::Prediction, affkp::model::ModelError> {
+        let mut p = self.truth.predict(input)?;
+        let n = input.len();
+        let mut sides = Array2::from_elem((n, 2), 0.5f32);
+        for (i, &label) in p.labels().iter().enumerate() {
+            if label != Affordance::Cut.id() {
+                continue;
+            }
+            let d = |j: usize| (0..3).map(|a| p.offsets[[i, j, a]].powi(2)).sum::<f32>();
+            sides[[i, 0]] = if d(1) < d(0) { 0.95 } else { 0.05 };
+            sides[[i, 1]] = if d(3) < d(2) { 0.95 } else { 0.05 };
+            for a in 0..3 {
+                p.offsets.swap([i, 0, a], [i, 1, a]);
+            }
+        }
+        p.sides = self.with_sides.then_some(sides);
+        Ok(p)
+    }
+}
+
+#[test]
+fn detect_orients_each_regions_sided_pairs_by_the_side_head() {
+    use affkp::model::GroundTruthNetwork;
+    use affkp::pipeline::{DetectConfig, detect};
+    let config = SceneConfig {
+        categories: vec![ToolCategory::Knife],
+        min_tools: 1,
+        max_tools: 2,
+        ..SceneConfig::default()
+    };
+    let cfg = DetectConfig {
+        num_points: 12288,
+        ..DetectConfig::default()
+    };
+    let (mut blades, mut right_with, mut right_without) = (0, 0, 0);
+    for seed in 0..6 {
+        let sample = Scene::random(&config, seed)
+            .unwrap()
+            .render(&config.noise, seed);
+        for with_sides in [true, false] {
+            let net = BackwardsBlades {
+                truth: GroundTruthNetwork::new(sample.clone()),
+                with_sides,
+            };
+            let d = detect(&net, &sample.rgb, &sample.depth, &sample.camera, &cfg).unwrap();
+            for r in d.regions.iter().filter(|r| r.affordance == Affordance::Cut) {
+                let c = r.keypoints.center();
+                let Some(t) = sample
+                    .regions
+                    .iter()
+                    .filter(|g| g.affordance == Affordance::Cut)
+                    .min_by(|a, b| {
+                        (a.keypoints.center() - c)
+                            .norm()
+                            .total_cmp(&(b.keypoints.center() - c).norm())
+                    })
+                else {
+                    continue;
+                };
+                let right = (r.keypoints.0[1] - r.keypoints.0[0])
+                    .dot(&(t.keypoints.0[1] - t.keypoints.0[0]))
+                    > 0.0;
+                if with_sides {
+                    blades += 1;
+                    right_with += usize::from(right);
+                } else {
+                    right_without += usize::from(right);
+                }
+            }
+        }
+    }
+    assert!(blades >= 4, "{blades} blades voted");
+    assert_eq!(right_with, blades, "oriented by the side head");
+    assert_eq!(right_without, 0, "without sides the blades stay backwards");
+}
