@@ -148,6 +148,18 @@ pub struct Args {
     /// initialised, onto a model trained without one).
     #[arg(long, default_value_t = affkp_model::loss::SIDE_WEIGHT)]
     side_weight: f32,
+    /// Train one part alone, every other weight kept: `side-head`, the
+    /// side head on a detached feature with its loss only (for a side head
+    /// added to a trained model whose offsets should stay as they are).
+    #[arg(long, value_enum)]
+    train_only: Option<TrainOnlyArg>,
+}
+
+/// `--train-only`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainOnlyArg {
+    /// The side head (`affkp_model::Trainer::with_side_head_only`).
+    SideHead,
 }
 
 /// `--offset-norm`.
@@ -563,6 +575,10 @@ pub fn run(args: Args) -> Result<()> {
             split_seed: Some(split_seed),
         }
     };
+    if args.train_only == Some(TrainOnlyArg::SideHead) {
+        trainer = trainer.with_side_head_only()?;
+        eprintln!("training the side head alone (every other weight kept)");
+    }
     let schedule = state.schedule;
     let example_config = ExampleConfig {
         cloud: CloudConfig {

@@ -114,6 +114,17 @@ impl Fused {
         }
     }
 
+    /// The same feature cut from the autodiff graph: what is computed
+    /// from it sends no gradient back.
+    pub fn detached(&self) -> Self {
+        Fused {
+            local: self.local.clone().detach(),
+            global: self.global.clone().map(Tensor::detach),
+            b: self.b,
+            n: self.n,
+        }
+    }
+
     /// The full per-point feature `[B * N, C_local + C_global]`, the
     /// global row repeated for every point of its sample.
     pub fn materialise(&self) -> Tensor<2> {
@@ -213,6 +224,12 @@ pub struct FakpNet {
     /// the offsets in metres.
     #[module(skip)]
     pub offset_scale_m: Option<f32>,
+    /// Whether the side head reads a detached copy of the fused feature,
+    /// so that its loss trains the side head alone and no gradient reaches
+    /// the trunk (`Trainer::with_side_head_only`). Inference is the same
+    /// either way.
+    #[module(skip)]
+    pub side_detached: bool,
 }
 
 /// The network's raw outputs for a batch.
@@ -247,6 +264,7 @@ impl FakpNet {
                 .as_ref()
                 .map(|w| Head::new(width, w, 2, device)),
             offset_scale_m: config.offset_scale_m,
+            side_detached: false,
         })
     }
 
@@ -388,7 +406,13 @@ impl FakpNet {
             raw = raw.mul_scalar(s);
         }
         let offsets = raw.reshape([b * n, 4, 3]);
-        let sides = self.side.as_ref().map(|h| h.forward_fused(&feat));
+        let sides = self.side.as_ref().map(|h| {
+            if self.side_detached {
+                h.forward_fused(&feat.detached())
+            } else {
+                h.forward_fused(&feat)
+            }
+        });
         Output {
             logits,
             offsets,

@@ -89,6 +89,7 @@ pub struct Trainer {
     device: Device,
     clip_norm: f32,
     loss: LossConfig,
+    side_only: bool,
 }
 
 impl std::fmt::Debug for Trainer {
@@ -133,7 +134,28 @@ impl Trainer {
             device,
             clip_norm,
             loss: LossConfig::default(),
+            side_only: false,
         }
+    }
+
+    /// The same trainer training the side head alone
+    /// ([`FakpConfig::side_head`]): each step minimises the side loss
+    /// only, on a detached copy of the fused feature, so every other
+    /// weight keeps its value (batch norm's running statistics in the
+    /// trunk still follow the batches it sees, as in any training-mode
+    /// forward). For a side head added to a trained model whose offsets
+    /// should stay as they are.
+    ///
+    /// # Errors
+    /// [`ModelError::InvalidConfig`] when the config has no side head.
+    pub fn with_side_head_only(mut self) -> Result<Self> {
+        if self.config.side_head.is_none() {
+            return Err(ModelError::InvalidConfig(
+                "training the side head alone needs a side head (side_head)".into(),
+            ));
+        }
+        self.side_only = true;
+        Ok(self)
     }
 
     /// The same trainer with the loss weights of `loss` (default: the
@@ -205,6 +227,7 @@ impl Trainer {
     pub fn step(&mut self, examples: &[&TrainingExample], lr: f64) -> Result<LossValues> {
         self.loss.validate()?;
         let (batch, raw) = prepare(&self.config, examples, &self.device)?;
+        self.net.side_detached = self.side_only;
         let out = self.net.forward(&batch);
         let targets = raw.targets(
             &out.offsets,
@@ -212,13 +235,18 @@ impl Trainer {
             self.near_far(),
             &self.device,
         )?;
-        let (total, sem, kp, side) = total_loss(out, &targets, &self.loss);
+        let (mut total, sem, kp, side) = total_loss(out, &targets, &self.loss);
         let values = LossValues {
             total: scalar(total.clone())?,
             semantic: scalar(sem)?,
             keypoints: scalar(kp)?,
-            sides: side.map(scalar).transpose()?.unwrap_or(0.0),
+            sides: side.clone().map(scalar).transpose()?.unwrap_or(0.0),
         };
+        if self.side_only
+            && let Some(side) = side
+        {
+            total = side;
+        }
         if !values.total.is_finite() {
             return Err(ModelError::Batch(format!(
                 "the loss is {} (diverged); no step taken",

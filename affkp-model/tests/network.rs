@@ -992,3 +992,34 @@ fn near_far_training_reorders_the_targets_of_sided_pairs_only() {
     let b = tr_nf.loss(&[&only_contain]).unwrap();
     assert_eq!(a.keypoints, b.keypoints);
 }
+
+#[test]
+fn training_the_side_head_alone_keeps_every_other_weight() {
+    let mut c = tiny(256);
+    let ex = example(5, 160, 120, 256);
+    assert!(
+        Trainer::new(&c, 1).unwrap().with_side_head_only().is_err(),
+        "no side head"
+    );
+    c.side_head = Some(vec![16]);
+    let mut tr = Trainer::new(&c, 2).unwrap().with_side_head_only().unwrap();
+    let weights = |net: &FakpNet| {
+        (
+            data(net.kp.out.weight.val()),
+            data(net.seg.out.weight.val()),
+            data(net.side.as_ref().unwrap().out.weight.val()),
+            data(net.fusion.as_ref().unwrap().global[0].weight.val()),
+        )
+    };
+    let before = weights(tr.net());
+    let mut side = Vec::new();
+    for _ in 0..15 {
+        side.push(tr.step(&[&ex], 3e-3).unwrap().sides);
+    }
+    let after = weights(tr.net());
+    assert_eq!(after.0, before.0, "the keypoint head is kept");
+    assert_eq!(after.1, before.1, "the segmentation head is kept");
+    assert_eq!(after.3, before.3, "the trunk is kept");
+    assert_ne!(after.2, before.2, "the side head trains");
+    assert!(side[14] < side[0], "the side loss falls: {side:?}");
+}
