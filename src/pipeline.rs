@@ -55,7 +55,7 @@ pub struct DetectConfig {
     /// Test-time mirror averaging ([`affkp_model::MirroredNetwork`]): the
     /// network also runs on the image's mirrors (2 or 4 runs in all) and
     /// the answers are averaged (default `None`: one run). With all four
-    /// views the shipped model's test PCK@0.3 rises from 31.05 to 36.20
+    /// views the twelfth fine-tune's test PCK@0.3 rose from 31.05 to 36.20
     /// (4,096 points, seed-2 test scenes) for four times the network time.
     pub mirrors: Option<Mirrors>,
 }
