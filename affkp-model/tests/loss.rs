@@ -345,6 +345,15 @@ proptest! {
     }
 }
 
+/// A blade's keypoints: spine kp1 at y = -1 cm, edge kp2 at y = +1 cm,
+/// handle end kp3 at x = 0, tip kp4 at x = 10 cm.
+const BLADE: [[f32; 3]; 4] = [
+    [0.05, -0.01, 0.0],
+    [0.05, 0.01, 0.0],
+    [0.0, 0.0, 0.0],
+    [0.10, 0.0, 0.0],
+];
+
 /// One point's true offsets `[4, 3]` from the point at `x` to the
 /// keypoints `kp`.
 fn offsets_to(x: [f32; 3], kp: [[f32; 3]; 4]) -> Vec<f32> {
@@ -355,14 +364,7 @@ fn offsets_to(x: [f32; 3], kp: [[f32; 3]; 4]) -> Vec<f32> {
 
 #[test]
 fn side_targets_name_the_nearer_end_of_each_sided_pair() {
-    // A blade: spine kp1 at y = -1 cm, edge kp2 at y = +1 cm, handle end
-    // kp3 at x = 0, tip kp4 at x = 10 cm.
-    let kp = [
-        [0.05, -0.01, 0.0],
-        [0.05, 0.01, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.10, 0.0, 0.0],
-    ];
+    let kp = BLADE;
     let cut = Affordance::Cut.id();
     // Near the edge and the tip: nearer kp2 and kp4.
     let (t, w) = side_targets(&offsets_to([0.08, 0.006, 0.0], kp), cut, Symmetry::None);
@@ -560,12 +562,7 @@ fn side_loss_is_the_weighted_binary_cross_entropy() {
 
 #[test]
 fn side_tally_counts_the_weighted_pairs_per_class() {
-    let kp = [
-        [0.05, -0.01, 0.0],
-        [0.05, 0.01, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.10, 0.0, 0.0],
-    ];
+    let kp = BLADE;
     let off = offsets_to([0.08, 0.006, 0.0], kp); // nearer kp2 and kp4
     let mut t = SideTally::default();
     let cut = Affordance::Cut.id();
@@ -581,12 +578,7 @@ fn side_tally_counts_the_weighted_pairs_per_class() {
 
 #[test]
 fn near_far_targets_put_the_nearer_end_first_and_the_head_names_them_back() {
-    let kp = [
-        [0.05, -0.01, 0.0],
-        [0.05, 0.01, 0.0],
-        [0.0, 0.0, 0.0],
-        [0.10, 0.0, 0.0],
-    ];
+    let kp = BLADE;
     let named = offsets_to([0.08, 0.006, 0.0], kp); // nearer kp2 and kp4
     let cut = Affordance::Cut.id();
     let mut nf = named.clone();
