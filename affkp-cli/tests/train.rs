@@ -434,6 +434,24 @@ fn init_widens_a_model_trained_without_fp_rel_xyz_up_skips_or_a_side_head() {
     );
     let best = affkp_model::FakpModel::load(&sided_out.join("best")).unwrap();
     assert_eq!(best.config().side_head, Some(vec![16]));
+    // The side head alone: the offsets' weights stay as they were.
+    let alone = dir.path().join("alone");
+    let o = train(
+        &data,
+        &sided_config,
+        &alone,
+        1,
+        &["--train-only", "side-head", "--init"],
+    )
+    .arg(sided_out.join("best"))
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("training the side head alone"), "{err}");
+    let after = affkp_model::FakpModel::load(&alone.join("best")).unwrap();
+    let w = |m: &affkp_model::FakpModel| m.net().kp.out.weight.val().into_data();
+    assert_eq!(w(&after), w(&best));
     // Without a side head the metrics have none.
     assert!(metrics(&wide)[0]["train_loss_side"].is_null());
     // shuffle_points alone changes no weight: the weights load as they are.
