@@ -128,25 +128,25 @@ fn bench(c: &mut Criterion) {
             |b| b.iter(|| model.predict(&input).unwrap()),
         );
     }
-    // The shipped model with a side head grafted on (what the head costs a
-    // forward), and orient_regions alone on the regions voted from it.
+    // The shipped model (which has a side head) with its side head taken
+    // off: against `forward_shipped`, what the head costs a forward; and
+    // orient_regions alone on the regions voted from the shipped model.
     {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fakp-small");
         let model = FakpModel::load(&dir).unwrap();
         let shipped = model.config().clone();
         let input = NetworkInput::from_example(&example(shipped.num_points));
-        let (net, sided) = model
-            .net()
-            .clone()
-            .graft_side_head(&shipped, &[128, 64], &default_device())
-            .unwrap();
-        let model = FakpModel::new(sided, &net, default_device());
+        let mut bare_config = shipped.clone();
+        bare_config.side_head = None;
+        let mut bare = model.net().clone();
+        bare.side = None;
+        let bare = FakpModel::new(bare_config, &bare, default_device());
         g.bench_function(
             format!(
-                "forward_shipped_side_head_{}pts_{}x{}",
+                "forward_shipped_without_side_head_{}pts_{}x{}",
                 shipped.num_points, shipped.image_width, shipped.image_height
             ),
-            |b| b.iter(|| model.predict(&input).unwrap()),
+            |b| b.iter(|| bare.predict(&input).unwrap()),
         );
         let pred = model.predict(&input).unwrap();
         let sides = pred.sides.clone().unwrap();
