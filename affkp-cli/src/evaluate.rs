@@ -7,7 +7,7 @@ use affkp_metrics::{
     GtImage, KeypointEvaluation, OffsetCalibration, PairDirection, PckRule, PredImage, Report,
     WfbAccumulator, evaluate_keypoints,
 };
-use affkp_model::{AffordanceNetwork, NetworkInput, Prediction};
+use affkp_model::{AffordanceNetwork, NetworkInput, Prediction, SideTally};
 use affkp_vote::{PointClasses, VoteConfig, vote};
 use anyhow::{Context, Result};
 
@@ -27,6 +27,9 @@ pub struct Evaluation {
     /// Per class, whether the network's kp1 -> kp2 points the true way,
     /// on the same points ([`offset_pairs`]).
     pub pairs: PairDirection,
+    /// Per class, how often a side head is right, on the same points
+    /// (networks whose predictions carry `sides`; empty otherwise).
+    pub sides: SideTally,
 }
 
 impl Evaluation {
@@ -39,6 +42,7 @@ impl Evaluation {
             skipped: Vec::new(),
             offsets: OffsetCalibration::default(),
             pairs: PairDirection::new(),
+            sides: SideTally::default(),
         }
     }
 
@@ -85,6 +89,9 @@ impl Evaluation {
         }
         offset_pairs(sample, &input, &p, &mut self.offsets, &mut self.pairs)
             .with_context(|| format!("{name}: offsets"))?;
+        if let Some(sides) = &p.sides {
+            tally_sides(sample, &input, sides, &mut self.sides);
+        }
         let (w, h) = sample.rgb.size();
         let dense = p.dense_probabilities(input.pixels.view(), w, h)?;
         self.wfb
@@ -125,6 +132,36 @@ impl Evaluation {
 /// distances, as the metrics and the best-ordering loss do. Adds to
 /// `pairs` each such point's true and predicted kp1 -> kp2 where the
 /// region's symmetry keeps kp1 and kp2 apart (no `swap_12`).
+/// Adds each region point's side-head answer to `tally`, against the
+/// true offsets in the stored keypoint order (`affkp_model::side_targets`
+/// leaves out the pairs a region's symmetry lets swap).
+fn tally_sides(
+    sample: &Sample,
+    input: &NetworkInput,
+    sides: &ndarray::Array2<f32>,
+    tally: &mut SideTally,
+) {
+    for i in 0..input.len().min(sides.nrows()) {
+        let (u, v) = (input.pixels[[i, 0]] as usize, input.pixels[[i, 1]] as usize);
+        let Some(r) = sample.region_at(u, v) else {
+            continue;
+        };
+        let region = &sample.regions[r];
+        let offsets: Vec<f32> = region
+            .keypoints
+            .0
+            .iter()
+            .flat_map(|k| (0..3).map(move |a| (k[a] - f64::from(input.points[[i, a]])) as f32))
+            .collect();
+        tally.add(
+            [sides[[i, 0]], sides[[i, 1]]],
+            &offsets,
+            region.affordance.id(),
+            region.symmetry,
+        );
+    }
+}
+
 pub fn offset_pairs(
     sample: &Sample,
     input: &NetworkInput,

@@ -699,7 +699,6 @@ pub fn run(args: Args) -> Result<()> {
         }
         let model = FakpModel::new(infer_config.clone(), trainer.net(), default_device());
         let mut eval = Evaluation::new();
-        let mut sides = SideTally::default();
         let vote_config = VoteConfig::default();
         let vbar = ProgressBar::new(val_idx.len() as u64);
         vbar.set_style(
@@ -710,13 +709,7 @@ pub fn run(args: Args) -> Result<()> {
             let item: &Item = &sources.items[i];
             let name = sources.name(item);
             match sources.read(item) {
-                Ok(s) => {
-                    eval.add(&name, &s, &model, config.num_points, &vote_config)?;
-                    if config.side_head.is_some() {
-                        tally_sides(&mut sides, &s, &model, config.num_points, i as u64)
-                            .with_context(|| format!("validation sample {name}"))?;
-                    }
-                }
+                Ok(s) => eval.add(&name, &s, &model, config.num_points, &vote_config)?,
                 Err(e) => vbar.suspend(|| eprintln!("skipping validation sample {name}: {e:#}")),
             }
             vbar.inc(1);
@@ -768,7 +761,7 @@ pub fn run(args: Args) -> Result<()> {
             "train_loss_sem": sum_sem / count.max(1) as f64,
             "train_loss_kp": sum_kp / count.max(1) as f64,
             "train_loss_side": config.side_head.as_ref().map(|_| sum_side / count.max(1) as f64),
-            "val_side": config.side_head.as_ref().map(|_| side_json(&sides)),
+            "val_side": config.side_head.as_ref().map(|_| side_json(&eval.sides)),
             "val_wfb_mean": report.wfb.mean(),
             "val_pck_mean": pck,
             "val_nmse_mean": report.nmse.mean(),
@@ -817,46 +810,6 @@ pub fn run(args: Args) -> Result<()> {
             count as f64 / train_seconds.max(1e-9)
         );
         println!("{line}");
-    }
-    Ok(())
-}
-
-/// Adds the side head's answers on one validation sample (its points
-/// sampled as validation samples them, no augmentation) to `tally`.
-fn tally_sides(
-    tally: &mut SideTally,
-    sample: &affkp_data::Sample,
-    model: &FakpModel,
-    num_points: usize,
-    seed: u64,
-) -> Result<()> {
-    let cfg = ExampleConfig {
-        cloud: CloudConfig {
-            num_points: Some(num_points),
-            ..CloudConfig::default()
-        },
-        augment: Augment::default(),
-        foreground_share: None,
-    };
-    let e = training_example(sample, &cfg, seed)?;
-    let input = affkp_model::NetworkInput::from_example(&e);
-    let Some(p) = model.predict_raw(&input)?.sides else {
-        return Ok(());
-    };
-    let offsets: Vec<f32> = e.offsets.iter().copied().collect();
-    for (i, &r) in e.region.iter().enumerate() {
-        let Some(g) = usize::try_from(r)
-            .ok()
-            .and_then(|k| e.sample.regions.get(k))
-        else {
-            continue;
-        };
-        tally.add(
-            [p[[i, 0]], p[[i, 1]]],
-            &offsets[i * 12..i * 12 + 12],
-            e.labels[i],
-            g.symmetry,
-        );
     }
     Ok(())
 }

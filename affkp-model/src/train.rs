@@ -204,6 +204,7 @@ impl Trainer {
         let targets = raw.targets(
             &out.offsets,
             self.loss.offset_symmetry,
+            self.config.side_head.is_some(),
             self.near_far(),
             &inner,
         )?;
@@ -232,6 +233,7 @@ impl Trainer {
         let targets = raw.targets(
             &out.offsets,
             self.loss.offset_symmetry,
+            self.config.side_head.is_some(),
             self.near_far(),
             &self.device,
         )?;
@@ -383,13 +385,15 @@ struct RawTargets {
 impl RawTargets {
     /// The target tensors; with [`OffsetSymmetry::BestOrdering`] each
     /// region's keypoints are first reordered to match `pred` (its values
-    /// only: the reordering is not differentiated). The side targets come
-    /// from the named order; with `near_far` the offsets of sided pairs are
-    /// then put in near / far order ([`near_far_targets`]).
+    /// only: the reordering is not differentiated). With `sides` (a
+    /// network with a side head) the side targets come from the named
+    /// order, and with `near_far` the offsets of sided pairs are then put
+    /// in near / far order ([`near_far_targets`]).
     fn targets(
         mut self,
         pred: &burn::tensor::Tensor<3>,
         symmetry: OffsetSymmetry,
+        sides: bool,
         near_far: bool,
         device: &Device,
     ) -> Result<Targets> {
@@ -402,6 +406,9 @@ impl RawTargets {
             align_to_symmetry(&p, &mut self.offsets, &self.region, &self.symmetry)?;
         }
         let in_region: Vec<bool> = self.region.iter().map(|&r| r >= 0).collect();
+        if !sides {
+            return Ok(Targets::new(&self.labels, self.offsets, &in_region, device));
+        }
         let m = self.labels.len();
         let mut side_t = Vec::with_capacity(2 * m);
         let mut side_w = Vec::with_capacity(2 * m);
