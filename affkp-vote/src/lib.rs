@@ -32,6 +32,7 @@
 mod cluster;
 mod densest;
 mod error;
+mod extent;
 mod meanshift;
 mod scalar;
 mod seeding;
@@ -41,6 +42,7 @@ mod vote;
 pub use cluster::Clustering;
 pub use densest::Mode;
 pub use error::{Result, VoteError};
+pub use extent::{ExtentRefinement, refine_extents};
 pub use meanshift::{BANDWIDTH_RANGE, Kernel, MAX_ITER, MeanShift};
 pub use scalar::VoteScalar;
 pub use seeding::{Bin, bin_seeds, bins};

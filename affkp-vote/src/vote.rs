@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, VoteError};
+use crate::extent::{ExtentRefinement, refine_extents};
 use crate::meanshift::{Kernel, MeanShift};
 use crate::scalar::VoteScalar;
 use crate::tree::PointIndex;
@@ -83,6 +84,11 @@ pub struct VoteConfig {
     /// the keypoint lies); a share below 1 lets the near points decide.
     /// At least `min(members, min_points)` points vote.
     pub keypoint_vote_share: f64,
+    /// Extent refinements after the modes ([`refine_extents`]), applied in
+    /// order: each names its classes and pairs, which move to the region's
+    /// extent along their axes (default empty: the modes as they are, as
+    /// PVN3D).
+    pub extent: Vec<ExtentRefinement>,
 }
 
 impl Default for VoteConfig {
@@ -99,6 +105,7 @@ impl Default for VoteConfig {
             gaussian_cutoff: 3.0,
             keep_members: true,
             keypoint_vote_share: 1.0,
+            extent: Vec::new(),
         }
     }
 }
@@ -175,6 +182,9 @@ impl VoteConfig {
                 value: self.keypoint_vote_share.to_string(),
                 reason: "must be in (0, 1]",
             });
+        }
+        for extent in &self.extent {
+            extent.validate()?;
         }
         if !(0.0..=1.0).contains(&self.min_probability) {
             return Err(VoteError::InvalidConfig {
@@ -424,6 +434,9 @@ pub fn vote_with_report<T: VoteScalar>(
             let score = found.iter().map(|f| f.1).sum::<f64>() / 4.0;
             let members: Vec<usize> = group.iter().map(|&k| lv.members[k]).collect();
             let mut region = Region::new(*affordance, keypoints, members, score);
+            for extent in &config.extent {
+                refine_extents(std::slice::from_mut(&mut region), points, extent)?;
+            }
             if !config.keep_members {
                 region.members = Vec::new();
             }

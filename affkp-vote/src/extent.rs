@@ -1,0 +1,267 @@
+//! Extent refinement: each keypoint pair moved out (or in) to the region's
+//! extent along the pair's axis.
+//!
+//! Every keypoint of the affkp conventions is an end of the part along one
+//! of two axes (a handle's free end and its junction, a blade's spine and
+//! edge, a rim's diameter ends, a head's back and striking face), on the
+//! visible surface. A network's offsets fall short of distant keypoints
+//! (an L1 regression returns the conditional median where a point cannot
+//! see how far the keypoint lies), so voted pairs come out too close
+//! together. The region's own points show where the part ends: along the
+//! line through the voted pair, the members within a cylinder around it
+//! span the part, and a low and a high quantile of their positions along
+//! the line are the pair's ends.
+
+use affkp_core::{Affordance, Region};
+use nalgebra::{Point3, Vector3};
+use ndarray::ArrayView2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, VoteError};
+use crate::scalar::VoteScalar;
+
+/// Parameters of [`refine_extents`]. JSON uses the field names; missing
+/// fields take their defaults.
+///
+/// ```
+/// use affkp_vote::ExtentRefinement;
+/// let e: ExtentRefinement = serde_json::from_str(r#"{"quantile": 0.1}"#).unwrap();
+/// assert_eq!(e, ExtentRefinement { quantile: 0.1, ..ExtentRefinement::default() });
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExtentRefinement {
+    /// The classes whose regions are refined (default: all six).
+    pub affordances: Vec<Affordance>,
+    /// Which pairs are refined: `[kp1-kp2, kp3-kp4]` (default both).
+    pub pairs: [bool; 2],
+    /// Radius of the cylinder around the pair's line, as a share of the
+    /// pair's length (default 0.25).
+    pub radius_share: f64,
+    /// The cylinder's least radius in metres (default 0.005).
+    pub min_radius_m: f64,
+    /// The share of the cylinder's members beyond each end (default 0.05):
+    /// the ends are the `quantile` and `1 - quantile` quantiles of the
+    /// members' positions along the line, in [0, 0.5).
+    pub quantile: f64,
+    /// How far each keypoint moves toward its end, in [0, 1] (default 1:
+    /// all the way; 0 leaves it).
+    pub strength: f64,
+    /// Cylinders with fewer members leave their pair as voted (default 5).
+    pub min_points: usize,
+    /// Whether a pair's axis is taken across the other pair (default
+    /// false: along the voted pair). The conventions make the two pairs
+    /// perpendicular in every class; where a pair's side cannot be seen
+    /// (a blade's spine and edge, a head's back and face), its voted
+    /// keypoints collapse toward the middle and their difference points
+    /// anywhere, while the other pair's axis is sound. Across: the unit
+    /// vector perpendicular to the other pair's voted axis in the plane
+    /// of the region (whose normal is the members' least principal axis),
+    /// signed to agree with the voted pair.
+    pub across: bool,
+}
+
+impl Default for ExtentRefinement {
+    fn default() -> Self {
+        ExtentRefinement {
+            affordances: Affordance::ALL[1..].to_vec(),
+            pairs: [true, true],
+            radius_share: 0.25,
+            min_radius_m: 0.005,
+            quantile: 0.05,
+            strength: 1.0,
+            min_points: 5,
+            across: false,
+        }
+    }
+}
+
+impl ExtentRefinement {
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// [`VoteError::InvalidConfig`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field, value: f64, reason| VoteError::InvalidConfig {
+            field,
+            value: value.to_string(),
+            reason,
+        };
+        if !(self.radius_share.is_finite() && (0.0..=10.0).contains(&self.radius_share)) {
+            return Err(bad(
+                "extent.radius_share",
+                self.radius_share,
+                "must be in [0, 10]",
+            ));
+        }
+        if !(self.min_radius_m.is_finite() && (0.0..=1.0).contains(&self.min_radius_m)) {
+            return Err(bad(
+                "extent.min_radius_m",
+                self.min_radius_m,
+                "must be in [0, 1] metres",
+            ));
+        }
+        if !(0.0..0.5).contains(&self.quantile) {
+            return Err(bad("extent.quantile", self.quantile, "must be in [0, 0.5)"));
+        }
+        if !(0.0..=1.0).contains(&self.strength) {
+            return Err(bad("extent.strength", self.strength, "must be in [0, 1]"));
+        }
+        Ok(())
+    }
+}
+
+/// Moves each refined pair of each region to the region's extent along the
+/// pair's axis (see the module docs), in place.
+///
+/// For a pair `(a, b)` of length `L = |b - a| > 0`: the axis `u = (b - a) /
+/// L` through the midpoint `m`; the region's members `x` within `max(L *
+/// radius_share, min_radius_m)` of that line, at positions `t = (x - m) ·
+/// u`; their `quantile` and `1 - quantile` quantiles `t_lo <= t_hi` (the
+/// nearest-rank order statistics). Then `a += strength * (t_lo + L / 2) *
+/// u` and `b += strength * (t_hi - L / 2) * u`: each keypoint moves along
+/// the axis only, its distance from the line kept. Both pairs' axes come
+/// from the voted keypoints, before either moves. A pair whose keypoints
+/// coincide, or whose cylinder holds fewer than `min_points` members, is
+/// left; so are regions without member indices. The pair's order is kept
+/// (`a` takes the low end), so a later orientation ([`Region`] swaps) is
+/// unaffected.
+///
+/// ```
+/// use affkp_core::{Affordance, Keypoints, Region};
+/// use affkp_vote::{refine_extents, ExtentRefinement};
+/// use nalgebra::Point3;
+/// use ndarray::Array2;
+/// // A handle from x = 0 to x = 0.1 m; its voted ends fell short, at 0.02 and 0.08.
+/// let points = Array2::from_shape_fn((101, 3), |(i, a)| if a == 0 { i as f64 * 0.001 } else { 0.0 });
+/// let kp = Keypoints::new([
+///     Point3::new(0.02, 0.0, 0.0), Point3::new(0.08, 0.0, 0.0),
+///     Point3::new(0.05, -0.01, 0.0), Point3::new(0.05, 0.01, 0.0),
+/// ]);
+/// let mut regions = vec![Region::new(Affordance::Grasp, kp, (0..101).collect(), 1.0)];
+/// let config = ExtentRefinement { quantile: 0.0, pairs: [true, false], ..Default::default() };
+/// refine_extents(&mut regions, points.view(), &config).unwrap();
+/// assert!((regions[0].keypoints.0[0].x - 0.0).abs() < 1e-12);
+/// assert!((regions[0].keypoints.0[1].x - 0.1).abs() < 1e-12);
+/// ```
+///
+/// # Errors
+/// [`VoteError::ShapeMismatch`] for points that are not `[N, 3]`, or a
+/// member index beyond them; invalid parameters (see
+/// [`ExtentRefinement::validate`]).
+pub fn refine_extents<T: VoteScalar>(
+    regions: &mut [Region],
+    points: ArrayView2<'_, T>,
+    config: &ExtentRefinement,
+) -> Result<()> {
+    config.validate()?;
+    if points.ncols() != 3 {
+        return Err(VoteError::ShapeMismatch {
+            what: "points",
+            actual: points.shape().to_vec(),
+            expected: "[N, 3]".into(),
+        });
+    }
+    let n = points.nrows();
+    let mut ts = Vec::new();
+    for region in regions.iter_mut() {
+        if !config.affordances.contains(&region.affordance) {
+            continue;
+        }
+        if let Some(&bad) = region.members.iter().find(|&&i| i >= n) {
+            return Err(VoteError::ShapeMismatch {
+                what: "region members",
+                actual: vec![bad],
+                expected: format!("indices below {n}"),
+            });
+        }
+        // Both axes from the voted keypoints, before either pair moves.
+        let voted = region.keypoints.0;
+        for (p, _) in config.pairs.iter().enumerate().filter(|(_, on)| **on) {
+            let (ia, ib) = (2 * p, 2 * p + 1);
+            let (a, b) = (voted[ia], voted[ib]);
+            let d = b - a;
+            let u = if config.across {
+                let other = voted[3 - 2 * p] - voted[2 - 2 * p];
+                match across_axis(&region.members, points, &other, &d) {
+                    Some(u) => u,
+                    None => continue,
+                }
+            } else {
+                let len = d.norm();
+                if !(len > 1e-9 && len.is_finite()) {
+                    continue;
+                }
+                d / len
+            };
+            // The pair's length along its axis (the voted length when the
+            // axis is the voted direction).
+            let len = d.dot(&u);
+            let m = nalgebra::center(&a, &b);
+            let r2 = (len.abs() * config.radius_share)
+                .max(config.min_radius_m)
+                .powi(2);
+            ts.clear();
+            for &i in &region.members {
+                let x = Point3::new(
+                    points[[i, 0]].to_f64(),
+                    points[[i, 1]].to_f64(),
+                    points[[i, 2]].to_f64(),
+                );
+                let v: Vector3<f64> = x - m;
+                let t = v.dot(&u);
+                if v.norm_squared() - t * t <= r2 && t.is_finite() {
+                    ts.push(t);
+                }
+            }
+            if ts.len() < config.min_points.max(1) {
+                continue;
+            }
+            let last = ts.len() - 1;
+            let k = ((config.quantile * ts.len() as f64).floor() as usize).min(last);
+            let lo = *ts.select_nth_unstable_by(k, f64::total_cmp).1;
+            let hi = *ts.select_nth_unstable_by(last - k, f64::total_cmp).1;
+            let s = config.strength;
+            region.keypoints.0[ia] = a + u * (s * (lo + len / 2.0));
+            region.keypoints.0[ib] = b + u * (s * (hi - len / 2.0));
+        }
+    }
+    Ok(())
+}
+
+/// The unit vector perpendicular to `other` in the plane of the members
+/// (normal: their least principal axis), signed to agree with `voted`
+/// (ties: as it comes). `None` for fewer than three members, a degenerate
+/// `other` or an `other` along the normal.
+fn across_axis<T: VoteScalar>(
+    members: &[usize],
+    points: ArrayView2<'_, T>,
+    other: &Vector3<f64>,
+    voted: &Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    if members.len() < 3 {
+        return None;
+    }
+    let at = |i: usize| {
+        Vector3::new(
+            points[[i, 0]].to_f64(),
+            points[[i, 1]].to_f64(),
+            points[[i, 2]].to_f64(),
+        )
+    };
+    let mean = members.iter().map(|&i| at(i)).sum::<Vector3<f64>>() / members.len() as f64;
+    let cov = members
+        .iter()
+        .map(|&i| {
+            let v = at(i) - mean;
+            v * v.transpose()
+        })
+        .sum::<nalgebra::Matrix3<f64>>();
+    if !cov.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let eig = cov.symmetric_eigen();
+    let normal = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
+    let u = normal.cross(other).try_normalize(1e-12)?;
+    Some(if u.dot(voted) < 0.0 { -u } else { u })
+}
