@@ -1,8 +1,9 @@
 //! Speed of a full `vote`: 12,288 points (PVN3D's points per image,
 //! `ethnhe/PVN3D`), six regions (one per foreground affordance), four keypoints
-//! each; target <= 5 ms on 2 cores, in f64 and in f32.
+//! each; target <= 5 ms on 2 cores, in f64 and in f32; with the keypoint
+//! vote share and the extent refinement of the shipped model's `vote.json`.
 
-use affkp_vote::{PointClasses, VoteConfig, vote};
+use affkp_vote::{ExtentRefinement, PointClasses, VoteConfig, vote};
 use criterion::{Criterion, criterion_group, criterion_main};
 use ndarray::{Array2, Array3};
 use rand::rngs::StdRng;
@@ -104,6 +105,28 @@ fn bench_vote(c: &mut Criterion) {
         ..VoteConfig::default()
     };
     bench_one(c, "vote_12288_points_6_regions_share_0.5", arrays, &share);
+    // And every region's two pairs moved to its extent, one along its
+    // voted axis and one across it (a principal-axis fit per region).
+    let extent = VoteConfig {
+        extent: vec![
+            ExtentRefinement {
+                pairs: [true, false],
+                ..ExtentRefinement::default()
+            },
+            ExtentRefinement {
+                pairs: [false, true],
+                across: true,
+                ..ExtentRefinement::default()
+            },
+        ],
+        ..share
+    };
+    bench_one(
+        c,
+        "vote_12288_points_6_regions_share_0.5_extent",
+        arrays,
+        &extent,
+    );
 }
 
 /// The same scene in f32, as a network predicts it: read in place.

@@ -59,6 +59,14 @@ pub struct ExtentRefinement {
     /// of the region (whose normal is the members' least principal axis),
     /// signed to agree with the voted pair.
     pub across: bool,
+    /// Share in [0, 1] of the way the refined pair then moves along the
+    /// other pair's axis toward the other pair's midpoint (default 0). The
+    /// conventions put each pair across the middle of the other (a
+    /// handle's contact points at its middle, a blade's spine and edge
+    /// half way along it, a rim's two diameters through its centre, a
+    /// head's back and face half way across it): a pair voted off the
+    /// middle is moved back.
+    pub centring: f64,
 }
 
 impl Default for ExtentRefinement {
@@ -72,6 +80,7 @@ impl Default for ExtentRefinement {
             strength: 1.0,
             min_points: 5,
             across: false,
+            centring: 0.0,
         }
     }
 }
@@ -107,6 +116,9 @@ impl ExtentRefinement {
         if !(0.0..=1.0).contains(&self.strength) {
             return Err(bad("extent.strength", self.strength, "must be in [0, 1]"));
         }
+        if !(0.0..=1.0).contains(&self.centring) {
+            return Err(bad("extent.centring", self.centring, "must be in [0, 1]"));
+        }
         Ok(())
     }
 }
@@ -120,7 +132,10 @@ impl ExtentRefinement {
 /// u`; their `quantile` and `1 - quantile` quantiles `t_lo <= t_hi` (the
 /// nearest-rank order statistics). Then `a += strength * (t_lo + L / 2) *
 /// u` and `b += strength * (t_hi - L / 2) * u`: each keypoint moves along
-/// the axis only, its distance from the line kept. Both pairs' axes come
+/// the axis only, its distance from the line kept. With `centring` `c >
+/// 0` the pair then moves along the other pair's unit axis `w` by `c * ((m'
+/// - m) · w)`, where `m'` is the other pair's midpoint and `m` the
+/// refined pair's. Both pairs' axes and midpoints come
 /// from the voted keypoints, before either moves. A pair whose keypoints
 /// coincide, or whose cylinder holds fewer than `min_points` members, is
 /// left; so are regions without member indices. The pair's order is kept
@@ -222,8 +237,20 @@ pub fn refine_extents<T: VoteScalar>(
             let lo = *ts.select_nth_unstable_by(k, f64::total_cmp).1;
             let hi = *ts.select_nth_unstable_by(last - k, f64::total_cmp).1;
             let s = config.strength;
-            region.keypoints.0[ia] = a + u * (s * (lo + len / 2.0));
-            region.keypoints.0[ib] = b + u * (s * (hi - len / 2.0));
+            let (mut a, mut b) = (
+                a + u * (s * (lo + len / 2.0)),
+                b + u * (s * (hi - len / 2.0)),
+            );
+            if config.centring > 0.0 {
+                let (oa, ob) = (voted[2 - 2 * p], voted[3 - 2 * p]);
+                if let Some(uo) = (ob - oa).try_normalize(1e-9) {
+                    let gap = (nalgebra::center(&oa, &ob) - nalgebra::center(&a, &b)).dot(&uo);
+                    let shift = uo * (config.centring * gap);
+                    (a, b) = (a + shift, b + shift);
+                }
+            }
+            region.keypoints.0[ia] = a;
+            region.keypoints.0[ib] = b;
         }
     }
     Ok(())

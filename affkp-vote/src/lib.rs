@@ -17,6 +17,9 @@
 //!   `offset[i][j] = kp_j - x_i` in metres, so the vote is `x_i +
 //!   offset[i][j]`. Inputs are `f32` (a network's outputs, read in place)
 //!   or `f64` ([`VoteScalar`]).
+//! - [`refine_extents`] (or [`VoteConfig::extent`]): each keypoint pair
+//!   moved to its region's extent along the pair's axis, the voted one or
+//!   the one across the other pair ([`ExtentRefinement`]).
 //!
 //! ```
 //! use affkp_vote::MeanShift;

@@ -158,6 +158,56 @@ fn across_takes_a_collapsed_pair_across_the_other_in_the_regions_plane() {
 }
 
 #[test]
+fn centring_moves_a_pair_to_the_middle_of_the_other() {
+    // A handle's contact points voted 2 cm toward its junction: the
+    // convention puts them at the middle of kp1 -> kp2 (x = 0.05).
+    let pts: Vec<[f64; 3]> = (0..101).map(|i| [i as f64 * 0.001, 0.0, 0.5]).collect();
+    let kp = [
+        [0.0, 0.0, 0.5],
+        [0.1, 0.0, 0.5],
+        [0.07, -0.01, 0.5],
+        [0.07, 0.01, 0.5],
+    ];
+    for (centring, x) in [(1.0, 0.05), (0.5, 0.06), (0.0, 0.07)] {
+        let config = ExtentRefinement {
+            pairs: [false, true],
+            strength: 0.0,
+            centring,
+            radius_share: 1.0,
+            ..ExtentRefinement::default()
+        };
+        let mut regions = vec![region(Affordance::Grasp, kp, 101)];
+        refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
+        let k = regions[0].keypoints.0;
+        assert!(close(k[2], [x, -0.01, 0.5]), "{centring}: {:?}", k[2]);
+        assert!(close(k[3], [x, 0.01, 0.5]), "{centring}: {:?}", k[3]);
+        assert!(close(k[0], kp[0]) && close(k[1], kp[1]));
+    }
+    // The extent move comes first, then the centring: a pair of the
+    // blade's spine and edge voted 1 cm toward the tip and collapsed.
+    let pts = blade();
+    let kp = [
+        [0.06, -0.002, 0.5],
+        [0.06, 0.002, 0.5],
+        [0.0, 0.0, 0.5],
+        [0.1, 0.0, 0.5],
+    ];
+    let config = ExtentRefinement {
+        pairs: [true, false],
+        quantile: 0.0,
+        min_radius_m: 0.003,
+        across: true,
+        centring: 1.0,
+        ..ExtentRefinement::default()
+    };
+    let mut regions = vec![region(Affordance::Cut, kp, pts.len())];
+    refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
+    let k = regions[0].keypoints.0;
+    assert!(close(k[0], [0.05, -0.015, 0.5]), "{:?}", k[0]);
+    assert!(close(k[1], [0.05, 0.015, 0.5]), "{:?}", k[1]);
+}
+
+#[test]
 fn degenerate_pairs_and_sparse_cylinders_are_left_as_voted() {
     let pts = blade();
     // Coincident kp1 and kp2, along their own (undefined) direction.
@@ -286,6 +336,13 @@ fn bad_input_is_an_error_naming_it() {
                 ..Default::default()
             },
             "extent.min_radius_m",
+        ),
+        (
+            ExtentRefinement {
+                centring: -0.1,
+                ..Default::default()
+            },
+            "extent.centring",
         ),
     ] {
         let err = bad.validate().unwrap_err();
