@@ -494,6 +494,18 @@ fn absurd_finite_values_are_rejected_not_turned_into_nan() {
         &affkp(d, &vote_args(&["--config", "vote.json"])),
         &["vote.json", "keypoint_bandwidth_m", "10"],
     );
+    // An extent refinement's quantile past the median, and a class that
+    // does not exist.
+    write_json(d, "vote.json", &json!({"extent": [{"quantile": 0.7}]}));
+    fails(
+        &affkp(d, &vote_args(&["--config", "vote.json"])),
+        &["vote.json", "extent.quantile", "[0, 0.5)"],
+    );
+    write_json(d, "vote.json", &json!({"extent": [{"affordances": ["hold"]}]}));
+    fails(
+        &affkp(d, &vote_args(&["--config", "vote.json"])),
+        &["vote.json", "hold"],
+    );
     // Keypoints at 1e200 m: an error, not an NMSE of null.
     let far = json!({"images": [{"name": "a", "regions": [
         {"affordance": "grasp", "keypoints": [[1e200, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]]}
