@@ -501,7 +501,11 @@ fn absurd_finite_values_are_rejected_not_turned_into_nan() {
         &affkp(d, &vote_args(&["--config", "vote.json"])),
         &["vote.json", "extent.quantile", "[0, 0.5)"],
     );
-    write_json(d, "vote.json", &json!({"extent": [{"affordances": ["hold"]}]}));
+    write_json(
+        d,
+        "vote.json",
+        &json!({"extent": [{"affordances": ["hold"]}]}),
+    );
     fails(
         &affkp(d, &vote_args(&["--config", "vote.json"])),
         &["vote.json", "hold"],
