@@ -126,17 +126,19 @@ impl ExtentRefinement {
 /// Moves each refined pair of each region to the region's extent along the
 /// pair's axis (see the module docs), in place.
 ///
-/// For a pair `(a, b)` of length `L = |b - a| > 0`: the axis `u = (b - a) /
-/// L` through the midpoint `m`; the region's members `x` within `max(L *
+/// For a pair `(a, b)`, as the refinement receives it: the axis `u`, the
+/// unit vector along `b - a` (or, with `across`, the one across the other
+/// pair, signed like `b - a`), through the midpoint `m`, and the pair's
+/// length `L = (b - a) · u`; the region's members `x` within `max(L *
 /// radius_share, min_radius_m)` of that line, at positions `t = (x - m) ·
 /// u`; their `quantile` and `1 - quantile` quantiles `t_lo <= t_hi` (the
 /// nearest-rank order statistics). Then `a += strength * (t_lo + L / 2) *
 /// u` and `b += strength * (t_hi - L / 2) * u`: each keypoint moves along
-/// the axis only, its distance from the line kept. With `centring` `c >
-/// 0` the pair then moves along the other pair's unit axis `w` by `c * ((m'
-/// - m) · w)`, where `m'` is the other pair's midpoint and `m` the
-/// refined pair's. Both pairs' axes and midpoints come
-/// from the voted keypoints, before either moves. A pair whose keypoints
+/// the axis only, its distance from the line kept. With `centring` `c`
+/// above 0 the pair then moves along the other pair's unit axis `w` by
+/// `c * (m' - m) · w`, with `m'` the other pair's midpoint and `m` the
+/// moved pair's. Both pairs' axes and midpoints come from the keypoints
+/// as received, before either pair moves. A pair whose keypoints
 /// coincide, or whose cylinder holds fewer than `min_points` members, is
 /// left; so are regions without member indices. The pair's order is kept
 /// (`a` takes the low end), so a later orientation ([`Region`] swaps) is
