@@ -24,6 +24,11 @@ fn blade() -> Vec<[f64; 3]> {
     p
 }
 
+/// A handle on the line y = 0, z = 0.5: 101 points from x = 0 to 0.1 m.
+fn handle() -> Vec<[f64; 3]> {
+    (0..101).map(|i| [i as f64 * 0.001, 0.0, 0.5]).collect()
+}
+
 fn region(affordance: Affordance, kp: [[f64; 3]; 4], members: usize) -> Region {
     Region::new(
         affordance,
@@ -40,7 +45,7 @@ fn close(a: Point3<f64>, b: [f64; 3]) -> bool {
 #[test]
 fn a_short_pair_moves_to_the_quantiles_of_the_members_on_its_line() {
     // 101 handle points from x = 0 to 0.1; the voted ends at 0.02 / 0.08.
-    let pts: Vec<[f64; 3]> = (0..101).map(|i| [i as f64 * 0.001, 0.0, 0.5]).collect();
+    let pts = handle();
     let kp = [
         [0.02, 0.0, 0.5],
         [0.08, 0.0, 0.5],
@@ -78,7 +83,7 @@ fn members_off_the_line_and_other_classes_are_left_out() {
     // The handle from 0 to 0.1, and 5 more members at x = 0.2, 3 cm off
     // the line: outside a cylinder of 0.25 * 6 cm = 1.5 cm, inside one of
     // 0.6 * 6 cm = 3.6 cm.
-    let mut pts: Vec<[f64; 3]> = (0..101).map(|i| [i as f64 * 0.001, 0.0, 0.5]).collect();
+    let mut pts = handle();
     pts.extend((0..5).map(|_| [0.2, 0.03, 0.5]));
     let kp = [
         [0.02, 0.0, 0.5],
@@ -161,7 +166,7 @@ fn across_takes_a_collapsed_pair_across_the_other_in_the_regions_plane() {
 fn centring_moves_a_pair_to_the_middle_of_the_other() {
     // A handle's contact points voted 2 cm toward its junction: the
     // convention puts them at the middle of kp1 -> kp2 (x = 0.05).
-    let pts: Vec<[f64; 3]> = (0..101).map(|i| [i as f64 * 0.001, 0.0, 0.5]).collect();
+    let pts = handle();
     let kp = [
         [0.0, 0.0, 0.5],
         [0.1, 0.0, 0.5],
