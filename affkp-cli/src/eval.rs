@@ -65,9 +65,11 @@ pub struct Args {
     oracle: Option<OracleArg>,
     /// Voting parameters: a VoteConfig JSON file (missing fields take
     /// their defaults); default: the model folder's `vote.json`, else the
-    /// defaults (always, for `--network ground-truth`).
+    /// defaults (always, for `--network ground-truth`). Repeat to score
+    /// several on one network run: the K-th file's report goes to
+    /// `OUT/vote-K/`, and `OUT/votes.md` compares them.
     #[arg(long)]
-    vote: Option<PathBuf>,
+    vote: Vec<PathBuf>,
     /// Test-time mirror averaging: the model also runs on the image's
     /// mirrors and its answers are averaged (affkp_model::MirroredNetwork;
     /// 2 or 4 runs per image). Not with the ground truth or an oracle,
@@ -114,11 +116,18 @@ pub fn run(args: Args) -> Result<()> {
         ProgressStyle::with_template("eval {bar:30} {pos}/{len} {per_sec} eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut eval = Evaluation::new();
     let model_dir = model
         .is_some()
         .then(|| crate::detect::model_dir(args.model.as_deref()));
-    let vote = crate::detect::vote_config(args.vote.as_deref(), model_dir.as_deref())?;
+    let votes = if args.vote.is_empty() {
+        vec![crate::detect::vote_config(None, model_dir.as_deref())?]
+    } else {
+        args.vote
+            .iter()
+            .map(|f| crate::detect::vote_config(Some(f), model_dir.as_deref()))
+            .collect::<Result<Vec<_>>>()?
+    };
+    let mut evals: Vec<Evaluation> = votes.iter().map(|_| Evaluation::new()).collect();
     for item in &items {
         let name = sources.name(item);
         let sample = sources
@@ -158,13 +167,18 @@ pub fn run(args: Args) -> Result<()> {
             }
             None => net,
         };
-        eval.add(&name, &sample, net, points, &vote)?;
+        Evaluation::add_each(&mut evals, &name, &sample, net, points, &votes)?;
         bar.inc(1);
     }
     bar.finish_and_clear();
-    for (name, why) in &eval.skipped {
+    // Every evaluation skipped the same samples.
+    for (name, why) in &evals[0].skipped {
         crate::output::note(format!("skipped {name}: {why}"));
     }
+    if evals.len() > 1 {
+        return write_several(&args, &evals);
+    }
+    let eval = &evals[0];
     let (report, kp) = eval.report(0.3)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
@@ -186,5 +200,47 @@ pub fn run(args: Args) -> Result<()> {
             (Some(m), Some(OracleArg::Offsets)) =>
                 format!("{} with the true offsets", m.config().name),
         }
+    ))
+}
+
+/// The reports of several voting configurations (`--vote` repeated): the
+/// K-th in `OUT/vote-K/`, and a table of them in `OUT/votes.md`, printed.
+fn write_several(args: &Args, evals: &[Evaluation]) -> Result<()> {
+    let mut table = String::from(
+        "| --vote | wFb | NMSE | PCK@0.3 | grasp | cut | scoop | contain | pound | w-grasp | matched |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for (k, (eval, file)) in evals.iter().zip(&args.vote).enumerate() {
+        let (report, kp) = eval.report(0.3)?;
+        let dir = args.out.join(format!("vote-{}", k + 1));
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        let json = report.to_json();
+        affkp_core::write_json(dir.join("report.json"), &json)?;
+        affkp_core::write_bytes(dir.join("report.md"), report.to_markdown().as_bytes())?;
+        write_pck_curves_png(&kp, PckRule::Mean, &dir.join("pck.png"))?;
+        let num = |v: &serde_json::Value, digits: usize| {
+            v.as_f64()
+                .map_or("-".to_string(), |x| format!("{x:.digits$}"))
+        };
+        let classes: Vec<String> = affkp_core::Affordance::ALL[1..]
+            .iter()
+            .map(|a| num(&json["pck"][a.name()], 2))
+            .collect();
+        table += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            file.display(),
+            num(&json["wfb"]["mean"], 2),
+            num(&json["nmse"]["mean"], 2),
+            num(&json["pck"]["mean"], 2),
+            classes.join(" | "),
+            json["matched"]
+        );
+    }
+    affkp_core::write_bytes(args.out.join("votes.md"), table.as_bytes())?;
+    crate::output::print(format!(
+        "{} samples scored ({} skipped), {} voting configurations on one network run\n\n{table}",
+        evals[0].gt.len(),
+        evals[0].skipped.len(),
+        evals.len()
     ))
 }

@@ -55,6 +55,33 @@ impl Evaluation {
         num_points: usize,
         vote_config: &VoteConfig,
     ) -> Result<()> {
+        Self::add_each(
+            std::slice::from_mut(self),
+            name,
+            sample,
+            net,
+            num_points,
+            std::slice::from_ref(vote_config),
+        )
+    }
+
+    /// Runs the network once on one sample and adds it to each evaluation,
+    /// voted with the voting parameters of the same index: several voting
+    /// configurations scored for the price of one network run.
+    pub fn add_each(
+        evals: &mut [Evaluation],
+        name: &str,
+        sample: &Sample,
+        net: &dyn AffordanceNetwork,
+        num_points: usize,
+        vote_configs: &[VoteConfig],
+    ) -> Result<()> {
+        anyhow::ensure!(
+            evals.len() == vote_configs.len(),
+            "{} evaluations but {} voting configurations",
+            evals.len(),
+            vote_configs.len()
+        );
         let cloud_cfg = CloudConfig {
             num_points: Some(num_points),
             seed: 0,
@@ -68,7 +95,9 @@ impl Evaluation {
         ) {
             Ok(c) => c,
             Err(e) => {
-                self.skipped.push((name.to_owned(), e.to_string()));
+                for eval in evals.iter_mut() {
+                    eval.skipped.push((name.to_owned(), e.to_string()));
+                }
                 return Ok(());
             }
         };
@@ -76,38 +105,40 @@ impl Evaluation {
         let p = net
             .predict(&input)
             .with_context(|| format!("{name}: network"))?;
-        let mut regions = vote(
-            input.points.view(),
-            PointClasses::Probabilities(p.probabilities.view()),
-            p.offsets.view(),
-            vote_config,
-        )
-        .with_context(|| format!("{name}: voting"))?;
-        if let Some(sides) = &p.sides {
-            affkp_model::orient_regions(&mut regions, input.points.view(), sides)
-                .with_context(|| format!("{name}: orienting the regions"))?;
-        }
-        offset_pairs(sample, &input, &p, &mut self.offsets, &mut self.pairs)
-            .with_context(|| format!("{name}: offsets"))?;
-        if let Some(sides) = &p.sides {
-            tally_sides(sample, &input, sides, &mut self.sides);
-        }
         let (w, h) = sample.rgb.size();
         let dense = p.dense_probabilities(input.pixels.view(), w, h)?;
-        self.wfb
-            .add_probabilities(
-                dense.view().permuted_axes([1, 2, 0]),
-                sample.label.as_array().view(),
+        for (eval, vote_config) in evals.iter_mut().zip(vote_configs) {
+            let mut regions = vote(
+                input.points.view(),
+                PointClasses::Probabilities(p.probabilities.view()),
+                p.offsets.view(),
+                vote_config,
             )
-            .with_context(|| format!("{name}: weighted F-measure"))?;
-        self.gt.push(GtImage {
-            name: name.to_owned(),
-            regions: sample.regions.iter().map(|r| r.truth.clone()).collect(),
-        });
-        self.pred.push(PredImage {
-            name: name.to_owned(),
-            regions,
-        });
+            .with_context(|| format!("{name}: voting"))?;
+            if let Some(sides) = &p.sides {
+                affkp_model::orient_regions(&mut regions, input.points.view(), sides)
+                    .with_context(|| format!("{name}: orienting the regions"))?;
+            }
+            offset_pairs(sample, &input, &p, &mut eval.offsets, &mut eval.pairs)
+                .with_context(|| format!("{name}: offsets"))?;
+            if let Some(sides) = &p.sides {
+                tally_sides(sample, &input, sides, &mut eval.sides);
+            }
+            eval.wfb
+                .add_probabilities(
+                    dense.view().permuted_axes([1, 2, 0]),
+                    sample.label.as_array().view(),
+                )
+                .with_context(|| format!("{name}: weighted F-measure"))?;
+            eval.gt.push(GtImage {
+                name: name.to_owned(),
+                regions: sample.regions.iter().map(|r| r.truth.clone()).collect(),
+            });
+            eval.pred.push(PredImage {
+                name: name.to_owned(),
+                regions,
+            });
+        }
         Ok(())
     }
 

@@ -427,6 +427,37 @@ fn eval_votes_with_the_model_folders_vote_json_unless_told_otherwise() {
     std::fs::write(&defaults, "{}").unwrap();
     let o = eval(&["--vote", defaults.to_str().unwrap()], "defaults");
     assert_eq!(matched(&o, "defaults"), plain);
+    // Repeated, each file is scored on the same network run: the first
+    // report is the single run's, the second the strict one's.
+    let strict = dir.path().join("strict.json");
+    std::fs::write(&strict, r#"{"min_points": 1000000}"#).unwrap();
+    let o = eval(
+        &[
+            "--vote",
+            defaults.to_str().unwrap(),
+            "--vote",
+            strict.to_str().unwrap(),
+        ],
+        "both",
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |path: std::path::PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    assert_eq!(
+        read(dir.path().join("both/vote-1/report.json")),
+        read(dir.path().join("defaults/report.json"))
+    );
+    assert_eq!(
+        read(dir.path().join("both/vote-2/report.json"))["matched"],
+        0
+    );
+    let table = std::fs::read_to_string(dir.path().join("both/votes.md")).unwrap();
+    assert_eq!(table.lines().count(), 4, "{table}");
+    assert!(
+        table.contains("strict.json") && table.contains("defaults.json"),
+        "{table}"
+    );
     // Invalid values and unknown fields are refused, naming what is wrong.
     std::fs::write(model.join("vote.json"), r#"{"keypoint_vote_share": 2.0}"#).unwrap();
     let o = eval(&[], "bad");
