@@ -210,7 +210,7 @@ fn write_several(args: &Args, evals: &[Evaluation]) -> Result<()> {
         "| --vote | wFb | NMSE | PCK@0.3 | grasp | cut | scoop | contain | pound | w-grasp | matched |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (k, (eval, file)) in evals.iter().zip(&args.vote).enumerate() {
-        let (report, kp) = eval.report(0.3)?;
+        let (report, kp) = eval.report_with(0.3, &evals[0])?;
         let dir = args.out.join(format!("vote-{}", k + 1));
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create {}", dir.display()))?;

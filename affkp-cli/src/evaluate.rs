@@ -67,7 +67,10 @@ impl Evaluation {
 
     /// Runs the network once on one sample and adds it to each evaluation,
     /// voted with the voting parameters of the same index: several voting
-    /// configurations scored for the price of one network run.
+    /// configurations scored for the price of one network run. What does
+    /// not depend on the voting (the masks' wFb, the offset and side
+    /// tallies) goes into the first evaluation only; report the others
+    /// with [`Evaluation::report_with`] and the first.
     pub fn add_each(
         evals: &mut [Evaluation],
         name: &str,
@@ -105,8 +108,25 @@ impl Evaluation {
         let p = net
             .predict(&input)
             .with_context(|| format!("{name}: network"))?;
+        // What does not depend on the voting, once, into the first.
+        let Some(first) = evals.first_mut() else {
+            return Ok(());
+        };
+        offset_pairs(sample, &input, &p, &mut first.offsets, &mut first.pairs)
+            .with_context(|| format!("{name}: offsets"))?;
+        if let Some(sides) = &p.sides {
+            tally_sides(sample, &input, sides, &mut first.sides);
+        }
         let (w, h) = sample.rgb.size();
         let dense = p.dense_probabilities(input.pixels.view(), w, h)?;
+        first
+            .wfb
+            .add_probabilities(
+                dense.view().permuted_axes([1, 2, 0]),
+                sample.label.as_array().view(),
+            )
+            .with_context(|| format!("{name}: weighted F-measure"))?;
+        let truth: Vec<_> = sample.regions.iter().map(|r| r.truth.clone()).collect();
         for (eval, vote_config) in evals.iter_mut().zip(vote_configs) {
             let mut regions = vote(
                 input.points.view(),
@@ -119,20 +139,9 @@ impl Evaluation {
                 affkp_model::orient_regions(&mut regions, input.points.view(), sides)
                     .with_context(|| format!("{name}: orienting the regions"))?;
             }
-            offset_pairs(sample, &input, &p, &mut eval.offsets, &mut eval.pairs)
-                .with_context(|| format!("{name}: offsets"))?;
-            if let Some(sides) = &p.sides {
-                tally_sides(sample, &input, sides, &mut eval.sides);
-            }
-            eval.wfb
-                .add_probabilities(
-                    dense.view().permuted_axes([1, 2, 0]),
-                    sample.label.as_array().view(),
-                )
-                .with_context(|| format!("{name}: weighted F-measure"))?;
             eval.gt.push(GtImage {
                 name: name.to_owned(),
-                regions: sample.regions.iter().map(|r| r.truth.clone()).collect(),
+                regions: truth.clone(),
             });
             eval.pred.push(PredImage {
                 name: name.to_owned(),
@@ -145,12 +154,23 @@ impl Evaluation {
     /// The keypoint evaluation and the paper's tables (PCK@`threshold`,
     /// mean rule).
     pub fn report(&self, threshold: f64) -> Result<(Report, KeypointEvaluation)> {
+        self.report_with(threshold, self)
+    }
+
+    /// As [`Evaluation::report`], this evaluation's regions with the masks'
+    /// wFb and the offset tallies of `shared` (the first of the
+    /// evaluations [`Evaluation::add_each`] filled).
+    pub fn report_with(
+        &self,
+        threshold: f64,
+        shared: &Evaluation,
+    ) -> Result<(Report, KeypointEvaluation)> {
         let kp = evaluate_keypoints(&self.gt, &self.pred)?;
         let report = Report::new()
-            .with_wfb(&self.wfb)
+            .with_wfb(&shared.wfb)
             .with_keypoints(&kp, threshold, PckRule::Mean)
-            .with_offset_calibration(&self.offsets)
-            .with_pair_direction(&self.pairs);
+            .with_offset_calibration(&shared.offsets)
+            .with_pair_direction(&shared.pairs);
         Ok((report, kp))
     }
 }

@@ -192,70 +192,82 @@ pub fn refine_extents<T: VoteScalar>(
                 expected: format!("indices below {n}"),
             });
         }
-        // Both axes from the voted keypoints, before either pair moves.
-        let voted = region.keypoints.0;
-        for (p, _) in config.pairs.iter().enumerate().filter(|(_, on)| **on) {
-            let (ia, ib) = (2 * p, 2 * p + 1);
-            let (a, b) = (voted[ia], voted[ib]);
-            let d = b - a;
-            let u = if config.across {
-                let other = voted[3 - 2 * p] - voted[2 - 2 * p];
-                match across_axis(&region.members, points, &other, &d) {
-                    Some(u) => u,
-                    None => continue,
-                }
-            } else {
-                let len = d.norm();
-                if !(len > 1e-9 && len.is_finite()) {
-                    continue;
-                }
-                d / len
-            };
-            // The pair's length along its axis (the voted length when the
-            // axis is the voted direction).
-            let len = d.dot(&u);
-            let m = nalgebra::center(&a, &b);
-            let r2 = (len.abs() * config.radius_share)
-                .max(config.min_radius_m)
-                .powi(2);
-            ts.clear();
-            for &i in &region.members {
-                let x = Point3::new(
-                    points[[i, 0]].to_f64(),
-                    points[[i, 1]].to_f64(),
-                    points[[i, 2]].to_f64(),
-                );
-                let v: Vector3<f64> = x - m;
-                let t = v.dot(&u);
-                if v.norm_squared() - t * t <= r2 && t.is_finite() {
-                    ts.push(t);
-                }
-            }
-            if ts.len() < config.min_points.max(1) {
-                continue;
-            }
-            let last = ts.len() - 1;
-            let k = ((config.quantile * ts.len() as f64).floor() as usize).min(last);
-            let lo = *ts.select_nth_unstable_by(k, f64::total_cmp).1;
-            let hi = *ts.select_nth_unstable_by(last - k, f64::total_cmp).1;
-            let s = config.strength;
-            let (mut a, mut b) = (
-                a + u * (s * (lo + len / 2.0)),
-                b + u * (s * (hi - len / 2.0)),
-            );
-            if config.centring > 0.0 {
-                let (oa, ob) = (voted[2 - 2 * p], voted[3 - 2 * p]);
-                if let Some(uo) = (ob - oa).try_normalize(1e-9) {
-                    let gap = (nalgebra::center(&oa, &ob) - nalgebra::center(&a, &b)).dot(&uo);
-                    let shift = uo * (config.centring * gap);
-                    (a, b) = (a + shift, b + shift);
-                }
-            }
-            region.keypoints.0[ia] = a;
-            region.keypoints.0[ib] = b;
-        }
+        refine_region(region, points, config, &mut ts);
     }
     Ok(())
+}
+
+/// [`refine_extents`] on one region of a class `config` names, whose
+/// members index into `points` `[N, 3]`, with a valid `config` (the
+/// caller checked all three); `ts` is scratch space.
+pub(crate) fn refine_region<T: VoteScalar>(
+    region: &mut Region,
+    points: ArrayView2<'_, T>,
+    config: &ExtentRefinement,
+    ts: &mut Vec<f64>,
+) {
+    // Both axes from the voted keypoints, before either pair moves.
+    let voted = region.keypoints.0;
+    for (p, _) in config.pairs.iter().enumerate().filter(|(_, on)| **on) {
+        let (ia, ib) = (2 * p, 2 * p + 1);
+        let (a, b) = (voted[ia], voted[ib]);
+        let d = b - a;
+        let u = if config.across {
+            let other = voted[3 - 2 * p] - voted[2 - 2 * p];
+            match across_axis(&region.members, points, &other, &d) {
+                Some(u) => u,
+                None => continue,
+            }
+        } else {
+            let len = d.norm();
+            if !(len > 1e-9 && len.is_finite()) {
+                continue;
+            }
+            d / len
+        };
+        // The pair's length along its axis (the voted length when the
+        // axis is the voted direction).
+        let len = d.dot(&u);
+        let m = nalgebra::center(&a, &b);
+        let r2 = (len.abs() * config.radius_share)
+            .max(config.min_radius_m)
+            .powi(2);
+        ts.clear();
+        for &i in &region.members {
+            let x = Point3::new(
+                points[[i, 0]].to_f64(),
+                points[[i, 1]].to_f64(),
+                points[[i, 2]].to_f64(),
+            );
+            let v: Vector3<f64> = x - m;
+            let t = v.dot(&u);
+            if v.norm_squared() - t * t <= r2 && t.is_finite() {
+                ts.push(t);
+            }
+        }
+        if ts.len() < config.min_points.max(1) {
+            continue;
+        }
+        let last = ts.len() - 1;
+        let k = ((config.quantile * ts.len() as f64).floor() as usize).min(last);
+        let lo = *ts.select_nth_unstable_by(k, f64::total_cmp).1;
+        let hi = *ts.select_nth_unstable_by(last - k, f64::total_cmp).1;
+        let s = config.strength;
+        let (mut a, mut b) = (
+            a + u * (s * (lo + len / 2.0)),
+            b + u * (s * (hi - len / 2.0)),
+        );
+        if config.centring > 0.0 {
+            let (oa, ob) = (voted[2 - 2 * p], voted[3 - 2 * p]);
+            if let Some(uo) = (ob - oa).try_normalize(1e-9) {
+                let gap = (nalgebra::center(&oa, &ob) - nalgebra::center(&a, &b)).dot(&uo);
+                let shift = uo * (config.centring * gap);
+                (a, b) = (a + shift, b + shift);
+            }
+        }
+        region.keypoints.0[ia] = a;
+        region.keypoints.0[ib] = b;
+    }
 }
 
 /// The unit vector perpendicular to `other` in the plane of the members

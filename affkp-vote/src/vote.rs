@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, VoteError};
-use crate::extent::{ExtentRefinement, refine_extents};
+use crate::extent::{ExtentRefinement, refine_region};
 use crate::meanshift::{Kernel, MeanShift};
 use crate::scalar::VoteScalar;
 use crate::tree::PointIndex;
@@ -84,7 +84,7 @@ pub struct VoteConfig {
     /// the keypoint lies); a share below 1 lets the near points decide.
     /// At least `min(members, min_points)` points vote.
     pub keypoint_vote_share: f64,
-    /// Extent refinements after the modes ([`refine_extents`]), applied in
+    /// Extent refinements after the modes ([`refine_extents`](crate::refine_extents)), applied in
     /// order: each names its classes and pairs, which move to the region's
     /// extent along their axes (default empty: the modes as they are, as
     /// PVN3D).
@@ -434,8 +434,14 @@ pub fn vote_with_report<T: VoteScalar>(
             let score = found.iter().map(|f| f.1).sum::<f64>() / 4.0;
             let members: Vec<usize> = group.iter().map(|&k| lv.members[k]).collect();
             let mut region = Region::new(*affordance, keypoints, members, score);
-            for extent in &config.extent {
-                refine_extents(std::slice::from_mut(&mut region), points, extent)?;
+            // `validate` checked the refinements; the members index `points`.
+            let mut ts = Vec::new();
+            for extent in config
+                .extent
+                .iter()
+                .filter(|e| e.affordances.contains(affordance))
+            {
+                refine_region(&mut region, points, extent, &mut ts);
             }
             if !config.keep_members {
                 region.members = Vec::new();
