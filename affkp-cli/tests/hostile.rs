@@ -510,6 +510,16 @@ fn absurd_finite_values_are_rejected_not_turned_into_nan() {
         &affkp(d, &vote_args(&["--config", "vote.json"])),
         &["vote.json", "hold"],
     );
+    // Two axes for one refinement.
+    write_json(
+        d,
+        "vote.json",
+        &json!({"extent": [{"across": true, "principal": true}]}),
+    );
+    fails(
+        &affkp(d, &vote_args(&["--config", "vote.json"])),
+        &["vote.json", "extent.principal", "not with extent.across"],
+    );
     // Keypoints at 1e200 m: an error, not an NMSE of null.
     let far = json!({"images": [{"name": "a", "regions": [
         {"affordance": "grasp", "keypoints": [[1e200, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]]}

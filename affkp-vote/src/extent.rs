@@ -67,6 +67,12 @@ pub struct ExtentRefinement {
     /// head's back and face half way across it): a pair voted off the
     /// middle is moved back.
     pub centring: f64,
+    /// Whether a pair's axis is the members' principal axis (their
+    /// largest-variance direction, signed to agree with the voted pair;
+    /// default false). For parts longer along the pair than across it (a
+    /// hammer's head from its back to its face) the points show the axis
+    /// that the collapsed vote does not. Not with `across`.
+    pub principal: bool,
 }
 
 impl Default for ExtentRefinement {
@@ -81,6 +87,7 @@ impl Default for ExtentRefinement {
             min_points: 5,
             across: false,
             centring: 0.0,
+            principal: false,
         }
     }
 }
@@ -119,6 +126,13 @@ impl ExtentRefinement {
         if !(0.0..=1.0).contains(&self.centring) {
             return Err(bad("extent.centring", self.centring, "must be in [0, 1]"));
         }
+        if self.across && self.principal {
+            return Err(VoteError::InvalidConfig {
+                field: "extent.principal",
+                value: "true".into(),
+                reason: "one axis per refinement: not with extent.across",
+            });
+        }
         Ok(())
     }
 }
@@ -127,8 +141,9 @@ impl ExtentRefinement {
 /// pair's axis (see the module docs), in place.
 ///
 /// For a pair `(a, b)`, as the refinement receives it: the axis `u`, the
-/// unit vector along `b - a` (or, with `across`, the one across the other
-/// pair, signed like `b - a`), through the midpoint `m`, and the pair's
+/// unit vector along `b - a` (with `across`, the one across the other
+/// pair; with `principal`, the members' principal axis; both signed like
+/// `b - a`), through the midpoint `m`, and the pair's
 /// length `L = (b - a) · u`; the region's members `x` within `max(L *
 /// radius_share, min_radius_m)` of that line, at positions `t = (x - m) ·
 /// u`; their `quantile` and `1 - quantile` quantiles `t_lo <= t_hi` (the
@@ -212,7 +227,12 @@ pub(crate) fn refine_region<T: VoteScalar>(
         let (ia, ib) = (2 * p, 2 * p + 1);
         let (a, b) = (voted[ia], voted[ib]);
         let d = b - a;
-        let u = if config.across {
+        let u = if config.principal {
+            match principal_axis(&region.members, points, false).and_then(|u| signed_like(u, &d)) {
+                Some(u) => u,
+                None => continue,
+            }
+        } else if config.across {
             let other = voted[3 - 2 * p] - voted[2 - 2 * p];
             match across_axis(&region.members, points, &other, &d) {
                 Some(u) => u,
@@ -280,6 +300,23 @@ fn across_axis<T: VoteScalar>(
     other: &Vector3<f64>,
     voted: &Vector3<f64>,
 ) -> Option<Vector3<f64>> {
+    let normal = principal_axis(members, points, true)?;
+    signed_like(normal.cross(other).try_normalize(1e-12)?, voted)
+}
+
+/// `u` or `-u`, whichever agrees with `voted` (ties: `u`).
+fn signed_like(u: Vector3<f64>, voted: &Vector3<f64>) -> Option<Vector3<f64>> {
+    Some(if u.dot(voted) < 0.0 { -u } else { u })
+}
+
+/// The members' principal axis of largest variance (with `least`, of the
+/// least), as nalgebra's `symmetric_eigen` gives it (either sign). `None`
+/// for fewer than three members or non-finite points.
+fn principal_axis<T: VoteScalar>(
+    members: &[usize],
+    points: ArrayView2<'_, T>,
+    least: bool,
+) -> Option<Vector3<f64>> {
     if members.len() < 3 {
         return None;
     }
@@ -302,7 +339,10 @@ fn across_axis<T: VoteScalar>(
         return None;
     }
     let eig = cov.symmetric_eigen();
-    let normal = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
-    let u = normal.cross(other).try_normalize(1e-12)?;
-    Some(if u.dot(voted) < 0.0 { -u } else { u })
+    let k = if least {
+        eig.eigenvalues.imin()
+    } else {
+        eig.eigenvalues.imax()
+    };
+    Some(eig.eigenvectors.column(k).into_owned())
 }

@@ -163,6 +163,73 @@ fn across_takes_a_collapsed_pair_across_the_other_in_the_regions_plane() {
 }
 
 #[test]
+fn principal_takes_a_collapsed_pair_along_the_members_long_axis() {
+    // A hammer's head seen from above: the blade's grid, 0.1 m along x and
+    // 0.03 m across. The back and face were voted 6 mm apart and askew
+    // (mostly across, +x a little): their own direction crosses the head.
+    // The members' principal axis is x, signed like the vote.
+    let pts = blade();
+    let kp = [
+        [0.049, -0.003, 0.5],
+        [0.051, 0.003, 0.5],
+        [0.05, -0.012, 0.5],
+        [0.05, 0.012, 0.5],
+    ];
+    let config = ExtentRefinement {
+        pairs: [true, false],
+        quantile: 0.0,
+        radius_share: 0.0,
+        min_radius_m: 0.02,
+        principal: true,
+        ..ExtentRefinement::default()
+    };
+    let mut regions = vec![region(Affordance::Pound, kp, pts.len())];
+    refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
+    let k = regions[0].keypoints.0;
+    // The midpoint (0.05, 0): every member lies within 2 cm of the line
+    // y = 0 (|y| <= 1.5 cm), x from 0 to 0.1; each keypoint moves along x
+    // only, keeping its y.
+    assert!(close(k[0], [0.0, -0.003, 0.5]), "{:?}", k[0]);
+    assert!(close(k[1], [0.1, 0.003, 0.5]), "{:?}", k[1]);
+    assert!(close(k[2], kp[2]) && close(k[3], kp[3]));
+
+    // Along the voted direction the pair would stay across the head,
+    // within its 3 cm width.
+    let mut regions = vec![region(Affordance::Pound, kp, pts.len())];
+    let along = ExtentRefinement {
+        principal: false,
+        ..config.clone()
+    };
+    refine_extents(&mut regions, cloud(&pts).view(), &along).unwrap();
+    let k = regions[0].keypoints.0;
+    assert!((k[1] - k[0]).norm() < 0.045, "{:?}", k);
+
+    // Voted the other way round, the axis turns with the vote.
+    let swapped = [kp[1], kp[0], kp[2], kp[3]];
+    let mut regions = vec![region(Affordance::Pound, swapped, pts.len())];
+    refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
+    assert!(regions[0].keypoints.0[0].x.abs() > 0.1 - 1e-12);
+    assert!(regions[0].keypoints.0[1].x.abs() < 1e-12);
+
+    // One axis per refinement.
+    let both = ExtentRefinement {
+        across: true,
+        ..config
+    };
+    let err = refine_extents(&mut regions, cloud(&pts).view(), &both).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            VoteError::InvalidConfig {
+                field: "extent.principal",
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+#[test]
 fn centring_moves_a_pair_to_the_middle_of_the_other() {
     // A handle's contact points voted 2 cm toward its junction: the
     // convention puts them at the middle of kp1 -> kp2 (x = 0.05).
@@ -465,17 +532,18 @@ fn arb_case() -> impl Strategy<Value = (Vec<[f64; 3]>, [[f64; 3]; 4], ExtentRefi
         0.0f64..1.5,
         0.0f64..0.05,
         0.0f64..=1.0,
-        any::<bool>(),
+        0u8..3,
         any::<[bool; 2]>(),
     )
         .prop_map(
-            |(pts, kp, quantile, radius_share, min_radius_m, strength, across, pairs)| {
+            |(pts, kp, quantile, radius_share, min_radius_m, strength, axis, pairs)| {
                 let config = ExtentRefinement {
                     quantile,
                     radius_share,
                     min_radius_m,
                     strength,
-                    across,
+                    across: axis == 1,
+                    principal: axis == 2,
                     pairs,
                     min_points: 1,
                     ..ExtentRefinement::default()
@@ -491,7 +559,7 @@ proptest! {
     /// quantile, at its old distance from the line; unrefined pairs stay.
     #[test]
     fn voted_axis_matches_a_brute_force_quantile((pts, kp, config) in arb_case()) {
-        let config = ExtentRefinement { across: false, strength: 1.0, ..config };
+        let config = ExtentRefinement { across: false, principal: false, strength: 1.0, ..config };
         let mut regions = vec![region(Affordance::Scoop, kp, pts.len())];
         refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
         let k = regions[0].keypoints.0;
@@ -521,7 +589,38 @@ proptest! {
         }
     }
 
-    /// Either axis: strength 0 changes nothing; any strength keeps every
+    /// With `principal`, a moved keypoint moves along the members' direction
+    /// of greatest spread: no unit direction (the coordinate axes, the
+    /// vote's own, random ones) has a larger variance of the members.
+    #[test]
+    fn principal_moves_along_the_direction_of_greatest_spread(
+        (pts, kp, config) in arb_case(),
+        dirs in prop::collection::vec(prop::array::uniform3(-1.0f64..1.0), 8),
+    ) {
+        let config = ExtentRefinement { across: false, principal: true, ..config };
+        let mut regions = vec![region(Affordance::Pound, kp, pts.len())];
+        refine_extents(&mut regions, cloud(&pts).view(), &config).unwrap();
+        let n = pts.len() as f64;
+        let mean = pts.iter().map(|x| Vector3::from(*x)).sum::<Vector3<f64>>() / n;
+        let var = |u: &Vector3<f64>| pts.iter().map(|x| (Vector3::from(*x) - mean).dot(u).powi(2)).sum::<f64>() / n;
+        let mut probes: Vec<Vector3<f64>> = dirs.iter().map(|d| Vector3::from(*d)).collect();
+        probes.extend([Vector3::x(), Vector3::y(), Vector3::z()]);
+        for p in 0..2 {
+            probes.push(Point3::from(kp[2 * p + 1]) - Point3::from(kp[2 * p]));
+        }
+        for j in 0..4 {
+            let moved: Vector3<f64> = regions[0].keypoints.0[j] - Point3::from(kp[j]);
+            if moved.norm() < 1e-9 {
+                continue;
+            }
+            let u = moved.normalize();
+            for d in probes.iter().filter_map(|d| d.try_normalize(1e-6)) {
+                prop_assert!(var(&u) >= var(&d) - 1e-12, "{} < {}", var(&u), var(&d));
+            }
+        }
+    }
+
+    /// Any axis: strength 0 changes nothing; any strength keeps every
     /// keypoint finite and moves each along one line, by at most its
     /// strength's share of the way.
     #[test]
