@@ -124,6 +124,12 @@ pub struct Args {
     /// defaults.
     #[arg(long)]
     vote: Option<PathBuf>,
+    /// The hand's plan: an affkp_sim::PlanConfig JSON (task distances such
+    /// as the cut's `task.cut_depth_m`, motion timing, the scoop's tilt)
+    /// whose fields replace the trial's defaults; nested objects merge, so
+    /// `{"task": {"cut_depth_m": 0.12}}` changes the cut's stroke alone.
+    #[arg(long)]
+    plan: Option<PathBuf>,
     /// The trial whose simulation is drawn to `trial-K.png` (a trial that
     /// is not planned draws nothing).
     #[arg(long, default_value_t = 0)]
@@ -212,6 +218,7 @@ fn one_trial(
     index: usize,
     net: Option<&FakpModel>,
     vote: &VoteConfig,
+    sim_plan: &affkp_sim::PlanConfig,
     robot: &Robot,
     picture: bool,
 ) -> Result<Record> {
@@ -277,9 +284,8 @@ fn one_trial(
         success: false,
         planned,
     };
-    let sim_plan = affkp_sim::PlanConfig::default();
     let eye = scene.camera_position();
-    let waypoints = match hand_waypoints(task, &frames, &eye, &sim_plan) {
+    let waypoints = match hand_waypoints(task, &frames, &eye, sim_plan) {
         Ok(w) => w,
         Err(e) => return Ok(fail(false, format!("no task waypoints: {e}"))),
     };
@@ -313,7 +319,7 @@ fn one_trial(
     if let Err(e) = planned {
         return Ok(fail(false, format!("planning: {e}")));
     }
-    let path = match hand_trajectory(task, &frames, &eye, &sim_plan) {
+    let path = match hand_trajectory(task, &frames, &eye, sim_plan) {
         Ok(p) => p,
         Err(e) => return Ok(fail(true, format!("no hand trajectory: {e}"))),
     };
@@ -340,6 +346,45 @@ fn one_trial(
     })
 }
 
+/// The trial's plan: affkp_sim's defaults, with the fields of `path` (a
+/// PlanConfig JSON, nested objects merged into the defaults') in their
+/// place, validated.
+fn plan_config(path: Option<&std::path::Path>) -> Result<affkp_sim::PlanConfig> {
+    let Some(path) = path else {
+        return Ok(affkp_sim::PlanConfig::default());
+    };
+    let patch: serde_json::Value = crate::output::read_json(path, "--plan (a PlanConfig JSON)")?;
+    let mut merged = serde_json::to_value(affkp_sim::PlanConfig::default())?;
+    merge_json(&mut merged, patch);
+    let plan: affkp_sim::PlanConfig = serde_json::from_value(merged).with_context(|| {
+        format!(
+            "{} is not a valid --plan (a PlanConfig JSON) file",
+            path.display()
+        )
+    })?;
+    plan.validate()
+        .with_context(|| format!("--plan {}", path.display()))?;
+    Ok(plan)
+}
+
+/// Writes `patch` into `base`: objects field by field (recursively), any
+/// other value in place.
+fn merge_json(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) => merge_json(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (b, p) => *b = p,
+    }
+}
+
 /// Runs `affkp trial`.
 pub fn run(args: Args) -> Result<()> {
     crate::output::check_count(
@@ -360,6 +405,7 @@ pub fn run(args: Args) -> Result<()> {
         .is_some()
         .then(|| crate::detect::model_dir(args.model.as_deref()));
     let vote = crate::detect::vote_config(args.vote.as_deref(), model_dir.as_deref())?;
+    let plan = plan_config(args.plan.as_deref())?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let jsonl = args.out.join("trials.jsonl");
@@ -373,7 +419,15 @@ pub fn run(args: Args) -> Result<()> {
     );
     let (mut ok, mut planned) = (0usize, 0usize);
     for i in 0..args.trials {
-        let r = match one_trial(&args, i, net.as_ref(), &vote, &robot, i == args.picture) {
+        let r = match one_trial(
+            &args,
+            i,
+            net.as_ref(),
+            &vote,
+            &plan,
+            &robot,
+            i == args.picture,
+        ) {
             Ok(r) => r,
             // A scene or simulation error is this trial's failure, said in
             // its line; the run goes on.

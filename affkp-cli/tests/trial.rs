@@ -152,3 +152,56 @@ fn bad_trial_arguments_fail_clearly() {
         assert!(err.contains("--points") && err.contains(points), "{err}");
     }
 }
+
+#[test]
+fn a_plan_file_replaces_only_the_fields_it_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, plan: Option<&str>| {
+        let out = dir.path().join(name);
+        let mut c = affkp();
+        c.args(["trial", "--task", "cut", "--trials", "2", "--seed", "0"])
+            .args(["--network", "ground-truth", "--no-collisions", "--out"])
+            .arg(&out);
+        if let Some(p) = plan {
+            let f = dir.path().join(format!("{name}.json"));
+            std::fs::write(&f, p).unwrap();
+            c.arg("--plan").arg(&f);
+        }
+        let o = c.output().unwrap();
+        (o, out)
+    };
+    let lines = |out: &std::path::Path| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(out.join("trials.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    let (o, plain) = run("plain", None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // One task field named, at the trial's own default: the same trials.
+    // (Had the file's `task` replaced the whole TaskConfig, its other
+    // fields would be affkp-franka's defaults: a 3 cm stroke, not 8.)
+    let (o, same) = run("same", Some(r#"{"task": {"release_height_m": 0.06}}"#));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(lines(&plain), lines(&same));
+    // A stroke 8 cm longer runs longer, each trial.
+    let (o, long) = run("long", Some(r#"{"task": {"cut_depth_m": 0.16}}"#));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (a, b) in lines(&plain).iter().zip(lines(&long)) {
+        let (ta, tb) = (a["sim_time_s"].as_f64(), b["sim_time_s"].as_f64());
+        assert!(tb > ta, "{a}\n{b}");
+    }
+    // Bad fields are named.
+    for (plan, needle) in [
+        (r#"{"task": {"cut_depth_m": -1}}"#, "cut_depth_m"),
+        (r#"{"tsk": {}}"#, "tsk"),
+        (r#"{"scoop_tilt_rad": 3}"#, "scoop_tilt_rad"),
+        ("[1, 2", "--plan"),
+    ] {
+        let (o, _) = run("bad", Some(plan));
+        assert!(!o.status.success(), "{plan}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle), "{plan}: {err}");
+    }
+}

@@ -382,6 +382,25 @@ pub const MAX_TASK_DISTANCE_M: f64 = 1.0;
 /// Longest dwell or hold a task may ask for (s).
 pub const MAX_DWELL_S: f64 = 60.0;
 
+impl TaskConfig {
+    /// Checks every field against the robot's physical limits (the Franka
+    /// Hand's 0.08 m opening, the arm's reach); the task functions do it
+    /// themselves, this is for a config read from a file.
+    ///
+    /// ```
+    /// use affkp_franka::TaskConfig;
+    /// assert!(TaskConfig::default().validate().is_ok());
+    /// let broken = TaskConfig { cut_depth_m: f64::NAN, ..TaskConfig::default() };
+    /// assert!(broken.validate().is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`FrankaError::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        check_config(self)
+    }
+}
+
 /// Farthest a cut frame's contact point may lie from the frame's origin
 /// (m): a blade longer than this is not a kitchen knife.
 pub const MAX_CONTACT_DISTANCE_M: f64 = 0.3;

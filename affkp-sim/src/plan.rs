@@ -74,6 +74,36 @@ impl Default for PlanConfig {
     }
 }
 
+impl PlanConfig {
+    /// Checks every field: the task distances (affkp-franka's
+    /// `TaskConfig::validate`), the motion's ([`MotionConfig::validate`]),
+    /// the scoop tilt in [0, 1.2] rad and a finite start pose.
+    ///
+    /// ```
+    /// use affkp_sim::PlanConfig;
+    /// assert!(PlanConfig::default().validate().is_ok());
+    /// let mut steep = PlanConfig::default();
+    /// steep.scoop_tilt_rad = 2.0;
+    /// assert!(steep.validate().is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// [`SimError::Task`] or [`SimError::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        self.task.validate()?;
+        self.motion.validate()?;
+        let t = self.start.translation.vector;
+        let r = self.start.rotation.coords;
+        crate::error::check_fields(&[
+            ("scoop_tilt_rad", self.scoop_tilt_rad, 0.0, 1.2),
+            ("start.x", t.x, -10.0, 10.0),
+            ("start.y", t.y, -10.0, 10.0),
+            ("start.z", t.z, -10.0, 10.0),
+            ("start.rotation", r.norm(), 0.999, 1.001),
+        ])
+    }
+}
+
 /// The hand trajectory of `task` from the objects' affordance frames in
 /// the base frame (ground truth from [`ground_truth_frames`](crate::ground_truth_frames)
 /// or a perception pipeline's, moved into the base frame) seen from a
