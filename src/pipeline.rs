@@ -16,7 +16,7 @@ use affkp_frames::{
 use affkp_model::{
     AffordanceNetwork, ChunkedNetwork, MirroredNetwork, Mirrors, NetworkInput, Prediction,
 };
-use affkp_vote::{PointClasses, VoteConfig, vote};
+use affkp_vote::VoteConfig;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// What can go wrong in [`detect`].
@@ -189,17 +189,9 @@ pub fn detect(
     };
     timings.network_ms = ms(t);
     let t = Instant::now();
-    let mut regions = vote(
-        input.points.view(),
-        PointClasses::Probabilities(prediction.probabilities.view()),
-        prediction.offsets.view(),
-        &config.vote,
-    )?;
     // A network with a side head: each region's sided pairs in the order
     // its points' side head says.
-    if let Some(sides) = &prediction.sides {
-        affkp_model::orient_regions(&mut regions, input.points.view(), sides)?;
-    }
+    let regions = affkp_model::vote_prediction(input.points.view(), &prediction, &config.vote)?;
     timings.voting_ms = ms(t);
     let t = Instant::now();
     let mut frames = Vec::new();

@@ -8,7 +8,7 @@ use affkp_metrics::{
     WfbAccumulator, evaluate_keypoints,
 };
 use affkp_model::{AffordanceNetwork, NetworkInput, Prediction, SideTally};
-use affkp_vote::{PointClasses, VoteConfig, vote};
+use affkp_vote::VoteConfig;
 use anyhow::{Context, Result};
 
 /// What one evaluation accumulates.
@@ -128,17 +128,9 @@ impl Evaluation {
             .with_context(|| format!("{name}: weighted F-measure"))?;
         let truth: Vec<_> = sample.regions.iter().map(|r| r.truth.clone()).collect();
         for (eval, vote_config) in evals.iter_mut().zip(vote_configs) {
-            let mut regions = vote(
-                input.points.view(),
-                PointClasses::Probabilities(p.probabilities.view()),
-                p.offsets.view(),
-                vote_config,
-            )
-            .with_context(|| format!("{name}: voting"))?;
-            if let Some(sides) = &p.sides {
-                affkp_model::orient_regions(&mut regions, input.points.view(), sides)
-                    .with_context(|| format!("{name}: orienting the regions"))?;
-            }
+            // Voting, then the side head's order for the sided pairs.
+            let regions = affkp_model::vote_prediction(input.points.view(), &p, vote_config)
+                .with_context(|| format!("{name}: voting"))?;
             eval.gt.push(GtImage {
                 name: name.to_owned(),
                 regions: truth.clone(),

@@ -94,6 +94,9 @@ pub enum ModelError {
     /// An error from affkp-core.
     #[error(transparent)]
     Core(#[from] affkp_core::CoreError),
+    /// Voting a prediction's regions failed (affkp-vote's reason).
+    #[error("voting: {0}")]
+    Vote(#[from] affkp_vote::VoteError),
 }
 
 /// `Result` with [`ModelError`].

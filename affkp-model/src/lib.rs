@@ -114,7 +114,8 @@ pub use network::{
 pub use pointnet::{GeometryPlan, MlpLayer, PointNet2, SaLevel, SharedMlp, shuffled_order};
 pub use rgb::{BasicBlock, Downsample, PspStage, ResNet, RgbBranch, UpStage};
 pub use sides::{
-    SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_regions, side_targets, sided_pairs,
+    SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_regions, side_targets,
+    sided_pairs, vote_prediction,
 };
 pub use store::{
     CONFIG_FILE, FakpModel, WEIGHTS_FILE, default_device, load_imagenet_resnet, load_model,

@@ -16,6 +16,7 @@
 
 use affkp_core::Region;
 use affkp_core::{Affordance, Symmetry};
+use affkp_vote::{PointClasses, VoteConfig, vote};
 use ndarray::{Array2, ArrayView2};
 
 use crate::error::{ModelError, Result};
@@ -107,6 +108,51 @@ pub fn side_targets(offsets: &[f32], label: u8, symmetry: Symmetry) -> ([f32; 2]
     (t, w)
 }
 
+/// A prediction's regions: affkp-vote's `vote` on its probabilities and
+/// offsets for the cloud `points` `[N, 3]` it was made on, then, for a
+/// network with a side head ([`Prediction::sides`]), [`orient_regions`]:
+/// the two steps in the order every consumer of a prediction (a pipeline,
+/// an evaluation) needs them.
+///
+/// ```
+/// use affkp_core::Affordance;
+/// use affkp_model::{Prediction, vote_prediction};
+/// use affkp_vote::VoteConfig;
+/// use ndarray::{Array2, Array3};
+///
+/// // 20 grasp points on a line, each voting the same four keypoints.
+/// let points = Array2::from_shape_fn((20, 3), |(i, a)| [i as f32 * 0.005, 0.0, 0.5][a]);
+/// let mut probabilities = Array2::zeros((20, 7));
+/// probabilities.column_mut(Affordance::Grasp.index()).fill(1.0);
+/// let kp = [[0.0, 0.0, 0.5], [0.1, 0.0, 0.5], [0.05, -0.01, 0.5], [0.05, 0.01, 0.5]];
+/// let offsets = Array3::from_shape_fn((20, 4, 3), |(i, j, a)| kp[j][a] - points[[i, a]]);
+/// let prediction = Prediction { probabilities, offsets, sides: None };
+/// let regions = vote_prediction(points.view(), &prediction, &VoteConfig::default())?;
+/// assert_eq!(regions.len(), 1);
+/// assert!((regions[0].keypoints.0[1].x - 0.1).abs() < 1e-5);
+/// # Ok::<(), affkp_model::ModelError>(())
+/// ```
+///
+/// # Errors
+/// [`ModelError::Vote`] from voting (shapes, a bad config);
+/// [`ModelError::ShapeMismatch`] from [`orient_regions`].
+pub fn vote_prediction(
+    points: ArrayView2<'_, f32>,
+    prediction: &Prediction,
+    config: &VoteConfig,
+) -> Result<Vec<Region>> {
+    let mut regions = vote(
+        points,
+        PointClasses::Probabilities(prediction.probabilities.view()),
+        prediction.offsets.view(),
+        config,
+    )?;
+    if let Some(sides) = &prediction.sides {
+        orient_regions(&mut regions, points, sides)?;
+    }
+    Ok(regions)
+}
+
 /// Orients voted regions by the side head: for each region of a class
 /// with sided pairs ([`sided_pairs`]) and each such pair, its member
 /// points vote, weighted by the head's confidence `|p - 1/2|`, on whether
@@ -161,11 +207,18 @@ pub fn orient_regions(
     sides: &Array2<f32>,
 ) -> Result<usize> {
     let n = points.nrows();
-    if points.ncols() != 3 || sides.dim() != (n, 2) {
+    if points.ncols() != 3 {
+        return Err(ModelError::ShapeMismatch {
+            what: "points",
+            actual: points.shape().to_vec(),
+            expected: "[N, 3]".into(),
+        });
+    }
+    if sides.dim() != (n, 2) {
         return Err(ModelError::ShapeMismatch {
             what: "sides",
-            actual: vec![points.nrows(), points.ncols(), sides.nrows(), sides.ncols()],
-            expected: format!("points [N, 3] and sides [N, 2] (N = {n})"),
+            actual: sides.shape().to_vec(),
+            expected: format!("[{n}, 2], one row per point"),
         });
     }
     let mut swapped = 0;

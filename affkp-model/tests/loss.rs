@@ -9,7 +9,7 @@ use affkp_model::loss::{
 };
 use affkp_model::{
     ModelError, Prediction, SIDE_MARGIN, SideTally, name_pairs, near_far_targets, orient_regions,
-    side_targets, sided_pairs,
+    side_targets, sided_pairs, vote_prediction,
 };
 use nalgebra::Point3;
 use ndarray::{Array2, Array3};
@@ -518,11 +518,101 @@ fn orient_regions_follows_the_weighted_majority_of_the_members() {
     assert_eq!(orient_regions(&mut r, xyz.view(), &sides).unwrap(), 0);
     // Shapes and member indices are checked.
     let (mut r, xyz) = blade(0.01, &pts);
-    assert!(orient_regions(&mut r, xyz.view(), &Array2::zeros((3, 2))).is_err());
+    let e = orient_regions(&mut r, xyz.view(), &Array2::zeros((3, 2))).unwrap_err();
+    assert!(
+        matches!(e, ModelError::ShapeMismatch { what: "sides", ref actual, .. } if actual == &[3, 2]),
+        "{e}"
+    );
+    let e = orient_regions(
+        &mut r,
+        xyz.slice(ndarray::s![.., ..2]),
+        &Array2::zeros((4, 2)),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ModelError::ShapeMismatch { what: "points", ref actual, .. } if actual == &[4, 2]),
+        "{e}"
+    );
     r[0].members.push(17);
     let sides = Array2::from_elem((4, 2), 0.9);
     let e = orient_regions(&mut r, xyz.view(), &sides).unwrap_err();
     assert!(matches!(e, ModelError::ShapeMismatch { .. }), "{e}");
+}
+
+#[test]
+fn vote_prediction_votes_then_orients_by_the_side_head() {
+    // A blade of 40 points across y in [-1, +1] cm whose offsets all vote
+    // kp1 (spine) at y = +1 cm and kp2 (edge) at y = -1 cm; the side head
+    // says every point at y > 0 is nearer kp2: the edge is at +1 cm.
+    let n = 40;
+    let xyz = Array2::from_shape_fn((n, 3), |(i, a)| match a {
+        0 => (i % 10) as f32 * 0.01 - 0.045,
+        1 => {
+            if i < 20 {
+                0.008
+            } else {
+                -0.008
+            }
+        }
+        _ => 0.5,
+    });
+    let kp = [
+        [0.0, 0.01, 0.5],
+        [0.0, -0.01, 0.5],
+        [-0.05, 0.0, 0.5],
+        [0.05, 0.0, 0.5f32],
+    ];
+    let mut probabilities = Array2::zeros((n, 7));
+    probabilities.column_mut(Affordance::Cut.index()).fill(1.0);
+    let offsets = Array3::from_shape_fn((n, 4, 3), |(i, j, a)| kp[j][a] - xyz[[i, a]]);
+    let sides = Array2::from_shape_fn((n, 2), |(i, k)| match k {
+        0 => {
+            if i < 20 {
+                0.9
+            } else {
+                0.1
+            }
+        }
+        _ => 0.5,
+    });
+    let config = affkp_vote::VoteConfig::default();
+    let mut prediction = Prediction {
+        probabilities,
+        offsets,
+        sides: None,
+    };
+    // Without a side head: the vote as it is, identical to affkp-vote's.
+    let plain = vote_prediction(xyz.view(), &prediction, &config).unwrap();
+    let direct = affkp_vote::vote(
+        xyz.view(),
+        affkp_vote::PointClasses::Probabilities(prediction.probabilities.view()),
+        prediction.offsets.view(),
+        &config,
+    )
+    .unwrap();
+    assert_eq!(plain, direct);
+    assert_eq!(plain.len(), 1);
+    assert!(plain[0].keypoints.0[1].y < 0.0);
+    // With one: kp1 / kp2 exchanged, as orient_regions on the vote does.
+    prediction.sides = Some(sides.clone());
+    let oriented = vote_prediction(xyz.view(), &prediction, &config).unwrap();
+    let mut want = direct;
+    assert_eq!(orient_regions(&mut want, xyz.view(), &sides).unwrap(), 1);
+    assert_eq!(oriented, want);
+    assert!(oriented[0].keypoints.0[1].y > 0.0);
+    // A bad config is a vote error; mismatched sides a shape error.
+    let bad = affkp_vote::VoteConfig {
+        keypoint_bandwidth_m: -1.0,
+        ..config.clone()
+    };
+    let e = vote_prediction(xyz.view(), &prediction, &bad).unwrap_err();
+    assert!(matches!(e, ModelError::Vote(_)), "{e}");
+    prediction.sides = Some(Array2::zeros((3, 2)));
+    let e = vote_prediction(xyz.view(), &prediction, &config).unwrap_err();
+    assert!(
+        matches!(e, ModelError::ShapeMismatch { what: "sides", .. }),
+        "{e}"
+    );
 }
 
 #[test]
