@@ -591,11 +591,16 @@ impl Rule {
                         ),
                     );
                 };
-                if first == 0 || last + 1 >= track.len() {
+                let (starts, stops) = (first == 0, last + 1 >= track.len());
+                if starts || stops {
+                    let which = match (starts, stops) {
+                        (true, true) => "starts and stops",
+                        (true, false) => "starts",
+                        _ => "stops",
+                    };
                     return fail(
                         m,
-                        "the edge did not pass through the sausage: it starts or stops inside it"
-                            .into(),
+                        format!("the edge did not pass through the sausage: it {which} inside it"),
                     );
                 }
                 if closest > r / 2.0 {

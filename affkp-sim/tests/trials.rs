@@ -307,7 +307,7 @@ fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
         s.reason
             .as_deref()
             .unwrap_or("")
-            .contains("starts or stops inside"),
+            .contains("stops inside it"),
         "{:?}",
         s.reason
     );
