@@ -181,11 +181,11 @@ fn a_plan_file_replaces_only_the_fields_it_names() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // One task field named, at the trial's own default: the same trials.
     // (Had the file's `task` replaced the whole TaskConfig, its other
-    // fields would be affkp-franka's defaults: a 3 cm stroke, not 8.)
+    // fields would be affkp-franka's defaults: a 3 cm stroke, not 12.)
     let (o, same) = run("same", Some(r#"{"task": {"release_height_m": 0.06}}"#));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(lines(&plain), lines(&same));
-    // A stroke 8 cm longer runs longer, each trial.
+    // A stroke 4 cm longer runs longer, each trial.
     let (o, long) = run("long", Some(r#"{"task": {"cut_depth_m": 0.16}}"#));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for (a, b) in lines(&plain).iter().zip(lines(&long)) {

@@ -291,15 +291,24 @@ fn a_shallow_stroke_keeps_the_handle_off_a_long_sausage() {
     // cuts. Of the CLI's scenes (seeds 0..5, trials 0..30) it is the one
     // that fails at 30 degrees and not at 20 since the pads stop at the
     // handle (before, (2, 16) failed too); all 150 cut at 20 degrees.
-    let steep = PlanConfig {
+    // (With the 8 cm stroke of that time: 12 cm, today's, carries the
+    // edge out of the pushed sausage at 30 degrees too.)
+    let short = PlanConfig {
         task: affkp_franka::TaskConfig {
-            cut_crossing_rad: 30f64.to_radians(),
+            cut_depth_m: 0.08,
             ..PlanConfig::default().task
         },
         ..PlanConfig::default()
     };
+    let steep = PlanConfig {
+        task: affkp_franka::TaskConfig {
+            cut_crossing_rad: 30f64.to_radians(),
+            ..short.task
+        },
+        ..short
+    };
     assert!((affkp_sim::CUT_CROSSING_RAD.to_degrees() - 20.0).abs() < 1e-9);
-    let o = random_cut(2, 13, &PlanConfig::default());
+    let o = random_cut(2, 13, &short);
     assert!(o.success, "(2, 13): {:?} {:?}", o.reason, o.metrics);
     let s = random_cut(2, 13, &steep);
     assert!(!s.success, "(2, 13) at 30 degrees: {:?}", s.metrics);
