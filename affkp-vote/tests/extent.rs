@@ -608,8 +608,8 @@ proptest! {
         for p in 0..2 {
             probes.push(Point3::from(kp[2 * p + 1]) - Point3::from(kp[2 * p]));
         }
-        for j in 0..4 {
-            let moved: Vector3<f64> = regions[0].keypoints.0[j] - Point3::from(kp[j]);
+        for (after, before) in regions[0].keypoints.0.iter().zip(kp) {
+            let moved: Vector3<f64> = after - Point3::from(before);
             if moved.norm() < 1e-9 {
                 continue;
             }
