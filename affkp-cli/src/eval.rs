@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use crate::detect::MirrorsArg;
-use affkp_metrics::{PckRule, write_pck_curves_png};
+use affkp_metrics::{KeypointEvaluation, PckRule, Report, write_pck_curves_png};
 use affkp_model::{
     AffordanceNetwork, Borrowed, ChunkedNetwork, GroundTruthNetwork, MirroredNetwork, MixedNetwork,
 };
@@ -180,12 +180,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let eval = &evals[0];
     let (report, kp) = eval.report(0.3)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let markdown = report.to_markdown();
-    affkp_core::write_json(args.out.join("report.json"), &report.to_json())?;
-    affkp_core::write_bytes(args.out.join("report.md"), markdown.as_bytes())?;
-    write_pck_curves_png(&kp, PckRule::Mean, &args.out.join("pck.png"))?;
+    let markdown = write_report(&args.out, &report, &kp)?;
     let views = args.mirrors.map_or(String::new(), |m| {
         format!(", averaged with {}", affkp_model::Mirrors::from(m).views())
     });
@@ -203,6 +198,17 @@ pub fn run(args: Args) -> Result<()> {
     ))
 }
 
+/// Writes `dir/report.json`, `dir/report.md` and `dir/pck.png` (the
+/// folder created); returns the Markdown.
+fn write_report(dir: &std::path::Path, report: &Report, kp: &KeypointEvaluation) -> Result<String> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let markdown = report.to_markdown();
+    affkp_core::write_json(dir.join("report.json"), &report.to_json())?;
+    affkp_core::write_bytes(dir.join("report.md"), markdown.as_bytes())?;
+    write_pck_curves_png(kp, PckRule::Mean, &dir.join("pck.png"))?;
+    Ok(markdown)
+}
+
 /// The reports of several voting configurations (`--vote` repeated): the
 /// K-th in `OUT/vote-K/`, and a table of them in `OUT/votes.md`, printed.
 fn write_several(args: &Args, evals: &[Evaluation]) -> Result<()> {
@@ -211,13 +217,8 @@ fn write_several(args: &Args, evals: &[Evaluation]) -> Result<()> {
     );
     for (k, (eval, file)) in evals.iter().zip(&args.vote).enumerate() {
         let (report, kp) = eval.report_with(0.3, &evals[0])?;
-        let dir = args.out.join(format!("vote-{}", k + 1));
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create {}", dir.display()))?;
+        write_report(&args.out.join(format!("vote-{}", k + 1)), &report, &kp)?;
         let json = report.to_json();
-        affkp_core::write_json(dir.join("report.json"), &json)?;
-        affkp_core::write_bytes(dir.join("report.md"), report.to_markdown().as_bytes())?;
-        write_pck_curves_png(&kp, PckRule::Mean, &dir.join("pck.png"))?;
         let num = |v: &serde_json::Value, digits: usize| {
             v.as_f64()
                 .map_or("-".to_string(), |x| format!("{x:.digits$}"))

@@ -221,21 +221,29 @@ pub(crate) fn refine_region<T: VoteScalar>(
     config: &ExtentRefinement,
     ts: &mut Vec<f64>,
 ) {
-    // Both axes from the voted keypoints, before either pair moves.
+    // Both axes from the voted keypoints, before either pair moves; the
+    // members' principal axes once for both pairs.
     let voted = region.keypoints.0;
+    let axes = (config.principal || config.across)
+        .then(|| principal_axes(&region.members, points))
+        .flatten();
     for (p, _) in config.pairs.iter().enumerate().filter(|(_, on)| **on) {
         let (ia, ib) = (2 * p, 2 * p + 1);
         let (a, b) = (voted[ia], voted[ib]);
         let d = b - a;
-        let u = if config.principal {
-            match principal_axis(&region.members, points, false).and_then(|u| signed_like(u, &d)) {
-                Some(u) => u,
-                None => continue,
-            }
-        } else if config.across {
-            let other = voted[3 - 2 * p] - voted[2 - 2 * p];
-            match across_axis(&region.members, points, &other, &d) {
-                Some(u) => u,
+        let u = if config.principal || config.across {
+            let Some((largest, least)) = axes else {
+                continue;
+            };
+            let axis = if config.principal {
+                Some(largest)
+            } else {
+                // Across the other pair, in the members' plane.
+                let other = voted[3 - 2 * p] - voted[2 - 2 * p];
+                least.cross(&other).try_normalize(1e-12)
+            };
+            match axis {
+                Some(u) => signed_like(u, &d),
                 None => continue,
             }
         } else {
@@ -290,33 +298,21 @@ pub(crate) fn refine_region<T: VoteScalar>(
     }
 }
 
-/// The unit vector perpendicular to `other` in the plane of the members
-/// (normal: their least principal axis), signed to agree with `voted`
-/// (ties: as it comes). `None` for fewer than three members, a degenerate
-/// `other` or an `other` along the normal.
-fn across_axis<T: VoteScalar>(
-    members: &[usize],
-    points: ArrayView2<'_, T>,
-    other: &Vector3<f64>,
-    voted: &Vector3<f64>,
-) -> Option<Vector3<f64>> {
-    let normal = principal_axis(members, points, true)?;
-    signed_like(normal.cross(other).try_normalize(1e-12)?, voted)
-}
-
 /// `u` or `-u`, whichever agrees with `voted` (ties: `u`).
-fn signed_like(u: Vector3<f64>, voted: &Vector3<f64>) -> Option<Vector3<f64>> {
-    Some(if u.dot(voted) < 0.0 { -u } else { u })
+fn signed_like(u: Vector3<f64>, voted: &Vector3<f64>) -> Vector3<f64> {
+    if u.dot(voted) < 0.0 { -u } else { u }
 }
 
-/// The members' principal axis of largest variance (with `least`, of the
-/// least), as nalgebra's `symmetric_eigen` gives it (either sign). `None`
-/// for fewer than three members or non-finite points.
-fn principal_axis<T: VoteScalar>(
+/// The members' principal axes of largest and of least variance, as
+/// nalgebra's `symmetric_eigen` gives them (either sign): with
+/// `principal` the first is a pair's axis, with `across` the second is
+/// the normal of the region's plane, the axis running across the other
+/// pair within it. `None` for fewer than three members or non-finite
+/// points.
+fn principal_axes<T: VoteScalar>(
     members: &[usize],
     points: ArrayView2<'_, T>,
-    least: bool,
-) -> Option<Vector3<f64>> {
+) -> Option<(Vector3<f64>, Vector3<f64>)> {
     if members.len() < 3 {
         return None;
     }
@@ -339,10 +335,6 @@ fn principal_axis<T: VoteScalar>(
         return None;
     }
     let eig = cov.symmetric_eigen();
-    let k = if least {
-        eig.eigenvalues.imin()
-    } else {
-        eig.eigenvalues.imax()
-    };
-    Some(eig.eigenvectors.column(k).into_owned())
+    let axis = |k: usize| eig.eigenvectors.column(k).into_owned();
+    Some((axis(eig.eigenvalues.imax()), axis(eig.eigenvalues.imin())))
 }
