@@ -10,8 +10,8 @@ use affkp_core::{
     RgbImage,
 };
 use affkp_frames::{
-    AffordanceFrame, FrameTolerance, Preference, natural_symmetry, preferred_frame,
-    width_across_axis,
+    AffordanceFrame, FrameTolerance, Preference, fit_cylinder, frame_on_cylinder, natural_symmetry,
+    preferred_frame, width_across_axis,
 };
 use affkp_model::{
     AffordanceNetwork, ChunkedNetwork, MirroredNetwork, Mirrors, NetworkInput, Prediction,
@@ -47,6 +47,12 @@ pub struct DetectConfig {
     /// ([`affkp_frames::width_across_axis`]) where they are elongated
     /// enough, instead of `|kp3 - kp4|` (default true).
     pub width_from_points: bool,
+    /// A wrap-grasp frame rebuilt on the cylinder fitted to its region's
+    /// points ([`affkp_frames::fit_cylinder`], [`affkp_frames::frame_on_cylinder`])
+    /// where they are elongated enough (a sausage, a bottle lying down;
+    /// not a cup standing or a tomato), instead of from its four voted
+    /// keypoints (default true).
+    pub round_bodies_from_points: bool,
     /// Run the network on chunks of at most this many points
     /// ([`affkp_model::ChunkedNetwork`]): a model's own `num_points`, when
     /// `num_points` is larger, so that it sees the point density it was
@@ -68,6 +74,7 @@ impl Default for DetectConfig {
             seed: 0,
             vote: VoteConfig::default(),
             width_from_points: true,
+            round_bodies_from_points: true,
             chunk_points: None,
             mirrors: None,
         }
@@ -152,7 +159,12 @@ fn ms(t: Instant) -> f64 {
 /// points ([`affkp_frames::width_across_axis`]) where they are elongated
 /// enough, unless [`DetectConfig::width_from_points`] is off: on thin
 /// handles `|kp3 - kp4|` of voted keypoints ran 2-4 times too wide (a
-/// spoon's 1 cm handle seen 3-5 cm wide by the shipped model).
+/// spoon's 1 cm handle seen 3-5 cm wide by the shipped model). Likewise a
+/// wrap-grasp frame is rebuilt on the cylinder fitted to its region's
+/// points ([`affkp_frames::fit_cylinder`]) where they are elongated enough
+/// (a sausage lying down), unless [`DetectConfig::round_bodies_from_points`]
+/// is off: with the shipped model's votes the sausage's frame was the
+/// cause of most failed cuts in affkp's simulated trials.
 ///
 /// # Errors
 /// [`PipelineError`] from the cloud (sizes, too few valid pixels), the
@@ -205,16 +217,26 @@ pub fn detect(
             &FrameTolerance::default(),
         ) {
             Ok(mut f) => {
-                if config.width_from_points && r.affordance == Affordance::Grasp {
-                    // The cloud the network's input (and so the vote) came from.
-                    let members: Vec<Point3<f64>> = r
-                        .members
+                // The cloud the network's input (and so the vote) came from.
+                let members = || -> Vec<Point3<f64>> {
+                    r.members
                         .iter()
                         .filter_map(|&i| cloud.points().get(i).copied())
-                        .collect();
-                    if let Some(w) = width_across_axis(&members) {
-                        f.width_m = Some(w);
-                    }
+                        .collect()
+                };
+                if config.width_from_points
+                    && r.affordance == Affordance::Grasp
+                    && let Some(w) = width_across_axis(&members())
+                {
+                    f.width_m = Some(w);
+                }
+                if config.round_bodies_from_points
+                    && r.affordance == Affordance::WrapGrasp
+                    && let Some(body) = fit_cylinder(&members())
+                    && let Some(on) = frame_on_cylinder(&f, &body, &Point3::origin())
+                {
+                    // (The camera is the cloud's origin.)
+                    f = on;
                 }
                 frames.push(f)
             }

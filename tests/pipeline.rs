@@ -347,3 +347,103 @@ fn detect_orients_each_regions_sided_pairs_by_the_side_head() {
     assert_eq!(right_with, blades, "oriented by the side head");
     assert_eq!(right_without, 0, "without sides the blades stay backwards");
 }
+
+/// The truth with every wrap-grasp point's four offsets moved by the same
+/// 1 cm across the image (a network whose votes for a round body are off
+/// to one side).
+struct ShiftedBodies {
+    truth: affkp::model::GroundTruthNetwork,
+}
+
+impl affkp::model::AffordanceNetwork for ShiftedBodies {
+    fn predict(
+        &self,
+        input: &affkp::model::NetworkInput,
+    ) -> Result<affkp::model::Prediction, affkp::model::ModelError> {
+        let mut p = self.truth.predict(input)?;
+        for (i, &label) in p.labels().iter().enumerate() {
+            if label == Affordance::WrapGrasp.id() {
+                for j in 0..4 {
+                    p.offsets[[i, j, 0]] += 0.01;
+                }
+            }
+        }
+        Ok(p)
+    }
+}
+
+#[test]
+fn a_sausages_frame_is_fitted_to_its_points_not_its_votes() {
+    use affkp::frames::frame_from;
+    use affkp::model::GroundTruthNetwork;
+    use affkp::pipeline::{DetectConfig, detect};
+    let config = SceneConfig {
+        categories: vec![ToolCategory::Sausage],
+        min_tools: 1,
+        max_tools: 2,
+        ..SceneConfig::default()
+    };
+    let cfg = DetectConfig {
+        num_points: 12288,
+        ..DetectConfig::default()
+    };
+    let off = DetectConfig {
+        round_bodies_from_points: false,
+        ..cfg.clone()
+    };
+    let (mut seen, mut fitted, mut widths, mut turns) = (0, Vec::new(), Vec::new(), 0);
+    for seed in 0..6 {
+        let sample = Scene::random(&config, seed)
+            .unwrap()
+            .render(&config.noise, seed);
+        let truth: Vec<_> = sample
+            .regions
+            .iter()
+            .filter(|r| r.affordance == Affordance::WrapGrasp)
+            .map(|r| frame_from(Affordance::WrapGrasp, &r.keypoints).unwrap())
+            .collect();
+        let net = ShiftedBodies {
+            truth: GroundTruthNetwork::new(sample.clone()),
+        };
+        let d = detect(&net, &sample.rgb, &sample.depth, &sample.camera, &cfg).unwrap();
+        let k = detect(&net, &sample.rgb, &sample.depth, &sample.camera, &off).unwrap();
+        let nearest = |f: &affkp::frames::AffordanceFrame| {
+            truth
+                .iter()
+                .min_by(|a, b| {
+                    (a.origin() - f.origin())
+                        .norm()
+                        .total_cmp(&(b.origin() - f.origin()).norm())
+                })
+                .unwrap()
+        };
+        for (f, g) in d.frames.iter().zip(&k.frames) {
+            if f.affordance != Affordance::WrapGrasp {
+                continue;
+            }
+            seen += 1;
+            // The votes are 1 cm off.
+            assert!((g.origin() - nearest(g).origin()).norm() > 0.008);
+            if f == g {
+                // Not elongated enough to fit (seen end-on, cut by the
+                // image's border).
+                continue;
+            }
+            let t = nearest(f);
+            fitted.push((f.origin() - t.origin()).norm());
+            widths.push((f.width_m.unwrap() - t.width_m.unwrap()).abs());
+            let (x, tx) = (f.x_axis().into_inner(), t.x_axis().into_inner());
+            turns += usize::from(x.dot(&tx).abs() < 5f64.to_radians().cos());
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(
+        seen >= 6 && fitted.len() * 4 >= seen * 3,
+        "{} of {seen} sausages fitted",
+        fitted.len()
+    );
+    // The fit to the points is not off.
+    assert!(mean(&fitted) < 0.0025, "fitted {fitted:?}");
+    assert!(mean(&widths) < 0.002, "widths {widths:?}");
+    assert_eq!(turns, 0, "axes more than 5 degrees off");
+}

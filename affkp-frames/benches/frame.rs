@@ -4,7 +4,8 @@ use std::hint::black_box;
 
 use affkp_core::{Affordance, Keypoints};
 use affkp_frames::{
-    FrameTolerance, Preference, frame_from, natural_symmetry, preferred_frame, width_across_axis,
+    FrameTolerance, Preference, fit_cylinder, frame_from, natural_symmetry, preferred_frame,
+    width_across_axis,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Point3;
@@ -51,6 +52,18 @@ fn bench(c: &mut Criterion) {
         .collect();
     c.bench_function("width_across_axis/100 points", |b| {
         b.iter(|| width_across_axis(black_box(&handle)))
+    });
+    // A sausage's region: 300 points on the visible half of a 1.3 cm
+    // capsule body 9 cm long, with a deterministic +-1 mm jitter.
+    let sausage: Vec<Point3<f64>> = (0..300)
+        .map(|i| {
+            let a = std::f64::consts::PI * (i % 15) as f64 / 14.0;
+            let r = 0.013 + 0.001 * (((i * 7919) % 13) as f64 / 6.0 - 1.0);
+            Point3::new(0.0045 * (i / 15) as f64, r * a.cos(), 0.013 + r * a.sin())
+        })
+        .collect();
+    c.bench_function("fit_cylinder/300 points", |b| {
+        b.iter(|| fit_cylinder(black_box(&sausage)))
     });
 }
 

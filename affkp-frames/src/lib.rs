@@ -70,6 +70,7 @@
 //! [`AffordanceFrame`]'s serde form; see [`json`].
 
 mod axis;
+pub mod cylinder;
 mod error;
 mod frame;
 pub mod hand;
@@ -81,6 +82,9 @@ mod tolerance;
 pub mod width;
 
 pub use axis::Axis;
+pub use cylinder::{
+    ACROSS_FRACTION, Cylinder, MIN_CYLINDER_POINTS, fit_cylinder, frame_on_cylinder,
+};
 pub use error::{FrameError, Result};
 pub use frame::{AffordanceFrame, approach_axis};
 pub use hand::hand_pose;
