@@ -10,8 +10,8 @@ use affkp_core::{
     RgbImage,
 };
 use affkp_frames::{
-    AffordanceFrame, FrameTolerance, Preference, fit_cylinder, frame_on_cylinder, natural_symmetry,
-    preferred_frame, width_across_axis,
+    AffordanceFrame, FrameTolerance, Preference, fit_round_body, frame_on_cylinder,
+    natural_symmetry, preferred_frame, width_across_axis,
 };
 use affkp_model::{
     AffordanceNetwork, ChunkedNetwork, MirroredNetwork, Mirrors, NetworkInput, Prediction,
@@ -48,10 +48,9 @@ pub struct DetectConfig {
     /// enough, instead of `|kp3 - kp4|` (default true).
     pub width_from_points: bool,
     /// A wrap-grasp frame rebuilt on the cylinder fitted to its region's
-    /// points ([`affkp_frames::fit_cylinder`], [`affkp_frames::frame_on_cylinder`])
-    /// where they are elongated enough (a sausage, a bottle lying down;
-    /// not a cup standing or a tomato), instead of from its four voted
-    /// keypoints (default true).
+    /// points ([`affkp_frames::fit_round_body`], [`affkp_frames::frame_on_cylinder`])
+    /// where they lie on one (a sausage, a cup; not a tomato), instead of
+    /// from its four voted keypoints (default true).
     pub round_bodies_from_points: bool,
     /// Run the network on chunks of at most this many points
     /// ([`affkp_model::ChunkedNetwork`]): a model's own `num_points`, when
@@ -161,10 +160,11 @@ fn ms(t: Instant) -> f64 {
 /// handles `|kp3 - kp4|` of voted keypoints ran 2-4 times too wide (a
 /// spoon's 1 cm handle seen 3-5 cm wide by the shipped model). Likewise a
 /// wrap-grasp frame is rebuilt on the cylinder fitted to its region's
-/// points ([`affkp_frames::fit_cylinder`]) where they are elongated enough
-/// (a sausage lying down), unless [`DetectConfig::round_bodies_from_points`]
-/// is off: with the shipped model's votes the sausage's frame was the
-/// cause of most failed cuts in affkp's simulated trials.
+/// points ([`affkp_frames::fit_round_body`]: a sausage's axis from its
+/// points, a cup's about the voted axis) where they lie on one, unless
+/// [`DetectConfig::round_bodies_from_points`] is off: with the shipped
+/// model's votes the sausage's frame (8.5 mm off, median) was the cause of
+/// most failed cuts in affkp's simulated trials, the fitted one 2.0 mm.
 ///
 /// # Errors
 /// [`PipelineError`] from the cloud (sizes, too few valid pixels), the
@@ -232,7 +232,7 @@ pub fn detect(
                 }
                 if config.round_bodies_from_points
                     && r.affordance == Affordance::WrapGrasp
-                    && let Some(body) = fit_cylinder(&members())
+                    && let Some(body) = fit_round_body(&members(), &f.x_axis())
                     && let Some(on) = frame_on_cylinder(&f, &body, &Point3::origin())
                 {
                     // (The camera is the cloud's origin.)

@@ -372,13 +372,15 @@ impl affkp::model::AffordanceNetwork for ShiftedBodies {
     }
 }
 
-#[test]
-fn a_sausages_frame_is_fitted_to_its_points_not_its_votes() {
-    use affkp::frames::frame_from;
+/// Over the wrap-grasp frames `detect` finds in scenes of `categories`
+/// with [`ShiftedBodies`]' votes: how many it saw, and of those it fitted
+/// to their points the mean origin and width errors against the truth;
+/// panics on an axis more than 5 degrees off.
+fn fitted_bodies(categories: Vec<ToolCategory>) -> (usize, Vec<f64>, Vec<f64>) {
     use affkp::model::GroundTruthNetwork;
     use affkp::pipeline::{DetectConfig, detect};
     let config = SceneConfig {
-        categories: vec![ToolCategory::Sausage],
+        categories,
         min_tools: 1,
         max_tools: 2,
         ..SceneConfig::default()
@@ -436,7 +438,17 @@ fn a_sausages_frame_is_fitted_to_its_points_not_its_votes() {
             turns += usize::from(x.dot(&tx).abs() < 5f64.to_radians().cos());
         }
     }
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert_eq!(turns, 0, "axes more than 5 degrees off");
+    (seen, fitted, widths)
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn a_sausages_frame_is_fitted_to_its_points_not_its_votes() {
+    let (seen, fitted, widths) = fitted_bodies(vec![ToolCategory::Sausage]);
     assert!(
         seen >= 6 && fitted.len() * 4 >= seen * 3,
         "{} of {seen} sausages fitted",
@@ -445,5 +457,23 @@ fn a_sausages_frame_is_fitted_to_its_points_not_its_votes() {
     // The fit to the points is not off.
     assert!(mean(&fitted) < 0.0025, "fitted {fitted:?}");
     assert!(mean(&widths) < 0.002, "widths {widths:?}");
-    assert_eq!(turns, 0, "axes more than 5 degrees off");
+}
+
+#[test]
+fn a_cups_frame_is_fitted_about_its_axis_and_a_tomato_keeps_its_votes() {
+    let (seen, fitted, widths) = fitted_bodies(vec![ToolCategory::Cup, ToolCategory::Mug]);
+    assert!(
+        seen >= 6 && fitted.len() * 4 >= seen * 3,
+        "{} of {seen} cups fitted",
+        fitted.len()
+    );
+    assert!(mean(&fitted) < 0.004, "fitted {fitted:?}");
+    assert!(mean(&widths) < 0.003, "widths {widths:?}");
+    // A sphere is no cylinder: every tomato frame is the voted one.
+    let (seen, fitted, _) = fitted_bodies(vec![ToolCategory::Tomato]);
+    assert!(
+        seen >= 6 && fitted.is_empty(),
+        "{} of {seen} tomatoes fitted",
+        fitted.len()
+    );
 }

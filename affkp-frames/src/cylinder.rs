@@ -46,6 +46,14 @@ const TUKEY_C: f64 = 4.685;
 /// noise-free points would make every small residual an outlier.
 const MIN_SCALE_M: f64 = 5e-4;
 
+/// How far [`fit_cylinder_along`]'s fit may turn from the axis it starts
+/// from: 25 degrees.
+pub const MAX_AXIS_TURN_RAD: f64 = 25.0 * std::f64::consts::PI / 180.0;
+
+/// The largest robust residual [`fit_cylinder_along`] accepts, as a share
+/// of the radius.
+pub const MAX_RESIDUAL_SHARE: f64 = 0.08;
+
 /// Circles through three points [`ransac_circle`] tries at most.
 const RANSAC_TRIES: usize = 300;
 
@@ -107,14 +115,7 @@ pub struct Cylinder {
 /// assert!(c.axis.dot(&Vector3::x()).abs() > 1.0 - 1e-9);
 /// ```
 pub fn fit_cylinder(points: &[Point3<f64>]) -> Option<Cylinder> {
-    let pts: Vec<Point3<f64>> = points
-        .iter()
-        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
-        .copied()
-        .collect();
-    if pts.len() < MIN_CYLINDER_POINTS {
-        return None;
-    }
+    let pts = finite(points)?;
     let n = pts.len() as f64;
     let mean = pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
     let cov = pts.iter().fold(Matrix3::zeros(), |s, p| {
@@ -133,37 +134,154 @@ pub fn fit_cylinder(points: &[Point3<f64>]) -> Option<Cylinder> {
     }
     let col = |k: usize| eig.eigenvectors.column(order[k]).into_owned();
     let axis = col(0).try_normalize(1e-12)?;
-    let extent = pts
+    fit_from(&pts, &Point3::from(mean), axis, &col(1), &col(2))
+}
+
+/// The cylinder along (about) `axis` that a set of surface points lies
+/// on, for a body too short for its points to define the axis themselves
+/// (a cup standing: as tall as it is wide): [`fit_cylinder`]'s fit started
+/// from `axis` (a voted frame's x) instead of the points' principal axis,
+/// without the elongation test. `None` for fewer than
+/// [`MIN_CYLINDER_POINTS`] finite points, a fit whose axis turned more
+/// than [`MAX_AXIS_TURN_RAD`] from `axis`, or points that are not on a
+/// cylinder: a robust residual over [`MAX_RESIDUAL_SHARE`] of the radius
+/// (a tomato's sphere, a blob).
+///
+/// ```
+/// use affkp_frames::fit_cylinder_along;
+/// use nalgebra::{Point3, Unit, Vector3};
+///
+/// // The side of a cup facing the camera: radius 4 cm, 9 cm tall along z.
+/// let mut points = Vec::new();
+/// for i in 0..30 {
+///     for j in 0..=16 {
+///         let a = std::f64::consts::PI * j as f64 / 16.0;
+///         points.push(Point3::new(0.04 * a.cos(), -0.04 * a.sin(), 0.003 * i as f64));
+///     }
+/// }
+/// let guess = Unit::new_normalize(Vector3::new(0.1, 0.0, 1.0));
+/// let c = fit_cylinder_along(&points, &guess).unwrap();
+/// assert!((c.radius - 0.04).abs() < 1e-6, "{}", c.radius);
+/// assert!(c.axis.z.abs() > 1.0 - 1e-9);
+/// ```
+pub fn fit_cylinder_along(points: &[Point3<f64>], axis: &Unit<Vector3<f64>>) -> Option<Cylinder> {
+    if !axis.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let pts = finite(points)?;
+    let n = pts.len() as f64;
+    let mean = Point3::from(pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n);
+    let start = Fit {
+        center: mean,
+        axis: axis.into_inner(),
+        radius: 0.0,
+    };
+    let (e1, e2) = start.basis();
+    let c = fit_from(&pts, &mean, axis.into_inner(), &e1, &e2)?;
+    let turned = c.axis.dot(axis).abs() < MAX_AXIS_TURN_RAD.cos();
+    (!turned && c.residual_m <= MAX_RESIDUAL_SHARE * c.radius).then_some(c)
+}
+
+/// A round body's cylinder from its region's points and the axis its
+/// voted frame gives (a wrap-grasp frame's x): [`fit_cylinder`] where the
+/// points are elongated (a sausage, a bottle lying down), else the best
+/// [`fit_cylinder_along`] (smallest residual for its radius) started from
+/// `voted` or from either of the points' two largest principal axes (a
+/// cup as tall as it is wide has its axis among them, and a voted axis
+/// can be tens of degrees off). `None` when no start gives a cylinder (a
+/// tomato's sphere, a blob, too few points).
+///
+/// ```
+/// use affkp_frames::fit_round_body;
+/// use nalgebra::{Point3, Unit, Vector3};
+///
+/// // A cup's side facing the camera, radius 4 cm, 8 cm tall along z,
+/// // its voted axis 50 degrees off.
+/// let mut points = Vec::new();
+/// for i in 0..27 {
+///     for j in 0..=16 {
+///         let a = std::f64::consts::PI * j as f64 / 16.0;
+///         points.push(Point3::new(0.04 * a.cos(), -0.04 * a.sin(), 0.003 * i as f64));
+///     }
+/// }
+/// let voted = Unit::new_normalize(Vector3::new(0.77, 0.0, 0.64));
+/// let c = fit_round_body(&points, &voted).unwrap();
+/// assert!((c.radius - 0.04).abs() < 1e-6 && c.axis.z.abs() > 1.0 - 1e-9);
+/// ```
+pub fn fit_round_body(points: &[Point3<f64>], voted: &Unit<Vector3<f64>>) -> Option<Cylinder> {
+    if let Some(c) = fit_cylinder(points) {
+        return Some(c);
+    }
+    let pts = finite(points)?;
+    let n = pts.len() as f64;
+    let mean = pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
+    let cov = pts.iter().fold(Matrix3::zeros(), |s, p| {
+        let d = p.coords - mean;
+        s + d * d.transpose()
+    }) / n;
+    let eig = SymmetricEigen::new(cov);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let principal = order[..2]
         .iter()
-        .map(|p| (p.coords - mean).norm())
-        .fold(0.0, f64::max);
-    let (center, radius) = ransac_circle(&pts, &Point3::from(mean), &col(1), &col(2), extent)?;
+        .filter_map(|&k| Unit::try_new(eig.eigenvectors.column(k).into_owned(), 1e-12));
+    std::iter::once(*voted)
+        .chain(principal)
+        .filter_map(|axis| fit_cylinder_along(&pts, &axis))
+        .min_by(|a, b| (a.residual_m / a.radius).total_cmp(&(b.residual_m / b.radius)))
+}
+
+/// The finite points, if there are [`MIN_CYLINDER_POINTS`] of them.
+fn finite(points: &[Point3<f64>]) -> Option<Vec<Point3<f64>>> {
+    let pts: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
+        .copied()
+        .collect();
+    (pts.len() >= MIN_CYLINDER_POINTS).then_some(pts)
+}
+
+/// The fit from an axis through `mean` with `e1`, `e2` across it: a
+/// consensus circle across the axis, a robust refinement of all five
+/// parameters, and, on a body longer than four radii, another without the
+/// points within a radius of its ends (a capsule's caps).
+fn fit_from(
+    pts: &[Point3<f64>],
+    mean: &Point3<f64>,
+    axis: Vector3<f64>,
+    e1: &Vector3<f64>,
+    e2: &Vector3<f64>,
+) -> Option<Cylinder> {
+    let extent = pts.iter().map(|p| (p - mean).norm()).fold(0.0, f64::max);
+    let (center, radius) = ransac_circle(pts, mean, e1, e2, extent)?;
     let mut fit = Fit {
         center,
         axis,
         radius,
     };
     let all: Vec<usize> = (0..pts.len()).collect();
-    fit.refine(&pts, &all)?;
+    fit.refine(pts, &all)?;
     // Leave out a capsule's caps: the points within a radius of either end
     // of the inliers' extent along the axis.
-    let (lo, hi) = fit.extent(&pts, &all)?;
-    let body: Vec<usize> = all
-        .iter()
-        .copied()
-        .filter(|&i| {
-            let t = (pts[i] - fit.center).dot(&fit.axis);
-            t >= lo + fit.radius && t <= hi - fit.radius
-        })
-        .collect();
-    if body.len() >= MIN_CYLINDER_POINTS {
-        fit.refine(&pts, &body)?;
+    let (lo, hi) = fit.extent(pts, &all)?;
+    if hi - lo > 4.0 * fit.radius {
+        let body: Vec<usize> = all
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let t = (pts[i] - fit.center).dot(&fit.axis);
+                t >= lo + fit.radius && t <= hi - fit.radius
+            })
+            .collect();
+        if body.len() >= MIN_CYLINDER_POINTS {
+            fit.refine(pts, &body)?;
+        }
     }
     if !(fit.radius > 0.0 && fit.radius < extent) {
         return None;
     }
-    let (lo, hi) = fit.extent(&pts, &all)?;
-    let (scale, _) = fit.scale(&pts, &all);
+    let (lo, hi) = fit.extent(pts, &all)?;
+    let (scale, _) = fit.scale(pts, &all);
     let inliers = all
         .iter()
         .filter(|&&i| fit.residual(&pts[i]).abs() < TUKEY_C * scale)
@@ -558,6 +676,15 @@ mod tests {
             }
         }
         assert!(fit_cylinder(&ball).is_none());
+        // Nor is a sphere a short cylinder about any axis.
+        for axis in [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(1.0, 1.0, 0.0),
+        ] {
+            assert!(fit_round_body(&ball, &Unit::new_normalize(axis)).is_none());
+        }
         // A long flat strip: elongated, but no radius within its extent.
         let strip: Vec<_> = (0..200)
             .map(|i| Point3::new(0.001 * i as f64, 0.001 * (i % 7) as f64, 0.0))
@@ -567,6 +694,39 @@ mod tests {
         assert!(few.len() < MIN_CYLINDER_POINTS && fit_cylinder(&few).is_none());
         let nan = vec![Point3::new(f64::NAN, 0.0, 0.0); 100];
         assert!(fit_cylinder(&nan).is_none());
+    }
+
+    #[test]
+    fn a_cup_is_fitted_about_its_axis_from_a_voted_axis_far_off() {
+        // The side of a cup (radius 3.5 cm, 9 cm tall along z) that faces
+        // +y, with 1 mm of jitter: as tall as it is wide, not elongated.
+        let mut pts = Vec::new();
+        for i in 0..30 {
+            for j in 0..=14 {
+                let a = std::f64::consts::PI * j as f64 / 14.0;
+                let r = 0.035 + 0.001 * (((i * 31 + j * 17) % 11) as f64 / 5.0 - 1.0);
+                pts.push(Point3::new(r * a.cos(), r * a.sin(), 0.003 * i as f64));
+            }
+        }
+        assert!(fit_cylinder(&pts).is_none());
+        for deg in [0.0f64, 20.0, 50.0, 80.0] {
+            let voted = Unit::new_normalize(Vector3::new(
+                deg.to_radians().sin(),
+                0.0,
+                deg.to_radians().cos(),
+            ));
+            let c = fit_round_body(&pts, &voted).unwrap();
+            assert!(c.axis.z.abs() > 0.999, "{deg}: {:?}", c.axis);
+            assert!((c.radius - 0.035).abs() < 1e-3, "{deg}: {}", c.radius);
+            assert!(
+                (c.center - Point3::new(0.0, 0.0, 0.0435)).norm() < 1e-3,
+                "{deg}: {}",
+                c.center
+            );
+        }
+        // From a start 50 degrees off alone the fit does not turn that far.
+        let off = Unit::new_normalize(Vector3::new(0.77, 0.0, 0.64));
+        assert!(fit_cylinder_along(&pts, &off).is_none_or(|c| c.axis.z.abs() < 0.999));
     }
 
     #[test]

@@ -13,6 +13,10 @@
 //! [`Preference`]); [`AffordanceFrame::transformed`] moves a frame into the
 //! robot base with a hand-eye extrinsic, and [`AffordanceFrame::tcp_pose`] /
 //! [`AffordanceFrame::approach_pose`] give Franka-Hand poses for it.
+//! Where a region's own points measure a part better than four voted
+//! keypoints, [`width_across_axis`] measures a handle's width and
+//! [`fit_cylinder`] a long round body's axis and radius, from which
+//! [`frame_on_cylinder`] rebuilds its wrap-grasp frame ([`cylinder`]).
 //!
 //! # The frame rules
 //!
@@ -83,7 +87,8 @@ pub mod width;
 
 pub use axis::Axis;
 pub use cylinder::{
-    ACROSS_FRACTION, Cylinder, MIN_CYLINDER_POINTS, fit_cylinder, frame_on_cylinder,
+    ACROSS_FRACTION, Cylinder, MAX_AXIS_TURN_RAD, MAX_RESIDUAL_SHARE, MIN_CYLINDER_POINTS,
+    fit_cylinder, fit_cylinder_along, fit_round_body, frame_on_cylinder,
 };
 pub use error::{FrameError, Result};
 pub use frame::{AffordanceFrame, approach_axis};
