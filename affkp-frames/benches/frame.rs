@@ -4,8 +4,8 @@ use std::hint::black_box;
 
 use affkp_core::{Affordance, Keypoints};
 use affkp_frames::{
-    FrameTolerance, Preference, fit_cylinder, frame_from, natural_symmetry, preferred_frame,
-    width_across_axis,
+    FrameTolerance, Preference, fit_cylinder, fit_round_body, frame_from, natural_symmetry,
+    preferred_frame, width_across_axis,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Point3;
@@ -64,6 +64,19 @@ fn bench(c: &mut Criterion) {
         .collect();
     c.bench_function("fit_cylinder/300 points", |b| {
         b.iter(|| fit_cylinder(black_box(&sausage)))
+    });
+    // A cup's side: 300 points, radius 4 cm, 9 cm tall, voted axis 30
+    // degrees off (up to three fits about different axes).
+    let cup: Vec<Point3<f64>> = (0..300)
+        .map(|i| {
+            let a = std::f64::consts::PI * (i % 15) as f64 / 14.0;
+            let r = 0.04 + 0.001 * (((i * 7919) % 13) as f64 / 6.0 - 1.0);
+            Point3::new(r * a.cos(), r * a.sin(), 0.0045 * (i / 15) as f64)
+        })
+        .collect();
+    let voted = nalgebra::Unit::new_normalize(nalgebra::Vector3::new(0.5, 0.0, 0.87));
+    c.bench_function("fit_round_body/cup 300 points", |b| {
+        b.iter(|| fit_round_body(black_box(&cup), black_box(&voted)))
     });
 }
 

@@ -21,13 +21,15 @@
 //! most of them lie near (RANSAC over circles through three points, with
 //! a fixed seed), refines all five parameters, then leaves out the points
 //! within a radius of either end of the inliers' extent (a capsule's caps)
-//! and refines again. A sausage's 300 points take about 0.2 ms
-//! (`cargo bench -p affkp-frames --bench frame -- fit_cylinder`).
+//! and refines again. A sausage's 300 points take about 0.2 ms, a cup's
+//! ([`fit_round_body`], up to three fits) 1.2 ms (`cargo bench -p
+//! affkp-frames --bench frame -- fit_`), next to a network pass of
+//! hundreds of milliseconds.
 
-use nalgebra::{Matrix3, Matrix5, Point3, SymmetricEigen, Unit, Vector3, Vector5};
+use nalgebra::{Matrix3, Matrix5, Point3, Unit, Vector3, Vector5};
 
 use crate::AffordanceFrame;
-use crate::width::MIN_ELONGATION;
+use crate::width::{MIN_ELONGATION, Principal};
 
 /// Fewest points [`fit_cylinder`] fits a cylinder to.
 pub const MIN_CYLINDER_POINTS: usize = 20;
@@ -116,25 +118,13 @@ pub struct Cylinder {
 /// ```
 pub fn fit_cylinder(points: &[Point3<f64>]) -> Option<Cylinder> {
     let pts = finite(points)?;
-    let n = pts.len() as f64;
-    let mean = pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
-    let cov = pts.iter().fold(Matrix3::zeros(), |s, p| {
-        let d = p.coords - mean;
-        s + d * d.transpose()
-    }) / n;
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let (along, across) = (
-        eig.eigenvalues[order[0]],
-        eig.eigenvalues[order[1]].max(0.0),
-    );
+    let pc = Principal::of(&pts);
+    let (along, across) = (pc.values[0], pc.values[1].max(0.0));
     if !(along.is_finite() && along > 1e-12) || along < MIN_ELONGATION.powi(2) * across {
         return None;
     }
-    let col = |k: usize| eig.eigenvectors.column(order[k]).into_owned();
-    let axis = col(0).try_normalize(1e-12)?;
-    fit_from(&pts, &Point3::from(mean), axis, &col(1), &col(2))
+    let axis = pc.axes[0].try_normalize(1e-12)?;
+    fit_from(&pts, &Point3::from(pc.mean), axis, &pc.axes[1], &pc.axes[2])
 }
 
 /// The cylinder along (about) `axis` that a set of surface points lies
@@ -213,18 +203,8 @@ pub fn fit_round_body(points: &[Point3<f64>], voted: &Unit<Vector3<f64>>) -> Opt
         return Some(c);
     }
     let pts = finite(points)?;
-    let n = pts.len() as f64;
-    let mean = pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
-    let cov = pts.iter().fold(Matrix3::zeros(), |s, p| {
-        let d = p.coords - mean;
-        s + d * d.transpose()
-    }) / n;
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let principal = order[..2]
-        .iter()
-        .filter_map(|&k| Unit::try_new(eig.eigenvectors.column(k).into_owned(), 1e-12));
+    let pc = Principal::of(&pts);
+    let principal = pc.axes[..2].iter().filter_map(|a| Unit::try_new(*a, 1e-12));
     std::iter::once(*voted)
         .chain(principal)
         .filter_map(|axis| fit_cylinder_along(&pts, &axis))

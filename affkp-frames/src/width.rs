@@ -48,35 +48,56 @@ pub const MIN_ELONGATION: f64 = 2.5;
 /// assert!((w - 0.01).abs() < 0.0015, "{w}");
 /// ```
 pub fn width_across_axis(points: &[Point3<f64>]) -> Option<f64> {
-    let finite: Vec<&Point3<f64>> = points
+    let finite: Vec<Point3<f64>> = points
         .iter()
         .filter(|p| p.coords.iter().all(|c| c.is_finite()))
+        .copied()
         .collect();
     if finite.len() < MIN_WIDTH_POINTS {
         return None;
     }
-    let n = finite.len() as f64;
-    let mean = finite.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
-    let cov = finite.iter().fold(Matrix3::zeros(), |s, p| {
-        let d = p.coords - mean;
-        s + d * d.transpose()
-    }) / n;
-    let eig = SymmetricEigen::new(cov);
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let (along, across) = (
-        eig.eigenvalues[order[0]],
-        eig.eigenvalues[order[1]].max(0.0),
-    );
+    let pc = Principal::of(&finite);
+    let (along, across) = (pc.values[0], pc.values[1].max(0.0));
     if !(along.is_finite() && along > 1e-12) || along < MIN_ELONGATION.powi(2) * across {
         return None;
     }
-    let axis = eig.eigenvectors.column(order[1]).into_owned();
+    let axis = pc.axes[1];
     let mut t: Vec<f64> = finite
         .iter()
-        .map(|p| (p.coords - mean).dot(&axis))
+        .map(|p| (p.coords - pc.mean).dot(&axis))
         .collect();
     t.sort_by(f64::total_cmp);
     let q = |f: f64| t[((t.len() - 1) as f64 * f).round() as usize];
     Some((q(0.95) - q(0.05)) / 0.9)
+}
+
+/// A point set's mean and the eigenvalues and unit eigenvectors of its
+/// covariance, largest first (principal component analysis).
+pub(crate) struct Principal {
+    /// The mean.
+    pub mean: Vector3<f64>,
+    /// The variances along `axes`, largest first.
+    pub values: [f64; 3],
+    /// The principal directions.
+    pub axes: [Vector3<f64>; 3],
+}
+
+impl Principal {
+    /// Of a non-empty set of finite points.
+    pub fn of(points: &[Point3<f64>]) -> Self {
+        let n = points.len().max(1) as f64;
+        let mean = points.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n;
+        let cov = points.iter().fold(Matrix3::zeros(), |s, p| {
+            let d = p.coords - mean;
+            s + d * d.transpose()
+        }) / n;
+        let eig = SymmetricEigen::new(cov);
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+        Principal {
+            mean,
+            values: order.map(|k| eig.eigenvalues[k]),
+            axes: order.map(|k| eig.eigenvectors.column(k).into_owned()),
+        }
+    }
 }
