@@ -21,7 +21,13 @@
 //! most of them lie near (RANSAC over circles through three points, with
 //! a fixed seed), refines all five parameters, then leaves out the points
 //! within a radius of either end of the inliers' extent (a capsule's caps)
-//! and refines again. A sausage's 300 points take about 0.2 ms, a cup's
+//! and refines again. A body as tall as it is wide (a cup standing) does
+//! not give its axis by its points' spread: [`fit_cylinder_along`] starts
+//! from a given axis instead, [`fit_round_body`] from the voted frame's x
+//! and from the two largest principal axes, keeping the fit with the
+//! smallest residual for its radius, and a sphere (a tomato) lies on no
+//! cylinder and is refused by that residual ([`MAX_RESIDUAL_SHARE`]).
+//! A sausage's 300 points take about 0.2 ms, a cup's
 //! ([`fit_round_body`], up to three fits) 1.2 ms (`cargo bench -p
 //! affkp-frames --bench frame -- fit_`), next to a network pass of
 //! hundreds of milliseconds.
@@ -53,7 +59,9 @@ const MIN_SCALE_M: f64 = 5e-4;
 pub const MAX_AXIS_TURN_RAD: f64 = 25.0 * std::f64::consts::PI / 180.0;
 
 /// The largest robust residual [`fit_cylinder_along`] accepts, as a share
-/// of the radius.
+/// of the radius. On affkp-data's rendered scenes (true segmentation,
+/// 12,288 points, depth noise) cups and mugs fitted with 2.4-3.3 %, and no
+/// tomato's fit passed.
 pub const MAX_RESIDUAL_SHARE: f64 = 0.08;
 
 /// Circles through three points [`ransac_circle`] tries at most.
