@@ -27,7 +27,7 @@
 //! and from the two largest principal axes, keeping the fit with the
 //! smallest residual for its radius, and a sphere (a tomato) lies on no
 //! cylinder and is refused by that residual ([`MAX_RESIDUAL_SHARE`]).
-//! A sausage's 300 points take about 0.2 ms, a cup's
+//! A sausage's 300 points take about 0.23 ms, a cup's
 //! ([`fit_round_body`], up to three fits) 1.2 ms (`cargo bench -p
 //! affkp-frames --bench frame -- fit_`), next to a network pass of
 //! hundreds of milliseconds.
