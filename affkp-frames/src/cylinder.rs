@@ -169,12 +169,7 @@ pub fn fit_cylinder_along(points: &[Point3<f64>], axis: &Unit<Vector3<f64>>) -> 
     let pts = finite(points)?;
     let n = pts.len() as f64;
     let mean = Point3::from(pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n);
-    let start = Fit {
-        center: mean,
-        axis: axis.into_inner(),
-        radius: 0.0,
-    };
-    let (e1, e2) = start.basis();
+    let (e1, e2) = across(axis);
     let c = fit_from(&pts, &mean, axis.into_inner(), &e1, &e2)?;
     let turned = c.axis.dot(axis).abs() < MAX_AXIS_TURN_RAD.cos();
     (!turned && c.residual_m <= MAX_RESIDUAL_SHARE * c.radius).then_some(c)
@@ -217,6 +212,17 @@ pub fn fit_round_body(points: &[Point3<f64>], voted: &Unit<Vector3<f64>>) -> Opt
         .chain(principal)
         .filter_map(|axis| fit_cylinder_along(&pts, &axis))
         .min_by(|a, b| (a.residual_m / a.radius).total_cmp(&(b.residual_m / b.radius)))
+}
+
+/// Two unit vectors orthogonal to the unit vector `a` and to each other.
+fn across(a: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let seed = if a.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = a.cross(&seed).normalize();
+    (e1, a.cross(&e1))
 }
 
 /// The finite points, if there are [`MIN_CYLINDER_POINTS`] of them.
@@ -468,14 +474,7 @@ struct Fit {
 impl Fit {
     /// Two unit vectors orthogonal to the axis and to each other.
     fn basis(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let a = self.axis;
-        let seed = if a.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let e1 = a.cross(&seed).normalize();
-        (e1, a.cross(&e1))
+        across(&self.axis)
     }
 
     /// A point's distance from the surface (positive outside).
