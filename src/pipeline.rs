@@ -161,7 +161,8 @@ fn ms(t: Instant) -> f64 {
 /// spoon's 1 cm handle seen 3-5 cm wide by the shipped model). Likewise a
 /// wrap-grasp frame is rebuilt on the cylinder fitted to its region's
 /// points ([`affkp_frames::fit_round_body`]: a sausage's axis from its
-/// points, a cup's about the voted axis) where they lie on one, unless
+/// points, a cup's about its voted or principal axes) where they lie on
+/// one, unless
 /// [`DetectConfig::round_bodies_from_points`] is off: with the shipped
 /// model's votes the sausage's frame (8.5 mm off, median) was the cause of
 /// most failed cuts in affkp's simulated trials, the fitted one 2.0 mm.
