@@ -162,10 +162,10 @@ fn ms(t: Instant) -> f64 {
 /// wrap-grasp frame is rebuilt on the cylinder fitted to its region's
 /// points ([`affkp_frames::fit_round_body`]: a sausage's axis from its
 /// points, a cup's about its voted or principal axes) where they lie on
-/// one, unless
-/// [`DetectConfig::round_bodies_from_points`] is off: with the shipped
-/// model's votes the sausage's frame (8.5 mm off, median) was the cause of
-/// most failed cuts in affkp's simulated trials, the fitted one 2.0 mm.
+/// one, unless [`DetectConfig::round_bodies_from_points`] is off: with the
+/// shipped model's votes the sausage's frame (8.5 mm off, median) was the
+/// cause of most failed cuts in affkp's simulated trials, the fitted one
+/// 2.0 mm.
 ///
 /// # Errors
 /// [`PipelineError`] from the cloud (sizes, too few valid pixels), the
