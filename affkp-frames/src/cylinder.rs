@@ -717,6 +717,46 @@ mod tests {
     }
 
     #[test]
+    fn a_mugs_handle_bled_into_its_body_does_not_move_the_fit() {
+        // A mug's side facing +y (radius 4 cm, 9 cm tall along z) and its
+        // handle's loop in the same region: a 5 mm tube bent in a 2.5 cm
+        // half ring off the side at x = 4 cm (about a sixth of the points).
+        let mut pts = Vec::new();
+        for i in 0..30 {
+            for j in 0..=14 {
+                let a = std::f64::consts::PI * j as f64 / 14.0;
+                pts.push(Point3::new(
+                    0.04 * a.cos(),
+                    0.04 * a.sin(),
+                    0.003 * i as f64,
+                ));
+            }
+        }
+        let body = pts.len();
+        for i in 0..=20 {
+            let b = std::f64::consts::PI * i as f64 / 20.0;
+            let c = Point3::new(0.04 + 0.025 * b.sin(), 0.0, 0.045 + 0.025 * b.cos());
+            for k in 0..4 {
+                let t = std::f64::consts::FRAC_PI_2 * k as f64 / 3.0;
+                pts.push(
+                    c + Vector3::new(
+                        0.005 * t.cos() * b.sin(),
+                        0.005 * t.sin(),
+                        0.005 * t.cos() * b.cos(),
+                    ),
+                );
+            }
+        }
+        assert!(pts.len() - body > body / 7);
+        let voted = Unit::new_normalize(Vector3::new(0.3, 0.0, 1.0));
+        let c = fit_round_body(&pts, &voted).unwrap();
+        assert!(c.axis.z.abs() > 0.999, "{:?}", c.axis);
+        assert!((c.radius - 0.04).abs() < 1e-3, "{}", c.radius);
+        let off = c.center - Point3::new(0.0, 0.0, c.center.z);
+        assert!(off.norm() < 1e-3, "axis {} off", off.norm());
+    }
+
+    #[test]
     fn the_frame_follows_the_wrap_grasp_convention() {
         // A sausage on a table seen from a camera up and to the side:
         // the frame's origin is the axis point moved a radius toward the
