@@ -46,6 +46,13 @@ use crate::error::{CoreError, Result};
 #[serde(transparent)]
 pub struct Keypoints(pub [Point3<f64>; 4]);
 
+/// Where the points across a round body lie (a wrap-grasp region's kp1 /
+/// kp2, a handle's kp3 / kp4), as a share of the body's radius: the
+/// distance of the pair is `2 * ACROSS_FRACTION * radius`, just inside the
+/// silhouette so that the points stay on the visible surface. affkp's
+/// generator draws them so, and its frames and tasks read widths so.
+pub const ACROSS_FRACTION: f64 = 0.95;
+
 /// Deserialising checks the coordinates as [`Keypoints::check_finite`].
 impl<'de> Deserialize<'de> for Keypoints {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {

@@ -52,7 +52,7 @@ pub use files::{
     MAX_DATA_BYTES, MAX_JSON_BYTES, read_json, read_limited, write_atomic, write_bytes, write_json,
 };
 pub use image::{DEFAULT_DEPTH_SCALE_M, DepthImage, LabelImage, RgbImage};
-pub use keypoints::{Keypoints, Symmetry};
+pub use keypoints::{ACROSS_FRACTION, Keypoints, Symmetry};
 pub use limits::{
     FOCAL_RANGE_PX, MAX_CLOUD_POINTS, MAX_COORDINATE_M, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE,
     MAX_PRINCIPAL_POINT_PX, check_coordinate, check_image_size,

@@ -177,9 +177,10 @@ pub enum KeypointRule {
     /// A fixed point on the tool's surface.
     At(Point3<f64>),
     /// A point across a round body from the viewer's side: `center + side *
-    /// 0.95 radius * s`, with `s` the unit vector perpendicular to both the
-    /// body's `axis` and the line of sight (handle contact points, the
-    /// width of a cup).
+    /// ACROSS_FRACTION * radius * s` ([`affkp_core::ACROSS_FRACTION`],
+    /// 0.95), with `s` the unit vector perpendicular to both the body's
+    /// `axis` and the line of sight (handle contact points, the width of a
+    /// cup).
     Across {
         /// A point on the body's axis.
         center: Point3<f64>,
@@ -237,7 +238,7 @@ impl KeypointRule {
                 side,
             } => {
                 let (c, s) = sideways(&center, &axis, false);
-                c + s * (side * 0.95 * radius)
+                c + s * (side * affkp_core::ACROSS_FRACTION * radius)
             }
             KeypointRule::Facing {
                 center,

@@ -35,16 +35,15 @@
 use nalgebra::{Matrix3, Matrix5, Point3, Unit, Vector3, Vector5};
 
 use crate::AffordanceFrame;
-use crate::width::{MIN_ELONGATION, Principal};
+use crate::width::{Principal, finite_points};
 
 /// Fewest points [`fit_cylinder`] fits a cylinder to.
 pub const MIN_CYLINDER_POINTS: usize = 20;
 
 /// Where a wrap-grasp region's kp1 / kp2 lie across its body, as a share of
-/// the body's radius (affkp's keypoint convention, as its synthetic
-/// catalog draws them): a frame's `width_m = |kp1 - kp2|` is
-/// `2 * ACROSS_FRACTION * radius`.
-pub const ACROSS_FRACTION: f64 = 0.95;
+/// the body's radius (affkp-core's keypoint convention): a frame's
+/// `width_m = |kp1 - kp2|` is `2 * ACROSS_FRACTION * radius`.
+pub use affkp_core::ACROSS_FRACTION;
 
 /// Tukey's biweight constant, in robust standard deviations (95 %
 /// efficiency at Gaussian noise).
@@ -92,7 +91,8 @@ pub struct Cylinder {
     /// Half the inliers' extent along the axis, metres.
     pub half_length: f64,
     /// The robust standard deviation (1.4826 median absolute deviation)
-    /// of the points' distances from the surface, metres.
+    /// of the points' distances from the surface, metres, floored at
+    /// 0.5 mm (the scale the fit's weights use).
     pub residual_m: f64,
     /// How many points carry weight in the final fit.
     pub inliers: usize,
@@ -100,7 +100,7 @@ pub struct Cylinder {
 
 /// The cylinder that a set of surface points lies on; `None` for fewer
 /// than [`MIN_CYLINDER_POINTS`] finite points, a set not elongated by
-/// [`MIN_ELONGATION`] (a cup standing or a tomato, whose axis the points do
+/// [`MIN_ELONGATION`](crate::MIN_ELONGATION) (a cup standing or a tomato, whose axis the points do
 /// not define; the ratio of the standard deviations along and across the
 /// principal axis), or a fit that does not converge to a radius smaller
 /// than the points' own extent (a flat patch). Non-finite points are
@@ -126,13 +126,16 @@ pub struct Cylinder {
 /// ```
 pub fn fit_cylinder(points: &[Point3<f64>]) -> Option<Cylinder> {
     let pts = finite(points)?;
-    let pc = Principal::of(&pts);
-    let (along, across) = (pc.values[0], pc.values[1].max(0.0));
-    if !(along.is_finite() && along > 1e-12) || along < MIN_ELONGATION.powi(2) * across {
+    fit_elongated(&pts, &Principal::of(&pts))
+}
+
+/// [`fit_cylinder`] of finite points with their principal axes `pc`.
+fn fit_elongated(pts: &[Point3<f64>], pc: &Principal) -> Option<Cylinder> {
+    if !pc.elongated() {
         return None;
     }
     let axis = pc.axes[0].try_normalize(1e-12)?;
-    fit_from(&pts, &Point3::from(pc.mean), axis, &pc.axes[1], &pc.axes[2])
+    fit_from(pts, &Point3::from(pc.mean), axis, &pc.axes[1], &pc.axes[2])
 }
 
 /// The cylinder along (about) `axis` that a set of surface points lies
@@ -163,14 +166,23 @@ pub fn fit_cylinder(points: &[Point3<f64>]) -> Option<Cylinder> {
 /// assert!(c.axis.z.abs() > 1.0 - 1e-9);
 /// ```
 pub fn fit_cylinder_along(points: &[Point3<f64>], axis: &Unit<Vector3<f64>>) -> Option<Cylinder> {
-    if !axis.iter().all(|v| v.is_finite()) {
-        return None;
-    }
     let pts = finite(points)?;
     let n = pts.len() as f64;
     let mean = Point3::from(pts.iter().fold(Vector3::zeros(), |s, p| s + p.coords) / n);
+    fit_about(&pts, &mean, axis)
+}
+
+/// [`fit_cylinder_along`] of finite points whose mean is `mean`.
+fn fit_about(
+    pts: &[Point3<f64>],
+    mean: &Point3<f64>,
+    axis: &Unit<Vector3<f64>>,
+) -> Option<Cylinder> {
+    if !axis.iter().all(|v| v.is_finite()) {
+        return None;
+    }
     let (e1, e2) = across(axis);
-    let c = fit_from(&pts, &mean, axis.into_inner(), &e1, &e2)?;
+    let c = fit_from(pts, mean, axis.into_inner(), &e1, &e2)?;
     let turned = c.axis.dot(axis).abs() < MAX_AXIS_TURN_RAD.cos();
     (!turned && c.residual_m <= MAX_RESIDUAL_SHARE * c.radius).then_some(c)
 }
@@ -202,15 +214,17 @@ pub fn fit_cylinder_along(points: &[Point3<f64>], axis: &Unit<Vector3<f64>>) -> 
 /// assert!((c.radius - 0.04).abs() < 1e-6 && c.axis.z.abs() > 1.0 - 1e-9);
 /// ```
 pub fn fit_round_body(points: &[Point3<f64>], voted: &Unit<Vector3<f64>>) -> Option<Cylinder> {
-    if let Some(c) = fit_cylinder(points) {
-        return Some(c);
-    }
+    // One filter and one principal component analysis for every start.
     let pts = finite(points)?;
     let pc = Principal::of(&pts);
+    if let Some(c) = fit_elongated(&pts, &pc) {
+        return Some(c);
+    }
+    let mean = Point3::from(pc.mean);
     let principal = pc.axes[..2].iter().filter_map(|a| Unit::try_new(*a, 1e-12));
     std::iter::once(*voted)
         .chain(principal)
-        .filter_map(|axis| fit_cylinder_along(&pts, &axis))
+        .filter_map(|axis| fit_about(&pts, &mean, &axis))
         .min_by(|a, b| (a.residual_m / a.radius).total_cmp(&(b.residual_m / b.radius)))
 }
 
@@ -227,11 +241,7 @@ fn across(a: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 
 /// The finite points, if there are [`MIN_CYLINDER_POINTS`] of them.
 fn finite(points: &[Point3<f64>]) -> Option<Vec<Point3<f64>>> {
-    let pts: Vec<Point3<f64>> = points
-        .iter()
-        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
-        .copied()
-        .collect();
+    let pts = finite_points(points);
     (pts.len() >= MIN_CYLINDER_POINTS).then_some(pts)
 }
 
@@ -275,7 +285,7 @@ fn fit_from(
         return None;
     }
     let (lo, hi) = fit.extent(pts, &all)?;
-    let (scale, _) = fit.scale(pts, &all);
+    let scale = fit.scale(pts, &all);
     let inliers = all
         .iter()
         .filter(|&&i| fit.residual(&pts[i]).abs() < TUKEY_C * scale)
@@ -483,14 +493,13 @@ impl Fit {
         (q - self.axis * q.dot(&self.axis)).norm() - self.radius
     }
 
-    /// The residuals' robust scale (floored at [`MIN_SCALE_M`]) and the
-    /// unfloored one.
-    fn scale(&self, pts: &[Point3<f64>], idx: &[usize]) -> (f64, f64) {
+    /// The residuals' robust scale (1.4826 median absolute residual),
+    /// floored at [`MIN_SCALE_M`].
+    fn scale(&self, pts: &[Point3<f64>], idx: &[usize]) -> f64 {
         let mut r: Vec<f64> = idx.iter().map(|&i| self.residual(&pts[i]).abs()).collect();
         let mid = r.len() / 2;
         let (_, median, _) = r.select_nth_unstable_by(mid, f64::total_cmp);
-        let mad = 1.4826 * *median;
-        (mad.max(MIN_SCALE_M), mad)
+        (1.4826 * *median).max(MIN_SCALE_M)
     }
 
     /// Tukey's biweight of a residual at scale `s`.
@@ -505,7 +514,7 @@ impl Fit {
 
     /// The inliers' extent along the axis, from the centre.
     fn extent(&self, pts: &[Point3<f64>], idx: &[usize]) -> Option<(f64, f64)> {
-        let (s, _) = self.scale(pts, idx);
+        let s = self.scale(pts, idx);
         let ts = idx
             .iter()
             .filter(|&&i| self.residual(&pts[i]).abs() < TUKEY_C * s)
@@ -521,7 +530,7 @@ impl Fit {
     fn refine(&mut self, pts: &[Point3<f64>], idx: &[usize]) -> Option<()> {
         let mut lambda = 1e-3;
         for _ in 0..MAX_ITERATIONS {
-            let (s, _) = self.scale(pts, idx);
+            let s = self.scale(pts, idx);
             let (e1, e2) = self.basis();
             let (mut h, mut g, mut cost) = (Matrix5::zeros(), Vector5::zeros(), 0.0);
             let mut weights = Vec::with_capacity(idx.len());
@@ -683,18 +692,26 @@ mod tests {
         assert!(fit_cylinder(&nan).is_none());
     }
 
-    #[test]
-    fn a_cup_is_fitted_about_its_axis_from_a_voted_axis_far_off() {
-        // The side of a cup (radius 3.5 cm, 9 cm tall along z) that faces
-        // +y, with 1 mm of jitter: as tall as it is wide, not elongated.
+    /// The side of a cup (axis z, 9 cm tall from z = 0) that faces +y: 30
+    /// rows of 15 points, each radius moved by up to `jitter` (a fixed
+    /// pattern).
+    fn cup_side(radius: f64, jitter: f64) -> Vec<Point3<f64>> {
         let mut pts = Vec::new();
         for i in 0..30 {
             for j in 0..=14 {
                 let a = std::f64::consts::PI * j as f64 / 14.0;
-                let r = 0.035 + 0.001 * (((i * 31 + j * 17) % 11) as f64 / 5.0 - 1.0);
+                let r = radius + jitter * (((i * 31 + j * 17) % 11) as f64 / 5.0 - 1.0);
                 pts.push(Point3::new(r * a.cos(), r * a.sin(), 0.003 * i as f64));
             }
         }
+        pts
+    }
+
+    #[test]
+    fn a_cup_is_fitted_about_its_axis_from_a_voted_axis_far_off() {
+        // The side of a cup (radius 3.5 cm, 9 cm tall along z) that faces
+        // +y, with 1 mm of jitter: as tall as it is wide, not elongated.
+        let pts = cup_side(0.035, 0.001);
         assert!(fit_cylinder(&pts).is_none());
         for deg in [0.0f64, 20.0, 50.0, 80.0] {
             let voted = Unit::new_normalize(Vector3::new(
@@ -721,17 +738,7 @@ mod tests {
         // A mug's side facing +y (radius 4 cm, 9 cm tall along z) and its
         // handle's loop in the same region: a 5 mm tube bent in a 2.5 cm
         // half ring off the side at x = 4 cm (about a sixth of the points).
-        let mut pts = Vec::new();
-        for i in 0..30 {
-            for j in 0..=14 {
-                let a = std::f64::consts::PI * j as f64 / 14.0;
-                pts.push(Point3::new(
-                    0.04 * a.cos(),
-                    0.04 * a.sin(),
-                    0.003 * i as f64,
-                ));
-            }
-        }
+        let mut pts = cup_side(0.04, 0.0);
         let body = pts.len();
         for i in 0..=20 {
             let b = std::f64::consts::PI * i as f64 / 20.0;

@@ -48,17 +48,12 @@ pub const MIN_ELONGATION: f64 = 2.5;
 /// assert!((w - 0.01).abs() < 0.0015, "{w}");
 /// ```
 pub fn width_across_axis(points: &[Point3<f64>]) -> Option<f64> {
-    let finite: Vec<Point3<f64>> = points
-        .iter()
-        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
-        .copied()
-        .collect();
+    let finite = finite_points(points);
     if finite.len() < MIN_WIDTH_POINTS {
         return None;
     }
     let pc = Principal::of(&finite);
-    let (along, across) = (pc.values[0], pc.values[1].max(0.0));
-    if !(along.is_finite() && along > 1e-12) || along < MIN_ELONGATION.powi(2) * across {
+    if !pc.elongated() {
         return None;
     }
     let axis = pc.axes[1];
@@ -69,6 +64,15 @@ pub fn width_across_axis(points: &[Point3<f64>]) -> Option<f64> {
     t.sort_by(f64::total_cmp);
     let q = |f: f64| t[((t.len() - 1) as f64 * f).round() as usize];
     Some((q(0.95) - q(0.05)) / 0.9)
+}
+
+/// The points whose coordinates are all finite.
+pub(crate) fn finite_points(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    points
+        .iter()
+        .filter(|p| p.coords.iter().all(|c| c.is_finite()))
+        .copied()
+        .collect()
 }
 
 /// A point set's mean and the eigenvalues and unit eigenvectors of its
@@ -99,5 +103,13 @@ impl Principal {
             values: order.map(|k| eig.eigenvalues[k]),
             axes: order.map(|k| eig.eigenvectors.column(k).into_owned()),
         }
+    }
+
+    /// Whether the spread along the first axis is at least
+    /// [`MIN_ELONGATION`] times the spread along the second (standard
+    /// deviations) and not vanishing: the points define their axis.
+    pub fn elongated(&self) -> bool {
+        let (along, across) = (self.values[0], self.values[1].max(0.0));
+        along.is_finite() && along > 1e-12 && along >= MIN_ELONGATION.powi(2) * across
     }
 }

@@ -91,9 +91,10 @@ pub const BLADE_TOP_M: f64 = 0.0025;
 pub const BLADE_ON_TABLE_M: f64 = 0.03;
 
 /// kp1/kp2 of a wrap-grasp region (and kp3/kp4 of a handle) lie this
-/// fraction of the radius from the axis (affkp-data's keypoint rule);
-/// affkp-frames' constant, which its cylinder fit builds frames with.
-pub use affkp_frames::ACROSS_FRACTION;
+/// fraction of the radius from the axis (affkp-core's keypoint convention,
+/// which affkp-data draws and affkp-frames' cylinder fit builds frames
+/// with).
+pub use affkp_core::ACROSS_FRACTION;
 
 /// The Franka Hand's geometry in the TCP frame (metres): each finger pad is
 /// a box `2 * FINGER_HALF` centred `FINGER_CENTER_Z` along the TCP z, its

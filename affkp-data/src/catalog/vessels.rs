@@ -16,7 +16,7 @@ fn round_rim_contain(rim: Point3<f64>, z: Vector3<f64>, rr: f64) -> RegionSpec {
     let across = |side| KeypointRule::Across {
         center: rim,
         axis: z,
-        radius: rr / 0.95,
+        radius: rr / affkp_core::ACROSS_FRACTION,
         side,
     };
     let facing = |side| KeypointRule::Facing {
